@@ -1,0 +1,5 @@
+"""``python -m hp115id`` runs the command-line interface."""
+
+from hp115id.cli import main
+
+main()

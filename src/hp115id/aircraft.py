@@ -1,0 +1,302 @@
+"""Aircraft description: inertias, geometry, lift curve and derivative polynomials in alpha.
+
+An aircraft lives in a TOML file (``data/raw/hp115/aircraft.toml`` is the HP 115). It is read
+into :class:`Aircraft` (validated with pydantic) and evaluated at one trimmed angle of attack and
+one *variant* into a :class:`FlightCondition`, which holds plain numbers in SI units and the
+paper's normalisation and is what the dynamics, the simulator and the CLI consume.
+
+Conventions (the seed paper's, see ``README.md``)
+-------------------------------------------------
+- ``C_l, C_n`` = moment / (rho V^2 S s); ``y = C_Y / 2``; rates non-dimensional as ``p s / V``.
+  With ``b = 2 s`` these ``C_l, C_n`` equal the standard coefficients and ``p s/V = p b/2V``.
+- Sideslip polynomials are odd in beta (rad): ``n(beta) = n1 beta + n3 beta^3 + ...``; each
+  coefficient is itself a polynomial in alpha (rad), ascending powers.
+- Level trimmed flight: ``V(alpha) = sqrt(2 m g / (rho S C_L(alpha)))``, pitch attitude
+  ``theta = alpha``; ``g1 = g cos(theta)``, ``g2 = -g sin(theta)`` are the numbers that multiply
+  ``phi`` and ``psi`` in Eq. (1a) as printed (``... - g1 phi + g2 psi`` on its left side).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from hp115id.errors import InputFileError, ModelError, ParameterError
+
+AlphaPolynomial = list[float]
+"""Ascending coefficients of a polynomial in alpha (rad): ``[c0, c1, c2]`` = c0 + c1 a + c2 a^2."""
+
+ROTARY_NAMES = ("yp", "yr", "lp", "lr", "np", "nr")
+CONTROL_NAMES = ("y_da", "y_dr", "l_da", "l_dr", "n_da", "n_dr")
+
+
+def eval_alpha_polynomial(coefficients: AlphaPolynomial, alpha_rad: float) -> float:
+    """Evaluate ascending coefficients at ``alpha_rad``."""
+    value = 0.0
+    for c in reversed(coefficients):
+        value = value * alpha_rad + c
+    return value
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Inertia(_Strict):
+    """Mass properties about geometric body axes (the paper's Table 1)."""
+
+    mass_kg: float = Field(gt=0)
+    Ix_kgm2: float = Field(gt=0)
+    Iz_kgm2: float = Field(gt=0)
+    Ixz_kgm2: float
+
+
+class Geometry(_Strict):
+    """Reference area and semispan."""
+
+    S_m2: float = Field(gt=0)
+    s_m: float = Field(gt=0, description="semispan")
+
+
+class Atmosphere(_Strict):
+    """Air density and gravity."""
+
+    rho_kgm3: float = Field(gt=0)
+    g_mps2: float = Field(default=9.80665, gt=0)
+
+
+class LiftCurve(_Strict):
+    """C_L(alpha): Polhamus leading-edge-suction analogy, ``Kp sin a cos^2 a + Kv sin^2 a cos a``,
+    or a polynomial in alpha (``model = "polynomial"``, ``coefficients``)."""
+
+    model: Literal["polhamus", "polynomial"] = "polhamus"
+    Kp: float = 0.0
+    Kv: float = 0.0
+    coefficients: AlphaPolynomial = Field(default_factory=list)
+
+    def CL(self, alpha_rad: float) -> float:
+        """Lift coefficient (standard, lift / (1/2 rho V^2 S))."""
+        if self.model == "polynomial":
+            return eval_alpha_polynomial(self.coefficients, alpha_rad)
+        sa, ca = math.sin(alpha_rad), math.cos(alpha_rad)
+        return self.Kp * sa * ca * ca + self.Kv * sa * sa * ca
+
+
+class AlphaRange(_Strict):
+    """Range of trimmed alpha (deg) over which the polynomials are valid."""
+
+    min_deg: float
+    max_deg: float
+
+
+class SideslipPolynomials(_Strict):
+    """Odd polynomials in beta: entry k is the coefficient of beta^(2k+1), a polynomial in alpha.
+
+    ``y`` is half the side-force coefficient (paper normalisation); ``l`` and ``n`` the rolling
+    and yawing moments.
+    """
+
+    y: list[AlphaPolynomial]
+    l: list[AlphaPolynomial]  # noqa: E741 - the paper's name
+    n: list[AlphaPolynomial]
+
+    @field_validator("y", "l", "n")
+    @classmethod
+    def _not_empty(cls, value: list[AlphaPolynomial]) -> list[AlphaPolynomial]:
+        if not value or not all(value):
+            raise ValueError("needs at least the linear term, each a non-empty list")
+        return value
+
+
+class Variant(_Strict):
+    """A named modification of the model (the paper's simulator used 1/2 y(beta))."""
+
+    description: str = ""
+    side_force_scale: float = 1.0
+
+
+class Aircraft(_Strict):
+    """A validated aircraft description, as read from TOML."""
+
+    name: str
+    inertia: Inertia
+    geometry: Geometry
+    atmosphere: Atmosphere
+    lift: LiftCurve
+    alpha_range: AlphaRange
+    rotary: dict[str, AlphaPolynomial]
+    sideslip: SideslipPolynomials
+    controls: dict[str, AlphaPolynomial] = Field(default_factory=dict)
+    variants: dict[str, Variant] = Field(default_factory=lambda: {"flight": Variant()})
+    notes: dict[str, str] = Field(default_factory=dict)
+
+    @field_validator("rotary")
+    @classmethod
+    def _rotary_names(cls, value: dict[str, AlphaPolynomial]) -> dict[str, AlphaPolynomial]:
+        missing = [k for k in ROTARY_NAMES if k not in value]
+        unknown = [k for k in value if k not in ROTARY_NAMES]
+        if missing or unknown:
+            raise ValueError(f"missing {missing}, unknown {unknown}; expected {list(ROTARY_NAMES)}")
+        return value
+
+    @field_validator("controls")
+    @classmethod
+    def _control_names(cls, value: dict[str, AlphaPolynomial]) -> dict[str, AlphaPolynomial]:
+        unknown = [k for k in value if k not in CONTROL_NAMES]
+        if unknown:
+            raise ValueError(f"unknown {unknown}; expected some of {list(CONTROL_NAMES)}")
+        return value
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Aircraft:
+        """Read and validate an aircraft TOML file.
+
+        Raises
+        ------
+        InputFileError
+            The file is missing, not TOML, or a key is missing or of the wrong type (the
+            message names the file and the key path).
+        """
+        source = Path(path)
+        try:
+            raw = tomllib.loads(source.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise InputFileError(f"{source}: aircraft file not found") from None
+        except (UnicodeDecodeError, IsADirectoryError, PermissionError) as exc:
+            raise InputFileError(f"{source}: cannot read aircraft file ({exc})") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise InputFileError(f"{source}: not valid TOML: {exc}") from None
+        try:
+            return cls.model_validate(raw)
+        except ValidationError as exc:
+            first = exc.errors()[0]
+            where = ".".join(str(p) for p in first["loc"]) or "(top level)"
+            more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
+            raise InputFileError(f"{source}: {where}: {first['msg']}{more}") from None
+
+    def check_alpha(self, alpha_rad: float) -> None:
+        """Raise :class:`ModelError` if ``alpha_rad`` is outside the model's range."""
+        alpha_deg = math.degrees(alpha_rad)
+        lo, hi = self.alpha_range.min_deg, self.alpha_range.max_deg
+        if not (math.isfinite(alpha_deg) and lo <= alpha_deg <= hi):
+            raise ModelError(
+                f"alpha = {alpha_deg:g} deg is outside the model's range [{lo:g}, {hi:g}] deg"
+            )
+
+    def variant(self, name: str) -> Variant:
+        """Return the named variant or raise :class:`ParameterError` listing the known ones."""
+        try:
+            return self.variants[name]
+        except KeyError:
+            known = ", ".join(sorted(self.variants))
+            raise ParameterError(f"unknown variant {name!r}; this model has: {known}") from None
+
+    def trim_speed(self, alpha_rad: float) -> float:
+        """Level-flight speed (m/s) at ``alpha_rad``: lift equals weight."""
+        CL = self.lift.CL(alpha_rad)
+        if CL <= 0:
+            raise ModelError(f"C_L({math.degrees(alpha_rad):g} deg) = {CL:g} <= 0: no level trim")
+        weight = self.inertia.mass_kg * self.atmosphere.g_mps2
+        return math.sqrt(2 * weight / (self.atmosphere.rho_kgm3 * self.geometry.S_m2 * CL))
+
+    def at(self, alpha_rad: float, variant: str = "flight") -> FlightCondition:
+        """Evaluate every polynomial at one trimmed alpha for one variant."""
+        self.check_alpha(alpha_rad)
+        var = self.variant(variant)
+        theta = alpha_rad
+        g = self.atmosphere.g_mps2
+
+        def odd(coeffs: list[AlphaPolynomial], scale: float = 1.0) -> np.ndarray:
+            return np.array([scale * eval_alpha_polynomial(c, alpha_rad) for c in coeffs])
+
+        rot = {k: eval_alpha_polynomial(self.rotary[k], alpha_rad) for k in ROTARY_NAMES}
+        ctl = {k: eval_alpha_polynomial(self.controls.get(k, [0.0]), alpha_rad)
+               for k in CONTROL_NAMES}
+        return FlightCondition(
+            alpha_rad=alpha_rad,
+            variant=variant,
+            V=self.trim_speed(alpha_rad),
+            rho=self.atmosphere.rho_kgm3,
+            m=self.inertia.mass_kg,
+            Ix=self.inertia.Ix_kgm2,
+            Iz=self.inertia.Iz_kgm2,
+            Ixz=self.inertia.Ixz_kgm2,
+            S=self.geometry.S_m2,
+            s=self.geometry.s_m,
+            g1=g * math.cos(theta),
+            g2=-g * math.sin(theta),
+            y=odd(self.sideslip.y, var.side_force_scale),
+            l=odd(self.sideslip.l),
+            n=odd(self.sideslip.n),
+            yp=rot["yp"], yr=rot["yr"], lp=rot["lp"], lr=rot["lr"], np=rot["np"], nr=rot["nr"],
+            controls=ctl,
+        )
+
+
+@dataclass(frozen=True)
+class FlightCondition:
+    """The model's numbers at one trimmed alpha, SI units, paper normalisation.
+
+    Attributes
+    ----------
+    alpha_rad : float
+        Trimmed angle of attack (rad); also the pitch attitude (level flight).
+    V, rho, m, Ix, Iz, Ixz, S, s : float
+        Speed (m/s), density (kg/m^3), mass (kg), inertias (kg m^2), area (m^2), semispan (m).
+    g1, g2 : float
+        The coefficients of phi and psi in Eq. (1a) as printed (m/s^2).
+    y, l, n : ndarray
+        Odd-power coefficients ``[c1, c3, ...]`` of y(beta) = C_Y/2, C_l(beta), C_n(beta).
+    yp, yr, lp, lr, np, nr : float
+        Rotary derivatives per non-dimensional rate ``p s / V``, ``r s / V``.
+    controls : dict
+        Control derivatives ``y_da, y_dr, l_da, l_dr, n_da, n_dr`` per rad of deflection.
+    """
+
+    alpha_rad: float
+    variant: str
+    V: float
+    rho: float
+    m: float
+    Ix: float
+    Iz: float
+    Ixz: float
+    S: float
+    s: float
+    g1: float
+    g2: float
+    y: np.ndarray
+    l: np.ndarray  # noqa: E741 - the paper's name
+    n: np.ndarray
+    yp: float
+    yr: float
+    lp: float
+    lr: float
+    np: float
+    nr: float
+    controls: dict[str, float] = field(default_factory=dict)
+
+    def replace(self, **changes: Any) -> FlightCondition:
+        """Return a copy with some values changed (e.g. ``n=np.array([n1, n3])``)."""
+        values = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        for key in changes:
+            if key not in values:
+                raise ParameterError(f"FlightCondition has no parameter {key!r}")
+        values.update(changes)
+        for key in ("y", "l", "n"):
+            values[key] = np.atleast_1d(np.asarray(values[key], dtype=float))
+        return FlightCondition(**values)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON form (lists for the polynomial coefficients)."""
+        out: dict[str, Any] = {}
+        for key in self.__dataclass_fields__:
+            value = getattr(self, key)
+            out[key] = value.tolist() if isinstance(value, np.ndarray) else value
+        return out

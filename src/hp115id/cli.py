@@ -1,0 +1,338 @@
+"""The ``hp115id`` command line (typer). Thin: parses, calls the library, prints.
+
+Errors a user can cause print one line ``hp115id: error: ...`` on stderr and exit with code 2,
+never a traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+from typer.exceptions import Abort, Exit, TyperException
+
+from hp115id.aircraft import Aircraft
+from hp115id.dynamics import LateralDynamics
+from hp115id.errors import HP115Error, ParameterError
+from hp115id.modes import lateral_modes
+
+DEFAULT_AIRCRAFT = Path("data/raw/hp115/aircraft.toml")
+DEG = math.pi / 180
+
+app = typer.Typer(
+    name="hp115id",
+    help="Flight-test records to aerodynamic derivatives and Dutch-roll limit cycles (HP 115).",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+
+AircraftOpt = Annotated[Path, typer.Option("--aircraft", help="Aircraft TOML file.")]
+AlphaOpt = Annotated[float, typer.Option("--alpha-deg", help="Trimmed angle of attack (deg).")]
+VariantOpt = Annotated[
+    str, typer.Option("--variant", help="Model variant: simulator (1/2 y_v) or flight.")
+]
+QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars.")]
+
+
+def _load(path: Path) -> Aircraft:
+    return Aircraft.from_toml(path)
+
+
+def model_summary(aircraft: Aircraft, alpha_rad: float, variant: str) -> dict[str, Any]:
+    """The JSON object of ``hp115id model --json`` (keys are a contract)."""
+    fc = aircraft.at(alpha_rad, variant)
+    dyn = LateralDynamics.from_condition(fc)
+    eig = sorted(dyn.eigenvalues(), key=lambda e: (-abs(e.imag), e.real))
+    modes = lateral_modes(dyn)
+    out: dict[str, Any] = {
+        "aircraft": aircraft.name,
+        "variant": variant,
+        "alpha_deg": math.degrees(alpha_rad),
+        "alpha_rad": alpha_rad,
+        "V": fc.V, "rho": fc.rho, "m": fc.m, "Ix": fc.Ix, "Iz": fc.Iz, "Ixz": fc.Ixz,
+        "S": fc.S, "s": fc.s, "g1": fc.g1, "g2": fc.g2,
+        "y": fc.y.tolist(), "l": fc.l.tolist(), "n": fc.n.tolist(),
+        "yp": fc.yp, "yr": fc.yr, "lp": fc.lp, "lr": fc.lr, "np": fc.np, "nr": fc.nr,
+        "controls": fc.controls,
+        "quartic": dyn.quartic().tolist(),
+        "eigenvalues": [[float(e.real), float(e.imag)] for e in eig],
+        "modes": [m.to_dict() for m in modes.modes],
+    }
+    return out
+
+
+@app.command()
+def model(
+    aircraft: AircraftOpt = DEFAULT_AIRCRAFT,
+    alpha_deg: AlphaOpt = 19.0,
+    variant: VariantOpt = "flight",
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """The model at one alpha: numbers of Eqs. (1a)-(1e), the quartic of Eq. (2), the modes."""
+    summary = model_summary(_load(aircraft), alpha_deg * DEG, variant)
+    if as_json:
+        typer.echo(json.dumps(summary, indent=2))
+        return
+    typer.echo(format_summary(summary))
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    """Readable text form of :func:`model_summary`."""
+    lines = [
+        f"{summary['aircraft']} ({summary['variant']}) at alpha = {summary['alpha_deg']:g} deg:"
+        f" V = {summary['V']:.2f} m/s, rho = {summary['rho']:g} kg/m3",
+        f"  y(beta) = {_odd(summary['y'])}   l(beta) = {_odd(summary['l'])}"
+        f"   n(beta) = {_odd(summary['n'])}",
+        "  yp = {yp:.4f}  yr = {yr:.4f}  lp = {lp:.4f}  lr = {lr:.4f}  np = {np:.4f}"
+        "  nr = {nr:.4f}".format(**summary),
+        "  quartic rows [a, b, c, d] per odd power of beta:",
+    ]
+    for k, row in enumerate(summary["quartic"]):
+        lines.append(f"    beta^{2 * k + 1}: " + "  ".join(f"{v: .6g}" for v in row))
+    lines.append("  modes:")
+    lines.append("    mode          eigenvalue [1/s]          f [Hz]   zeta"
+                 "     t_half/t_double [s]")
+    for m in summary["modes"]:
+        t_hd = m["time_to_half_s"] if m["re"] < 0 else m["time_to_double_s"]
+        tag = "half" if m["re"] < 0 else ("double" if m["re"] > 0 else "neutral")
+        lines.append(
+            f"    {m['mode']:<12}  {m['re']: .4f} {m['im']:+.4f}j    {m['frequency_hz']:6.3f}"
+            f"   {m['damping_ratio']: .4f}   {t_hd:8.2f} ({tag})"
+        )
+    return "\n".join(lines)
+
+
+def _odd(coeffs: list[float]) -> str:
+    return " + ".join(f"{c:.4g} b^{2 * k + 1}" for k, c in enumerate(coeffs))
+
+
+class InputKind(StrEnum):
+    """Control-input shapes."""
+
+    none = "none"
+    doublet = "doublet"
+    s3211 = "3211"
+    multisine = "multisine"
+    table = "table"
+
+
+class Channel(StrEnum):
+    """Control surfaces."""
+
+    aileron = "aileron"
+    rudder = "rudder"
+
+
+def _parse_noise(items: list[str]) -> dict[str, float]:
+    noise: dict[str, float] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            noise[name.strip()] = float(value)
+        except ValueError:
+            raise ParameterError(f"--noise {item!r}: expected CHANNEL=STD (SI units)") from None
+        if not sep:
+            raise ParameterError(f"--noise {item!r}: expected CHANNEL=STD (SI units)")
+    return noise
+
+
+def _read_input_table(path: Path) -> Any:
+    from hp115id.inputs import Table
+
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ParameterError(f"--input-table {path}: cannot read ({exc})") from None
+    if not lines:
+        raise ParameterError(f"--input-table {path}: empty file")
+    header = [h.strip() for h in lines[0].split(",")]
+    if len(header) != 2 or not header[0].startswith("time") or not header[1].endswith(
+        ("[deg]", "[rad]")
+    ):
+        raise ParameterError(
+            f"--input-table {path}, line 1: expected header 'time[s],VALUE[deg]' or '...[rad]'"
+        )
+    scale = DEG if header[1].endswith("[deg]") else 1.0
+    times, values = [], []
+    for line_no, line in enumerate(lines[1:], 2):
+        if not line.strip():
+            continue
+        cells = line.split(",")
+        try:
+            times.append(float(cells[0]))
+            values.append(float(cells[1]) * scale)
+        except (ValueError, IndexError):
+            raise ParameterError(f"--input-table {path}, line {line_no}: two numbers expected") \
+                from None
+    return Table(tuple(times), tuple(values), source=str(path))
+
+
+@app.command()
+def simulate(
+    out: Annotated[Path, typer.Option("--out", help="Output CSV (a JSON sidecar is written "
+                                      "beside it).")],
+    aircraft: AircraftOpt = DEFAULT_AIRCRAFT,
+    alpha_deg: AlphaOpt = 12.0,
+    variant: VariantOpt = "flight",
+    duration: Annotated[float, typer.Option(help="Record length (s).")] = 60.0,
+    dt: Annotated[float, typer.Option(help="Sample interval (s).")] = 0.05,
+    beta0_deg: Annotated[float, typer.Option(help="Initial sideslip (deg).")] = 0.0,
+    p0_dps: Annotated[float, typer.Option(help="Initial roll rate (deg/s).")] = 0.0,
+    r0_dps: Annotated[float, typer.Option(help="Initial yaw rate (deg/s).")] = 0.0,
+    phi0_deg: Annotated[float, typer.Option(help="Initial bank angle (deg).")] = 0.0,
+    input_kind: Annotated[InputKind, typer.Option("--input", help="Control input shape.")]
+    = InputKind.none,
+    input_channel: Annotated[Channel, typer.Option(help="Surface the input drives.")]
+    = Channel.rudder,
+    input_amplitude_deg: Annotated[float, typer.Option(help="Input amplitude (deg).")] = 2.0,
+    input_start: Annotated[float, typer.Option(help="Input start time (s).")] = 1.0,
+    input_pulse: Annotated[float, typer.Option(
+        help="Doublet pulse width, 3-2-1-1 unit, or multisine period (s).")] = 1.2,
+    input_table: Annotated[Path | None, typer.Option(
+        help="CSV 'time[s],VALUE[deg]' (or [rad]) for --input table.")] = None,
+    noise: Annotated[list[str] | None, typer.Option(
+        help="Measurement noise CHANNEL=STD in SI units (rad, rad/s, m/s2); repeatable.")]
+    = None,
+    turbulence_sigma: Annotated[float, typer.Option(
+        help="Dryden side-gust intensity (m/s); 0 for none.")] = 0.0,
+    turbulence_length: Annotated[float, typer.Option(help="Dryden scale length (m).")] = 533.0,
+    alpha_final_deg: Annotated[float | None, typer.Option(
+        help="Trim alpha at the end of a ramp (recovery run), deg.")] = None,
+    alpha_ramp_start: Annotated[float, typer.Option(help="Alpha ramp start (s).")] = 0.0,
+    alpha_ramp_duration: Annotated[float, typer.Option(help="Alpha ramp duration (s).")] = 0.0,
+    seed: Annotated[int, typer.Option(help="Random seed (noise, turbulence).")] = 0,
+    quiet: QuietOpt = False,
+) -> None:
+    """Fly the nonlinear equations and write a record (CSV with units + JSON sidecar)."""
+    from hp115id import inputs as sig
+    from hp115id.simulate import AlphaSchedule, Turbulence
+    from hp115id.simulate import simulate as run
+
+    ac = _load(aircraft)
+    amp = input_amplitude_deg * DEG
+    signal: Any = None
+    if input_kind is InputKind.doublet:
+        signal = sig.doublet(amp, input_start, input_pulse)
+    elif input_kind is InputKind.s3211:
+        signal = sig.multistep_3211(amp, input_start, input_pulse)
+    elif input_kind is InputKind.multisine:
+        signal = sig.Multisine(amp, input_start, input_pulse)
+    elif input_kind is InputKind.table:
+        if input_table is None:
+            raise ParameterError("--input table needs --input-table FILE")
+        signal = _read_input_table(input_table)
+    schedule = None
+    if alpha_final_deg is not None:
+        schedule = AlphaSchedule(alpha_deg * DEG, alpha_final_deg * DEG, alpha_ramp_start,
+                                 alpha_ramp_duration)
+    result = run(
+        ac, alpha_deg * DEG, variant, duration, dt,
+        x0=(beta0_deg * DEG, p0_dps * DEG, r0_dps * DEG, phi0_deg * DEG, 0.0),
+        aileron=signal if input_channel is Channel.aileron else None,
+        rudder=signal if input_channel is Channel.rudder else None,
+        turbulence=Turbulence(turbulence_sigma, turbulence_length) if turbulence_sigma else None,
+        noise_std=_parse_noise(noise or []),
+        alpha_schedule=schedule, seed=seed, aircraft_path=aircraft, progress=not quiet,
+    )
+    sidecar = result.write(out)
+    if not quiet:
+        typer.echo(f"wrote {out} and {sidecar} ({len(result.frame)} samples)")
+
+
+@app.command()
+def modes(
+    out: Annotated[Path, typer.Option("--out", help="Output CSV, one row per alpha.")],
+    aircraft: AircraftOpt = DEFAULT_AIRCRAFT,
+    variant: VariantOpt = "flight",
+    alpha_deg_from: Annotated[float, typer.Option(help="First alpha (deg).")] = 2.0,
+    alpha_deg_to: Annotated[float, typer.Option(help="Last alpha (deg).")] = 32.0,
+    points: Annotated[int, typer.Option(help="Number of alpha values.")] = 61,
+    quiet: QuietOpt = False,
+) -> None:
+    """Linear modes against alpha (the paper's Fig. 12: frequency and damping)."""
+    from hp115id.linear_sweep import mode_sweep
+
+    if points < 2:
+        raise ParameterError(f"--points must be >= 2, got {points}")
+    ac = _load(aircraft)
+    sweep = mode_sweep(ac, variant, np.linspace(alpha_deg_from, alpha_deg_to, points) * DEG,
+                       progress=not quiet)
+    sweep.write(out)
+    if not quiet:
+        zero = sweep.divergence_alpha_deg()
+        where = f"{zero:.2f} deg" if zero is not None else "not in range"
+        typer.echo(f"wrote {out}; Dutch-roll damping crosses zero at {where}")
+
+
+@app.command("plot-modes")
+def plot_modes(
+    sweeps: Annotated[list[str], typer.Argument(help="LABEL=CSV written by `hp115id modes`.")],
+    out: Annotated[Path, typer.Option("--out", help="Figure path without extension "
+                                      "(PNG and SVG are written).")],
+) -> None:
+    """Figure of Dutch-roll frequency and damping against alpha (paper Fig. 12)."""
+    from hp115id.report.figures import figure_from_files, save_figure
+
+    files: dict[str, Path] = {}
+    for item in sweeps:
+        label, sep, path = item.partition("=")
+        if not sep:
+            raise ParameterError(f"{item!r}: expected LABEL=CSV")
+        if not Path(path).is_file():
+            raise ParameterError(f"{path}: sweep file not found")
+        files[label] = Path(path)
+    for written in save_figure(figure_from_files("modes", files), out):
+        typer.echo(f"wrote {written}")
+
+
+@app.command("bundle-data")
+def bundle_data(
+    aircraft: AircraftOpt = DEFAULT_AIRCRAFT,
+    out: Annotated[Path, typer.Option("--out", help="Folder for the records.")]
+    = Path("data/raw/hp115"),
+    quiet: QuietOpt = False,
+) -> None:
+    """Regenerate the bundled synthetic records and tables (what `make data` runs)."""
+    from hp115id.datasets import write_bundle
+
+    files = write_bundle(_load(aircraft), aircraft, out, progress=not quiet)
+    if not quiet:
+        typer.echo(f"wrote {len(files)} files and {out / 'MANIFEST.sha256'}")
+
+
+@app.command("verify-data")
+def verify_data(
+    folder: Annotated[Path, typer.Argument(help="Folder with a MANIFEST.sha256.")]
+    = Path("data/raw/hp115"),
+) -> None:
+    """Check the bundled raw data against their manifest (raw data are never modified)."""
+    from hp115id.datasets import verify_manifest
+
+    count = verify_manifest(folder)
+    typer.echo(f"{folder}: {count} files match {folder / 'MANIFEST.sha256'}")
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point: run the app; user errors become one line on stderr and exit code 2."""
+    try:
+        app(args=argv, standalone_mode=False)
+    except HP115Error as exc:
+        typer.echo(f"hp115id: error: {exc}", err=True)
+        sys.exit(2)
+    except TyperException as exc:
+        typer.echo(f"hp115id: error: {exc.format_message()}", err=True)
+        sys.exit(2)
+    except Abort:
+        typer.echo("hp115id: aborted", err=True)
+        sys.exit(130)
+    except Exit as exc:
+        sys.exit(exc.exit_code)
+    sys.exit(0)

@@ -1,0 +1,24 @@
+"""Errors a user can cause.
+
+Every error that bad input can provoke is a subclass of :class:`HP115Error`. Its message names
+the file, line, column or parameter at fault, so the CLI can print it as one line and exit with
+code 2 instead of showing a traceback.
+"""
+
+from __future__ import annotations
+
+
+class HP115Error(Exception):
+    """Base class of every error a user can cause (bad file, bad parameter, bad record)."""
+
+
+class InputFileError(HP115Error):
+    """A file is missing, unreadable or malformed; the message names the file (and line/key)."""
+
+
+class ParameterError(HP115Error, ValueError):
+    """A parameter is outside its valid range or of the wrong form; the message names it."""
+
+
+class ModelError(HP115Error):
+    """The aircraft model cannot be evaluated as asked (e.g. alpha outside its range)."""

@@ -1,0 +1,117 @@
+"""Linear Dutch-roll frequency and damping against alpha (the paper's Fig. 12)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+from tqdm import tqdm
+
+from hp115id.aircraft import Aircraft
+from hp115id.dynamics import LateralDynamics
+from hp115id.io import atomic_write
+from hp115id.modes import lateral_modes
+
+
+@dataclass(frozen=True)
+class ModeSweep:
+    """Dutch-roll, roll and spiral roots over a range of alpha for one variant."""
+
+    variant: str
+    frame: pd.DataFrame
+
+    def to_frame(self) -> pd.DataFrame:
+        """Columns ``alpha_deg, V_mps, dr_re, dr_im, dr_frequency_hz, dr_damping_ratio,
+        roll_re, spiral_re``."""
+        return self.frame.copy()
+
+    def divergence_alpha_deg(self) -> float | None:
+        """Alpha (deg) where the Dutch-roll real part first crosses zero upwards
+        (linear interpolation); ``None`` if it does not in the range."""
+        a = self.frame["alpha_deg"].to_numpy()
+        re = self.frame["dr_re"].to_numpy()
+        up = np.nonzero((re[:-1] < 0) & (re[1:] >= 0))[0]
+        if len(up) == 0:
+            return None
+        i = int(up[0])
+        return float(a[i] - re[i] * (a[i + 1] - a[i]) / (re[i + 1] - re[i]))
+
+    def write(self, path: str | Path) -> None:
+        """Write the table as CSV atomically."""
+        with atomic_write(path) as handle:
+            self.frame.to_csv(handle, index=False, float_format="%.8g", lineterminator="\n")
+
+    def plot(self, ax: Any = None, label: str | None = None) -> Any:
+        """Frequency (Hz) and real part (1/s) against alpha on two axes (Fig. 12)."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(2, 1, sharex=True, figsize=(6, 5))
+        name = label or self.variant
+        ax[0].plot(self.frame["alpha_deg"], self.frame["dr_frequency_hz"], label=name)
+        ax[1].plot(self.frame["alpha_deg"], self.frame["dr_re"], label=name)
+        ax[0].set_ylabel("Dutch-roll frequency [Hz]")
+        ax[1].set_ylabel("Dutch-roll real part [1/s]")
+        ax[1].axhline(0.0, color="k", lw=0.6)
+        ax[1].set_xlabel("trimmed angle of attack alpha [deg]")
+        for a in ax:
+            a.grid(True, alpha=0.3)
+            a.legend()
+        return ax
+
+
+def divergence_alpha_rad(aircraft: Aircraft, variant: str, lo_rad: float | None = None,
+                         hi_rad: float | None = None) -> float | None:
+    """Alpha (rad) where the linear Dutch-roll damping is zero, by Brent's method.
+
+    Searches ``[lo, hi]`` (default: the model's alpha range) on a 1-deg grid for the first
+    upward crossing of the Dutch-roll real part, then refines it; ``None`` if none.
+    """
+    from scipy.optimize import brentq
+
+    lo = math.radians(aircraft.alpha_range.min_deg) if lo_rad is None else lo_rad
+    hi = math.radians(aircraft.alpha_range.max_deg) if hi_rad is None else hi_rad
+
+    def real_part(alpha: float) -> float:
+        dyn = LateralDynamics.from_condition(aircraft.at(alpha, variant))
+        return lateral_modes(dyn).dutch_roll.eigenvalue.real
+
+    grid = np.linspace(lo, hi, max(2, int(math.degrees(hi - lo)) + 1))
+    values = [real_part(float(a)) for a in grid]
+    for a0, a1, v0, v1 in zip(grid[:-1], grid[1:], values[:-1], values[1:], strict=True):
+        if v0 < 0 <= v1:
+            return float(brentq(real_part, float(a0), float(a1), xtol=1e-12))
+    return None
+
+
+def mode_sweep(aircraft: Aircraft, variant: str, alphas_rad: NDArray[np.float64],
+               progress: bool = False) -> ModeSweep:
+    """Linear modes at each alpha."""
+    rows = []
+    for alpha in tqdm(alphas_rad, desc=f"modes ({variant})", disable=not progress, leave=False):
+        fc = aircraft.at(float(alpha), variant)
+        modes = lateral_modes(LateralDynamics.from_condition(fc))
+        dr = modes.dutch_roll
+        rows.append({
+            "alpha_deg": math.degrees(float(alpha)),
+            "V_mps": fc.V,
+            "dr_re": dr.eigenvalue.real,
+            "dr_im": dr.eigenvalue.imag,
+            "dr_frequency_hz": dr.frequency_hz,
+            "dr_damping_ratio": dr.damping_ratio,
+            "roll_re": _real_or_nan(modes, "roll"),
+            "spiral_re": _real_or_nan(modes, "spiral"),
+        })
+    return ModeSweep(variant, pd.DataFrame(rows))
+
+
+def _real_or_nan(modes: Any, name: str) -> float:
+    try:
+        return float(modes[name].eigenvalue.real)
+    except KeyError:
+        return float("nan")

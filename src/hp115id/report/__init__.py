@@ -1,0 +1,1 @@
+"""Figures and reports, built only from result files written by the pipeline stages."""

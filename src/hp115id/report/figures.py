@@ -1,0 +1,64 @@
+"""Figures for people: labelled axes with units, legends, the paper figure they match.
+
+Each function takes result objects (or the files the stages wrote) and returns a matplotlib
+``Figure``; :func:`save_figure` writes it as PNG and SVG atomically.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import pandas as pd
+from matplotlib.figure import Figure
+
+from hp115id.io import atomic_write
+
+
+def save_figure(fig: Figure, stem: str | Path) -> list[Path]:
+    """Save ``fig`` as ``<stem>.png`` and ``<stem>.svg`` (written to temp files, renamed)."""
+    stem = Path(stem)
+    written = []
+    for ext in ("png", "svg"):
+        target = stem.with_suffix(f".{ext}")
+        with atomic_write(target, "wb") as handle:
+            fig.savefig(handle, format=ext, dpi=130, bbox_inches="tight",
+                        metadata={"Date": None} if ext == "svg" else None)
+        written.append(target)
+    plt.close(fig)
+    return written
+
+
+def mode_sweep_figure(sweeps: dict[str, pd.DataFrame]) -> Figure:
+    """Dutch-roll frequency and real part against alpha, one line per variant (paper Fig. 12).
+
+    Parameters
+    ----------
+    sweeps : dict
+        Label -> frame as written by ``hp115id modes`` (``alpha_deg, dr_frequency_hz, dr_re``).
+    """
+    fig, ax = plt.subplots(2, 1, sharex=True, figsize=(6.5, 5.5))
+    for label, frame in sweeps.items():
+        ax[0].plot(frame["alpha_deg"], frame["dr_frequency_hz"], label=label)
+        ax[1].plot(frame["alpha_deg"], frame["dr_re"], label=label)
+    ax[0].set_ylabel("frequency [Hz]")
+    ax[1].set_ylabel("real part of root [1/s]\n(> 0: divergent)")
+    ax[1].axhline(0.0, color="k", lw=0.6)
+    ax[1].set_xlabel("trimmed angle of attack [deg]")
+    for a in ax:
+        a.grid(True, alpha=0.3)
+        a.legend(title="model variant")
+    fig.suptitle("Dutch roll at small amplitude: frequency and damping (cf. paper Fig. 12)")
+    return fig
+
+
+def figure_from_files(kind: str, files: dict[str, Path]) -> Any:
+    """Build a figure of ``kind`` from CSV result files (label -> path)."""
+    frames = {label: pd.read_csv(path) for label, path in files.items()}
+    if kind == "modes":
+        return mode_sweep_figure(frames)
+    raise ValueError(f"unknown figure kind {kind!r}")

@@ -1,0 +1,27 @@
+"""Shared fixtures: the bundled HP 115 model and the repository root."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import pytest
+
+from hp115id.aircraft import Aircraft
+
+ROOT = Path(__file__).resolve().parents[1]
+HP115_TOML = ROOT / "data" / "raw" / "hp115" / "aircraft.toml"
+DEG = math.pi / 180
+
+
+@pytest.fixture(scope="session")
+def hp115() -> Aircraft:
+    """The bundled HP 115 model."""
+    return Aircraft.from_toml(HP115_TOML)
+
+
+def reference_data_dir() -> Path:
+    """``HP115ID_REFERENCE_DATA`` or the default ``../shared/reference-data``."""
+    default = ROOT.parent / "shared" / "reference-data"
+    return Path(os.environ.get("HP115ID_REFERENCE_DATA", default))

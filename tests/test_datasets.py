@@ -1,0 +1,83 @@
+"""The bundled data set: manifest intact, and reproducible from its definition."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from hp115id.aircraft import Aircraft
+from hp115id.datasets import (
+    DEG,
+    record_specs,
+    static_specs,
+    static_table,
+    verify_manifest,
+    write_manifest,
+)
+from hp115id.errors import InputFileError
+from hp115id.io import sha256_of
+from tests.conftest import HP115_TOML, ROOT
+
+RAW = ROOT / "data" / "raw" / "hp115"
+
+
+def test_bundled_files_match_manifest() -> None:
+    assert verify_manifest(RAW) == len(record_specs()) * 2 + len(static_specs()) * 2 + 1
+
+
+def test_manifest_catches_a_modified_file(tmp_path: Path) -> None:
+    copy = tmp_path / "raw"
+    copy.mkdir()
+    for name in ("aircraft.toml", "tunnel_static.csv"):
+        shutil.copy(RAW / name, copy / name)
+    write_manifest(copy, [copy / "aircraft.toml", copy / "tunnel_static.csv"])
+    assert verify_manifest(copy) == 2
+    with open(copy / "tunnel_static.csv", "a") as handle:
+        handle.write("0,0,0,0,0\n")
+    with pytest.raises(InputFileError, match=r"tunnel_static\.csv: sha256 differs"):
+        verify_manifest(copy)
+
+
+def test_one_record_regenerates_byte_identical(hp115: Aircraft, tmp_path: Path,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    """The 3-2-1-1 maneuver, regenerated from its spec, has the committed bytes."""
+    from hp115id.simulate import simulate
+
+    monkeypatch.chdir(ROOT)  # `make data` records the model path relative to the repository
+    spec = next(s for s in record_specs() if s.name == "maneuver_flight_a12_3211")
+    result = simulate(hp115, spec.alpha_deg * DEG, spec.variant,
+                      spec.duration_s, spec.dt_s, aileron=spec.aileron, rudder=spec.rudder,
+                      noise_std=spec.noise, seed=spec.seed,
+                      aircraft_path=Path("data/raw/hp115/aircraft.toml"))
+    result.metadata["record"] = spec.name
+    result.write(tmp_path / f"{spec.name}.csv")
+    assert sha256_of(tmp_path / f"{spec.name}.csv") == sha256_of(RAW / f"{spec.name}.csv")
+
+
+def test_static_table_truth_and_scatter(hp115: Aircraft) -> None:
+    spec = static_specs()[0]
+    frame, meta = static_table(hp115, spec)
+    assert list(frame.columns) == ["alpha[deg]", "beta[deg]", "CY", "Cl", "Cn"]
+    committed = pd.read_csv(RAW / "tunnel_static.csv")
+    pd.testing.assert_frame_equal(frame, committed, rtol=1e-9, check_dtype=False)
+    truth = json.loads((RAW / "tunnel_static.json").read_text())
+    assert truth["true_polynomials_paper_normalisation"] == meta[
+        "true_polynomials_paper_normalisation"]
+    # Scatter about the true curve has the stated sigma.
+    fc = hp115.at(0.3, "flight")
+    assert fc.n[1] > 0
+    resid = []
+    for alpha, rows in frame.groupby("alpha[deg]"):
+        n = meta["true_polynomials_paper_normalisation"][f"{alpha:g}"]["n"]
+        b = rows["beta[deg]"].to_numpy() * DEG
+        resid.extend(rows["Cn"].to_numpy() - (n[0] * b + n[1] * b**3))
+    assert pd.Series(resid).std() == pytest.approx(spec.scatter[2], rel=0.2)
+
+
+def test_aircraft_file_is_in_manifest() -> None:
+    text = (RAW / "MANIFEST.sha256").read_text()
+    assert f"{sha256_of(HP115_TOML)}  aircraft.toml" in text
