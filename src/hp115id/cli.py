@@ -96,7 +96,7 @@ def format_summary(summary: dict[str, Any]) -> str:
         "  quartic rows [a, b, c, d] per odd power of beta:",
     ]
     for k, row in enumerate(summary["quartic"]):
-        lines.append(f"    beta^{2 * k + 1}: " + "  ".join(f"{v: .6g}" for v in row))
+        lines.append(f"    beta^{2 * k + 1}: " + "  ".join(f"{v + 0.0: .6g}" for v in row))
     lines.append("  modes:")
     lines.append("    mode          eigenvalue [1/s]          f [Hz]   zeta"
                  "     t_half/t_double [s]")
