@@ -293,6 +293,137 @@ def plot_modes(
         typer.echo(f"wrote {written}")
 
 
+class Method(StrEnum):
+    """Limit-cycle method."""
+
+    approx = "approx"
+    exact = "exact"
+
+
+def limit_cycle_summary(aircraft: Aircraft, alpha_rad: float, variant: str,
+                        method: Method) -> dict[str, Any]:
+    """The JSON object of ``hp115id limit-cycle --json`` (keys are a contract)."""
+    from hp115id.limitcycle.lateral import predict_approx, predict_exact
+
+    dyn = LateralDynamics.from_condition(aircraft.at(alpha_rad, variant))
+    result = predict_exact(dyn) if method is Method.exact else predict_approx(dyn)
+    out = result.to_dict()
+    out.update({"alpha_deg": math.degrees(alpha_rad), "variant": variant})
+    return out
+
+
+@app.command("limit-cycle")
+def limit_cycle(
+    aircraft: AircraftOpt = DEFAULT_AIRCRAFT,
+    alpha_deg: AlphaOpt = 21.0,
+    variant: VariantOpt = "flight",
+    method: Annotated[Method, typer.Option(help="approx: averaging (Eqs. 9-12); exact: "
+                                           "periodic orbits by shooting.")] = Method.approx,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Dutch-roll limit cycles at one alpha: amplitude, frequency, stability, Table 2."""
+    summary = limit_cycle_summary(_load(aircraft), alpha_deg * DEG, variant, method)
+    if as_json:
+        typer.echo(json.dumps(summary, indent=2))
+        return
+    typer.echo(f"{variant} at alpha = {alpha_deg:g} deg ({method.value}): R(0) = "
+               f"{summary['R0']:.4g}, linear lambda = {summary['lambda0']:.4g} 1/s")
+    if not summary["exists"]:
+        typer.echo(f"  {summary['reason']}")
+    for c in summary["cycles"]:
+        typer.echo(
+            f"  {'stable' if c['stable'] else 'unstable'} cycle: sideslip "
+            f"{math.degrees(c['sigma_s_rad']):.2f} deg, {c['omega_s'] / (2 * math.pi):.3f} Hz;"
+            f" bank {math.degrees(c['phi_amp']):.1f} deg, roll {c['p_amp']:.3f} rad/s at "
+            f"{c['p_phase_deg']:.1f} deg, yaw {c['r_amp']:.4f} rad/s at "
+            f"{c['r_phase_deg']:.1f} deg")
+
+
+@app.command()
+def oscillator(
+    file: Annotated[Path, typer.Argument(help="TOML with [[term]] tables {x, v, coef}: "
+                                         "F = sum coef x^x v^v in x'' + F(x, x') = 0.")],
+    method: Annotated[Method, typer.Option(help="approx (harmonic balance) or exact.")]
+    = Method.approx,
+    sigma_max: Annotated[float, typer.Option(help="Largest amplitude searched.")] = 10.0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Limit cycles of x'' + F(x, x') = 0 (Van der Pol, Rayleigh, wing rock, ...)."""
+    from hp115id.limitcycle.oscillator import PolynomialOscillator
+
+    osc = PolynomialOscillator.from_toml(file)
+    if method is Method.exact:
+        cycles = osc.exact_cycles(sigma_max)
+    else:
+        cycles = [{**c, "peak": c["amplitude"]} for c in osc.averaged_cycles(sigma_max)]
+    cycles = [{k: (float(v) if not isinstance(v, bool) else v) for k, v in c.items()}
+              for c in cycles]
+    out = {"exists": bool(cycles), "method": method.value, "cycles": cycles}
+    if as_json:
+        typer.echo(json.dumps(out, indent=2))
+        return
+    if not cycles:
+        typer.echo("no limit cycle")
+    for c in cycles:
+        typer.echo(f"{'stable' if c['stable'] else 'unstable'}: amplitude {c['amplitude']:.6f}"
+                   f", peak {c['peak']:.6f}, omega {c['omega']:.6f}")
+
+
+@app.command()
+def sweep(
+    out: Annotated[Path, typer.Option("--out", help="Output CSV, one row per alpha and cycle.")],
+    aircraft: AircraftOpt = DEFAULT_AIRCRAFT,
+    variant: VariantOpt = "flight",
+    alpha_deg_from: Annotated[float, typer.Option(help="First alpha (deg).")] = 10.0,
+    alpha_deg_to: Annotated[float, typer.Option(help="Last alpha (deg).")] = 30.0,
+    points: Annotated[int, typer.Option(help="Number of alpha values.")] = 41,
+    method: Annotated[Method, typer.Option(help="approx or exact.")] = Method.approx,
+    plot: Annotated[Path | None, typer.Option(help="Also write a figure (PNG and SVG) at "
+                                              "this path without extension.")] = None,
+    quiet: QuietOpt = False,
+) -> None:
+    """Limit-cycle amplitude and frequency against alpha (paper Figs. 10 and 13)."""
+    from hp115id.limitcycle.sweep import alpha_sweep
+
+    if points < 2:
+        raise ParameterError(f"--points must be >= 2, got {points}")
+    ac = _load(aircraft)
+    alphas = np.linspace(alpha_deg_from, alpha_deg_to, points) * DEG
+    for a in (alphas[0], alphas[-1]):
+        ac.check_alpha(float(a))
+    result = alpha_sweep(ac, variant, alphas, method.value, progress=not quiet)
+    result.write(out)
+    if plot is not None:
+        from hp115id.report.figures import save_figure, sweep_figure
+
+        save_figure(sweep_figure({f"{variant}, {method.value}": result.to_frame()}), plot)
+    if not quiet:
+        typer.echo(f"wrote {out} ({len(result.frame)} rows)")
+
+
+@app.command()
+def extrapolate(
+    record: Annotated[Path, typer.Argument(help="Record CSV with unit headers (time[s], ...).")],
+    channel: Annotated[str, typer.Option(help="Channel whose envelope is extrapolated.")]
+    = "beta",
+    lowpass_hz: Annotated[float | None, typer.Option(
+        help="Zero-phase low-pass before peak picking (Hz); default 3x the record's dominant "
+        "frequency.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Terminal amplitude of a growing oscillation: sqrt(3) x inflection, and a refined fit."""
+    from hp115id.limitcycle.record import extrapolate_record
+
+    out = extrapolate_record(record, channel, lowpass_hz)
+    if as_json:
+        typer.echo(json.dumps(out, indent=2))
+        return
+    typer.echo(f"{record} ({channel}): inflection {out['sigma_i']:.5g} at t = {out['t_i']:.1f} s;"
+               f" sqrt(3) rule {out['sigma_s_sqrt3']:.5g} +- {out['sigma_s_sqrt3_sd']:.2g},"
+               f" refined {out['sigma_s_refined']:.5g} +- {out['sigma_s_refined_sd']:.2g}"
+               + (f", true {out['sigma_s_true']:.5g}" if out.get("sigma_s_true") else ""))
+
+
 @app.command("bundle-data")
 def bundle_data(
     aircraft: AircraftOpt = DEFAULT_AIRCRAFT,

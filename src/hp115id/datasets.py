@@ -83,7 +83,7 @@ def record_specs() -> list[RecordSpec]:
         RecordSpec(f"growth_{var}_a{a}", var, a, dur, dt_s=0.1, beta0_deg=0.5, seed=200 + i)
         for i, (var, a, dur) in enumerate(
             [("simulator", 12, 700.0), ("simulator", 13, 500.0), ("simulator", 14, 400.0),
-             ("flight", 20, 800.0), ("flight", 21, 600.0), ("flight", 23, 500.0)]
+             ("flight", 20, 1400.0), ("flight", 21, 600.0), ("flight", 23, 500.0)]
         )
     ]
     specs += [

@@ -1,0 +1,199 @@
+"""Limit cycles of the lateral equations (1a)-(1e): averaging on the quartic and exact orbits.
+
+The exact orbits use the reduced state ``(beta, p, r, chi)`` with ``chi = g1 phi - g2 psi``:
+phi and psi enter Eq. (1a) only through chi, so the five-state system has a neutral direction
+(the heading root) and its periodic orbits come in a family; the reduced one has isolated
+orbits. phi and psi themselves follow from ``phi' = p``, ``psi' = r`` (their first harmonics are
+``p / (i omega)`` and ``r / (i omega)``).
+
+Phases are of the first harmonic of each channel relative to beta's, in degrees in (-180, 180]:
+``x(t) ~ |X| cos(omega t + arg X)`` with beta's phase taken as zero (the paper's Table 2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from hp115id.dynamics import LateralDynamics
+from hp115id.limitcycle.averaging import AveragingResult, average
+from hp115id.limitcycle.exact import PeriodicOrbit, ShootingError, settle_onto_section, shoot
+from hp115id.limitcycle.operator import OddOperator
+
+CHANNELS = ("p", "r", "phi", "psi")
+
+
+def _odd_scalar(coefficients: tuple[float, ...], x: float) -> tuple[float, float]:
+    """Odd polynomial and its slope at a float (pure Python: the integrators call this
+    tens of thousands of times, where numpy's per-call overhead dominates)."""
+    x2 = x * x
+    value = slope = 0.0
+    for k in range(len(coefficients) - 1, -1, -1):
+        c = coefficients[k]
+        value = value * x2 + c
+        slope = slope * x2 + (2 * k + 1) * c
+    return value * x, slope
+
+
+def reduced_field(dyn: LateralDynamics) -> tuple[Any, Any]:
+    """Vector field and Jacobian of ``(beta, p, r, chi)`` (no controls, no gust)."""
+    fc = dyn.condition
+    g1, g2, inv_V = fc.g1, fc.g2, 1.0 / fc.V
+    Yb, Lb, Nb = (tuple(float(c) for c in col) for col in (dyn.Yb, dyn.Lb, dyn.Nb))
+    Yp, Yr, Lp, Lr, Np, Nr = dyn.Yp, dyn.Yr, dyn.Lp, dyn.Lr, dyn.Np, dyn.Nr
+
+    def f(z: np.ndarray) -> np.ndarray:
+        beta, p, r, chi = (float(v) for v in z)
+        y, _ = _odd_scalar(Yb, beta)
+        lb, _ = _odd_scalar(Lb, beta)
+        nb, _ = _odd_scalar(Nb, beta)
+        return np.array([y + Yp * p + Yr * r + chi * inv_V, lb + Lp * p + Lr * r,
+                         nb + Np * p + Nr * r, g1 * p - g2 * r])
+
+    def jac(z: np.ndarray) -> np.ndarray:
+        beta = float(z[0])
+        _, dy = _odd_scalar(Yb, beta)
+        _, dl = _odd_scalar(Lb, beta)
+        _, dn = _odd_scalar(Nb, beta)
+        return np.array([[dy, Yp, Yr, inv_V], [dl, Lp, Lr, 0.0], [dn, Np, Nr, 0.0],
+                         [0.0, g1, -g2, 0.0]])
+
+    return f, jac
+
+
+def phasors(dyn: LateralDynamics, sigma: float, omega: float) -> dict[str, complex]:
+    """First-harmonic phasors of p, r, phi, psi, chi per unit beta phasor, from the
+    describing-function (equivalent linear) beta column at amplitude ``sigma``."""
+    gains = OddOperator(np.ones((2, len(dyn.Yb)))).gains()
+    weights = gains * sigma ** (2 * np.arange(len(dyn.Yb)))
+    Lb, Nb = float(np.dot(dyn.Lb, weights)), float(np.dot(dyn.Nb, weights))
+    s = complex(0.0, omega)
+    M = np.array([[s - dyn.Lp, -dyn.Lr], [-dyn.Np, s - dyn.Nr]])
+    p, r = np.linalg.solve(M, np.array([Lb, Nb], dtype=complex))
+    fc = dyn.condition
+    return {"p": complex(p), "r": complex(r), "phi": complex(p / s), "psi": complex(r / s),
+            "chi": complex((fc.g1 * p - fc.g2 * r) / s)}
+
+
+@dataclass(frozen=True)
+class LateralCycle:
+    """One Dutch-roll limit cycle (approximate or exact)."""
+
+    method: str
+    sigma_s_rad: float
+    omega_s: float
+    stable: bool
+    channel_phasors: dict[str, complex]
+    beta_peak_rad: float | None = None
+    period_s: float | None = None
+    floquet_multipliers: list[complex] | None = None
+    orbit: PeriodicOrbit | None = field(default=None, repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form (keys are the CLI contract)."""
+        out: dict[str, Any] = {"sigma_s_rad": self.sigma_s_rad, "omega_s": self.omega_s,
+                               "stable": self.stable}
+        for name in CHANNELS:
+            ph = self.channel_phasors[name]
+            out[f"{name}_amp"] = abs(ph) * self.sigma_s_rad
+        for name in CHANNELS:
+            out[f"{name}_phase_deg"] = _phase_deg(self.channel_phasors[name])
+        if self.method == "exact":
+            out["beta_peak_rad"] = self.beta_peak_rad
+            out["period_s"] = self.period_s
+            out["floquet_multipliers"] = [[m.real, m.imag] for m in self.floquet_multipliers or []]
+        return out
+
+
+def _phase_deg(z: complex) -> float:
+    deg = math.degrees(math.atan2(z.imag, z.real))
+    return 180.0 if deg <= -180.0 else deg
+
+
+@dataclass(frozen=True)
+class LateralLimitCycles:
+    """The answer for one flight condition: whether cycles exist, and each of them."""
+
+    method: str
+    averaging: AveragingResult
+    cycles: list[LateralCycle]
+
+    @property
+    def exists(self) -> bool:
+        return bool(self.cycles)
+
+    @property
+    def reason(self) -> str | None:
+        if self.cycles:
+            return None
+        return self.averaging.reason or "no periodic orbit found near the averaging prediction"
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"exists", "reason", "R0", "lambda0", "cycles"}`` plus ``method, omega0``."""
+        return {"method": self.method, "exists": self.exists, "reason": self.reason,
+                "R0": self.averaging.R0, "lambda0": self.averaging.lambda0,
+                "omega0": self.averaging.omega0,
+                "cycles": [c.to_dict() for c in self.cycles]}
+
+    def to_frame(self) -> pd.DataFrame:
+        return pd.DataFrame([c.to_dict() for c in self.cycles])
+
+
+def predict_approx(dyn: LateralDynamics) -> LateralLimitCycles:
+    """Averaging on Eq. (2): every cycle with its amplitudes and phases (Table 2)."""
+    result = average(OddOperator.from_quartic(dyn.quartic()))
+    cycles = [LateralCycle("approx", c.sigma_s, c.omega_s, c.stable,
+                           phasors(dyn, c.sigma_s, c.omega_s)) for c in result.cycles]
+    return LateralLimitCycles("approx", result, cycles)
+
+
+def exact_orbit(dyn: LateralDynamics, sigma_guess: float, omega_guess: float,
+                stable_guess: bool | None = None, samples: int = 256) -> LateralCycle:
+    """The periodic orbit of Eqs. (1a)-(1e) nearest an averaging prediction.
+
+    The start is the averaging orbit (beta = sigma sin(omega t), the other channels from their
+    phasors) at the section beta = 0, beta' > 0. If Newton from there fails, the start is first
+    relaxed onto the orbit by integrating forward (stable) or backward (unstable) in time.
+    """
+    f, jac = reduced_field(dyn)
+    ph = phasors(dyn, sigma_guess, omega_guess)
+    vec = np.array([1.0, ph["p"], ph["r"], ph["chi"]], dtype=complex)
+    z0 = sigma_guess * np.imag(vec)  # Re(v e^{i theta}) at theta = -pi/2: beta = 0, rising
+    T = 2 * math.pi / omega_guess
+    try:
+        orbit = shoot(f, jac, z0, T, phase_index=0, samples=samples)
+    except ShootingError:
+        if stable_guess is None:
+            raise
+        z0, T = settle_onto_section(f, z0, 0, T, direction=1.0, backward=not stable_guess)
+        orbit = shoot(f, jac, z0, T, phase_index=0, samples=samples)
+    if orbit.peak(0) < 1e-3 * sigma_guess:
+        raise ShootingError("shooting fell onto the trim point, not a limit cycle")
+    return cycle_from_orbit(orbit)
+
+
+def cycle_from_orbit(orbit: PeriodicOrbit) -> LateralCycle:
+    """First harmonics, peak and Floquet multipliers of a reduced-state orbit."""
+    b1 = orbit.harmonic(0)
+    w = orbit.omega
+    p1, r1 = orbit.harmonic(1) / b1, orbit.harmonic(2) / b1
+    chans = {"p": p1, "r": r1, "phi": p1 / complex(0, w), "psi": r1 / complex(0, w)}
+    multipliers = [*list(orbit.multipliers), complex(1.0, 0.0)]  # + the heading direction
+    return LateralCycle("exact", abs(b1), w, orbit.stable, chans, beta_peak_rad=orbit.peak(0),
+                        period_s=orbit.period_s, floquet_multipliers=multipliers, orbit=orbit)
+
+
+def predict_exact(dyn: LateralDynamics) -> LateralLimitCycles:
+    """Exact periodic orbits started from each averaging prediction."""
+    approx = predict_approx(dyn)
+    cycles = []
+    for c in approx.cycles:
+        try:
+            cycles.append(exact_orbit(dyn, c.sigma_s_rad, c.omega_s, stable_guess=c.stable))
+        except ShootingError:
+            continue
+    return LateralLimitCycles("exact", approx.averaging, cycles)

@@ -1,0 +1,74 @@
+"""Limit cycles over a range of alpha (approximate or exact), for Figs. 10 and 13."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+from tqdm import tqdm
+
+from hp115id.aircraft import Aircraft
+from hp115id.dynamics import LateralDynamics
+from hp115id.io import atomic_write
+from hp115id.limitcycle.lateral import predict_approx, predict_exact
+
+COLUMNS = ("alpha_deg", "method", "exists", "cycle", "sigma_s_rad", "omega_s", "stable",
+           "p_amp", "r_amp", "phi_amp", "psi_amp", "p_phase_deg", "r_phase_deg",
+           "phi_phase_deg", "psi_phase_deg", "beta_peak_rad", "period_s", "R0", "lambda0")
+
+
+@dataclass(frozen=True)
+class AlphaSweep:
+    """One row per (alpha, cycle); alphas without a cycle have one row with ``exists`` False."""
+
+    variant: str
+    method: str
+    frame: pd.DataFrame
+
+    def to_frame(self) -> pd.DataFrame:
+        return self.frame.copy()
+
+    def write(self, path: str | Path) -> None:
+        """CSV, atomically."""
+        with atomic_write(path) as handle:
+            self.frame.to_csv(handle, index=False, float_format="%.10g", lineterminator="\n")
+
+    def plot(self, ax: Any = None, label: str | None = None) -> Any:
+        """First-harmonic sideslip amplitude (deg) against alpha, stable cycles."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        f = self.frame[self.frame["exists"] & self.frame["stable"]]
+        ax.plot(f["alpha_deg"], np.degrees(f["sigma_s_rad"]), label=label or self.method)
+        ax.set_xlabel("trimmed angle of attack [deg]")
+        ax.set_ylabel("sideslip amplitude [deg]")
+        ax.legend()
+        return ax
+
+
+def alpha_sweep(aircraft: Aircraft, variant: str, alphas_rad: NDArray[np.float64],
+                method: str = "approx", progress: bool = False) -> AlphaSweep:
+    """Predict the limit cycles at each alpha with ``approx`` (averaging) or ``exact``."""
+    predict = predict_exact if method == "exact" else predict_approx
+    rows: list[dict[str, Any]] = []
+    for alpha in tqdm(alphas_rad, desc=f"limit cycles ({variant}, {method})",
+                      disable=not progress, leave=False):
+        dyn = LateralDynamics.from_condition(aircraft.at(float(alpha), variant))
+        result = predict(dyn).to_dict()
+        base = {"alpha_deg": math.degrees(float(alpha)), "method": method,
+                "R0": result["R0"], "lambda0": result["lambda0"]}
+        if not result["cycles"]:
+            rows.append({**base, "exists": False, "cycle": 0, "stable": False})
+        for i, cycle in enumerate(result["cycles"]):
+            cycle = {k: v for k, v in cycle.items() if k != "floquet_multipliers"}
+            rows.append({**base, "exists": True, "cycle": i, **cycle})
+    frame = pd.DataFrame(rows).reindex(columns=list(COLUMNS))
+    frame["exists"] = frame["exists"].astype(bool)
+    frame["stable"] = frame["stable"].astype(bool)
+    return AlphaSweep(variant, method, frame)
