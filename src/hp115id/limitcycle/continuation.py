@@ -140,7 +140,8 @@ def continue_branch(
     weights = np.array([1.0, 1.0, 1.0, 1.0, ALPHA_WEIGHT])
     y = start
     _, J, _ = residual(y, True)
-    tangent = _tangent(J, np.array([0, 0, 0, 0, 1.0]), weights)
+    # Orient the first tangent away from the Hopf point: the orbit's size must grow.
+    tangent = _tangent(J, np.concatenate([y[:3], [0.0, 0.0]]), weights)
     rows = [_describe(aircraft, variant, y)]
     ds = step
     for _ in tqdm(range(points - 1), desc=f"continuation ({variant})", disable=not progress,
@@ -192,15 +193,15 @@ def _corrector(residual: Callable[..., Any], y: np.ndarray, tangent: np.ndarray,
 
 
 def _start_near_hopf(aircraft: Aircraft, variant: str, hopf: float) -> np.ndarray:
-    """First orbit of the branch: at 0.3 deg past the Hopf point on the side where averaging
-    finds a cycle (supercritical: above; subcritical: below)."""
-    for offset_deg in (0.3, -0.3, 0.6, -0.6):
+    """First orbit of the branch: the smallest cycle averaging finds 0.3 deg either side of
+    the Hopf point (supercritical: above it; subcritical: below), refined by shooting."""
+    candidates = []
+    for offset_deg in (0.3, -0.3):
         alpha = hopf + math.radians(offset_deg)
         dyn = LateralDynamics.from_condition(aircraft.at(alpha, variant))
-        approx = predict_approx(dyn)
-        if not approx.cycles:
-            continue
-        c = min(approx.cycles, key=lambda c: c.sigma_s_rad)
+        for c in predict_approx(dyn).cycles:
+            candidates.append((c.sigma_s_rad, alpha, dyn, c))
+    for _, alpha, dyn, c in sorted(candidates, key=lambda item: item[0]):
         try:
             cycle = exact_orbit(dyn, c.sigma_s_rad, c.omega_s, stable_guess=c.stable)
         except ShootingError:
@@ -208,7 +209,7 @@ def _start_near_hopf(aircraft: Aircraft, variant: str, hopf: float) -> np.ndarra
         assert cycle.orbit is not None and cycle.period_s is not None
         z0 = cycle.orbit.z0
         return np.array([z0[1], z0[2], z0[3], cycle.period_s, alpha])
-    raise ParameterError("could not start the branch: no orbit found within 0.6 deg of the "
+    raise ParameterError("could not start the branch: no orbit found within 0.3 deg of the "
                          f"Hopf point at {math.degrees(hopf):.2f} deg")
 
 

@@ -4,15 +4,15 @@ From a record ``x(t)`` that grows into a limit cycle:
 
 1. the envelope: |x| at each extremum (one per half cycle, refined by a parabola through the
    three samples around it), after a zero-phase low-pass filter when the record is noisy;
-2. a smooth envelope sigma(t): a cubic smoothing spline (``scipy.interpolate.
-   make_smoothing_spline``, smoothing chosen by generalised cross-validation), because peak
-   picking is noisiest exactly at the inflection;
-3. the paper's estimate: the inflection ``(t_i, sigma_i)`` where d sigma/dt is largest, and
-   ``sigma_s = sqrt(3) sigma_i`` (exact when lambda is linear in sigma^2, Eq. 14);
-4. a refined estimate: the growth law ``lambda(sigma) = d ln(sigma)/dt`` fitted by least
-   squares as a polynomial in sigma^2 (degree 1 or 2, by BIC), and its root.
+2. a smooth envelope sigma(t): Richards' growth curve fitted by least squares
+   (:func:`richards`), because peak picking is noisiest exactly at the inflection. Its growth
+   law ``lambda(sigma) = lambda0 (1 - (sigma/sigma_s)^nu)`` contains the paper's Eq. (14)
+   (nu = 2) and lets the data bend away from it;
+3. the paper's estimate: the inflection ``(t_i, sigma_i)`` of that envelope and
+   ``sigma_s = sqrt(3) sigma_i`` (exact when lambda is linear in sigma^2, i.e. nu = 2);
+4. a refined estimate: the fitted growth law's own terminal amplitude sigma_s.
 
-Standard deviations of both come from a residual bootstrap of the envelope samples.
+Standard deviations of both come from a moving-block bootstrap of the envelope residuals.
 """
 
 from __future__ import annotations
@@ -25,12 +25,15 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 from scipy.interpolate import make_smoothing_spline
+from scipy.optimize import least_squares
 from scipy.signal import butter, filtfilt
 
 from hp115id.errors import ParameterError
 
 FloatArray = NDArray[np.float64]
 SQRT3 = math.sqrt(3.0)
+#: Block length (envelope points) of the moving-block bootstrap.
+BLOCK = 6
 
 
 class ExtrapolationError(ParameterError):
@@ -47,7 +50,11 @@ class EnvelopeSamples:
 
 def extrema_envelope(t: FloatArray, x: FloatArray, lowpass_hz: float | None = None
                      ) -> EnvelopeSamples:
-    """|x| at the extrema of x (parabolic refinement), after removing the median.
+    """Half the rise or fall between successive extrema of x, at their mid time.
+
+    Each extremum is refined by a parabola through the three samples around it. Taking half
+    the peak-to-peak swing makes the envelope immune to a constant bias (a sensor offset, a
+    trim not exactly zero); its time is the mean of the two extrema's times.
 
     Parameters
     ----------
@@ -58,26 +65,29 @@ def extrema_envelope(t: FloatArray, x: FloatArray, lowpass_hz: float | None = No
         times the oscillation frequency on noisy records).
     """
     t = np.asarray(t, dtype=float)
-    x = np.asarray(x, dtype=float) - float(np.median(x))
+    x = np.asarray(x, dtype=float)
+    dt = float(t[1] - t[0])
     if lowpass_hz is not None:
-        dt = float(t[1] - t[0])
         nyquist = 0.5 / dt
         if lowpass_hz < nyquist:
             b, a = butter(4, lowpass_hz / nyquist)
             x = filtfilt(b, a, x)
     i = np.arange(1, len(x) - 1)
-    is_max = (x[i] > x[i - 1]) & (x[i] >= x[i + 1]) & (x[i] > 0)
-    is_min = (x[i] < x[i - 1]) & (x[i] <= x[i + 1]) & (x[i] < 0)
+    is_max = (x[i] > x[i - 1]) & (x[i] >= x[i + 1])
+    is_min = (x[i] < x[i - 1]) & (x[i] <= x[i + 1])
     idx = i[is_max | is_min]
-    times, amps = [], []
-    dt = float(t[1] - t[0])
+    times, values = [], []
     for k in idx:
         y0, y1, y2 = x[k - 1], x[k], x[k + 1]
         denom = y0 - 2 * y1 + y2
         shift = 0.5 * (y0 - y2) / denom if denom != 0 else 0.0
         times.append(t[k] + shift * dt)
-        amps.append(abs(y1 - 0.25 * (y0 - y2) * shift))
-    return EnvelopeSamples(np.asarray(times), np.asarray(amps))
+        values.append(y1 - 0.25 * (y0 - y2) * shift)
+    tv, xv = np.asarray(times), np.asarray(values)
+    alternate = np.sign(np.diff(xv)) != 0
+    mid_t = 0.5 * (tv[1:] + tv[:-1])[alternate]
+    half_swing = 0.5 * np.abs(np.diff(xv))[alternate]
+    return EnvelopeSamples(mid_t, half_swing)
 
 
 @dataclass(frozen=True)
@@ -97,7 +107,7 @@ class Extrapolation:
     lambda0 : float
         Fitted small-amplitude growth rate (1/s).
     growth_law : list of float
-        ``lambda(sigma) = sum c_k sigma^(2k)``.
+        Richards parameters ``[sigma_s, k, nu, t0]`` (lambda0 = k / nu).
     """
 
     sigma_i: float
@@ -137,7 +147,7 @@ class Extrapolation:
         ax.plot(self.samples.time_s, self.samples.amplitude * scale, ".", ms=3,
                 label="envelope (extrema)")
         ax.plot(self.smooth_time_s, self.smooth_amplitude * scale, "-",
-                label="smoothing spline")
+                label="smooth envelope (fitted growth law)")
         ax.plot([self.t_i], [self.sigma_i * scale], "ko", label="inflection")
         ax.axhline(self.sigma_s_sqrt3 * scale, color="C2", ls="--", label="sqrt(3) x inflection")
         ax.axhline(self.sigma_s_refined * scale, color="C3", ls=":", label="refined growth law")
@@ -176,9 +186,9 @@ def extrapolate(t: FloatArray, x: FloatArray, lowpass_hz: float | None = None,
     resid = samples.amplitude - fitted
     draws: list[tuple[float, float, float, float]] = []
     for _ in range(bootstrap):
-        amps = fitted + rng.choice(resid, size=len(resid), replace=True)
+        amps = fitted + _block_resample(resid, BLOCK, rng)
         try:
-            b = _estimate(samples.time_s, amps)
+            b = _estimate(samples.time_s, amps, guess=point["params"])
         except ExtrapolationError:
             continue
         draws.append((b["sigma_i"], b["t_i"], b["sigma_s_sqrt3"], b["sigma_s_refined"]))
@@ -192,51 +202,63 @@ def extrapolate(t: FloatArray, x: FloatArray, lowpass_hz: float | None = None,
     )
 
 
-def _estimate(times: FloatArray, amps: FloatArray) -> dict[str, Any]:
-    spline = make_smoothing_spline(times, amps)
-    grid = np.linspace(times[0], times[-1], 4000)
-    smooth = spline(grid)
-    head = max(1, len(grid) // 50)
+def _block_resample(resid: FloatArray, block: int, rng: np.random.Generator) -> FloatArray:
+    """Moving-block bootstrap: residuals of neighbouring half cycles are correlated."""
+    n = len(resid)
+    starts = rng.integers(0, max(1, n - block + 1), size=n // block + 1)
+    return np.concatenate([resid[s:s + block] for s in starts])[:n]
+
+
+def richards(t: FloatArray, sigma_s: float, k: float, nu: float, t0: float) -> FloatArray:
+    """Richards' growth curve ``sigma_s (1 + exp(-k (t - t0)))^(-1/nu)``.
+
+    It solves ``sigma' = (k/nu) sigma (1 - (sigma/sigma_s)^nu)``: nu = 2 is the paper's
+    Eq. (14), ``lambda = lambda0 (1 - (sigma/sigma_s)^2)``; other nu let the data say how far
+    the growth law is from linear in sigma^2. Its inflection is at
+    ``sigma_i = sigma_s (1 + nu)^(-1/nu)`` (``sigma_s / sqrt(3)`` for nu = 2).
+    """
+    z = np.clip(-k * (np.asarray(t) - t0), -700, 700)
+    return np.asarray(sigma_s * (1.0 + np.exp(z)) ** (-1.0 / nu))
+
+
+def _initial_guess(times: FloatArray, amps: FloatArray) -> np.ndarray:
+    pilot = make_smoothing_spline(times, amps)
+    smooth = pilot(times)
+    top = float(np.max(smooth))
+    early = smooth < 0.3 * top
+    if early.sum() >= 3:
+        slope = np.polyfit(times[early], np.log(np.maximum(smooth[early], 1e-12)), 1)[0]
+    else:
+        slope = 2.0 / (times[-1] - times[0])
+    lam0 = max(float(slope), 1e-6)
+    t_half = float(times[int(np.argmax(smooth >= top / math.sqrt(2)))])
+    return np.array([top, 2 * lam0, 2.0, t_half])
+
+
+def _fit_richards(times: FloatArray, amps: FloatArray, guess: np.ndarray) -> np.ndarray:
+    span = float(times[-1] - times[0])
+    lower = [1e-12, 1e-8, 0.1, times[0] - 5 * span]
+    upper = [np.inf, np.inf, 20.0, times[-1] + 5 * span]
+    sol = least_squares(lambda q: richards(times, *q) - amps, np.clip(guess, lower, upper),
+                        bounds=(lower, upper), x_scale="jac", max_nfev=2000)
+    return np.asarray(sol.x)
+
+
+def _estimate(times: FloatArray, amps: FloatArray, guess: np.ndarray | None = None
+              ) -> dict[str, Any]:
     if np.median(amps[-3:]) < 2.0 * np.median(amps[:3]):
         raise ExtrapolationError("the envelope does not grow (less than a factor of two from "
                                  "start to end): no growth to extrapolate")
-    slope = spline.derivative()(grid)
-    k = int(np.argmax(slope))
-    if k >= len(grid) - head or k <= head:
+    params = _fit_richards(times, amps, _initial_guess(times, amps) if guess is None else guess)
+    sigma_s, k, nu, t0 = (float(v) for v in params)
+    sigma_i = sigma_s * (1.0 + nu) ** (-1.0 / nu)
+    t_i = t0 + math.log(nu) / k  # where sigma'' = 0
+    margin = 0.02 * (times[-1] - times[0])
+    if not (times[0] + margin < t_i < times[-1] - margin):
         raise ExtrapolationError("the envelope grows without an inflection inside the record "
-                                 "(steepest growth at its edge): record too short to "
-                                 "extrapolate")
-    sigma_i, t_i = float(smooth[k]), float(grid[k])
-    law, root = _growth_law(times, spline)
+                                 f"(fitted inflection at t = {t_i:.1f} s): record too short "
+                                 "to extrapolate")
+    grid = np.linspace(times[0], times[-1], 2000)
     return {"sigma_i": sigma_i, "t_i": t_i, "sigma_s_sqrt3": SQRT3 * sigma_i,
-            "sigma_s_refined": root, "lambda0": float(law[0]), "growth_law": law,
-            "curve": (grid, smooth, spline(times))}
-
-
-def _growth_law(times: FloatArray, spline: Any) -> tuple[list[float], float]:
-    """Fit lambda = sum c_k sigma^(2k), k <= 1 or 2 (BIC), to d ln sigma / dt; its root."""
-    inner = times[2:-2]
-    sigma = spline(inner)
-    keep = sigma > 0
-    sigma, inner = sigma[keep], inner[keep]
-    lam = spline.derivative()(inner) / sigma
-    u = sigma**2
-    best: tuple[float, np.ndarray] | None = None
-    for degree in (1, 2):
-        if len(u) <= degree + 2:
-            continue
-        V = np.vander(u, degree + 1, increasing=True)
-        coef, *_ = np.linalg.lstsq(V, lam, rcond=None)
-        rss = float(np.sum((V @ coef - lam) ** 2))
-        bic = len(u) * math.log(max(rss, 1e-300) / len(u)) + (degree + 1) * math.log(len(u))
-        if best is None or bic < best[0]:
-            best = (bic, coef)
-    if best is None:
-        raise ExtrapolationError("too few envelope points to fit the growth law")
-    coef = best[1]
-    roots = np.asarray(np.polynomial.Polynomial(coef).roots(), dtype=complex)
-    positive = sorted(float(r.real) for r in roots if abs(r.imag) < 1e-12 and r.real > 0)
-    if not positive or coef[0] <= 0:
-        raise ExtrapolationError("the fitted growth law has no positive root: the record "
-                                 "does not approach a limit cycle")
-    return [float(c) for c in coef], math.sqrt(positive[0])
+            "sigma_s_refined": sigma_s, "lambda0": k / nu, "growth_law": [sigma_s, k, nu, t0],
+            "params": params, "curve": (grid, richards(grid, *params), richards(times, *params))}

@@ -1,0 +1,65 @@
+"""The sqrt(3) extrapolation and the refined growth-law fit, against known terminal amplitudes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from hp115id.limitcycle.envelope import ExtrapolationError, extrapolate, extrema_envelope
+
+
+def van_der_pol_record(mu: float, x0: float, duration: float, dt: float = 0.05
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    t = np.arange(0.0, duration, dt)
+    sol = solve_ivp(lambda _, z: [z[1], mu * (1 - z[0] ** 2) * z[1] - z[0]], (0, t[-1]),
+                    [x0, 0.0], t_eval=t, rtol=1e-10, atol=1e-12, method="DOP853")
+    return t, sol.y[0]
+
+
+def test_sqrt3_rule_recovers_van_der_pol_to_2_percent() -> None:
+    """mu = 0.1: lambda = (mu/2)(1 - sigma^2/4) is linear in sigma^2, where sqrt(3) is exact."""
+    t, x = van_der_pol_record(0.1, 0.05, 400.0)
+    result = extrapolate(t, x)
+    assert result.sigma_s_sqrt3 == pytest.approx(2.0, rel=0.02)
+    assert result.sigma_s_refined == pytest.approx(2.0, rel=0.005)
+    assert result.lambda0 == pytest.approx(0.05, rel=0.02)
+    # The inflection is where the logistic law puts it: sigma_s / sqrt(3).
+    assert result.sigma_i == pytest.approx(2.0 / np.sqrt(3), rel=0.02)
+    # The fitted growth law is the paper's: nu = 2 in lambda0 (1 - (sigma/sigma_s)^nu).
+    assert result.growth_law[2] == pytest.approx(2.0, abs=0.05)
+
+
+def test_noisy_records_scatter_matches_the_bootstrap_sd() -> None:
+    """Over 8 noise seeds: the estimates scatter about as much as the bootstrap says."""
+    t, x = van_der_pol_record(0.1, 0.05, 400.0)
+    estimates, sds = [], []
+    for seed in range(8):
+        noisy = x + 0.02 * np.random.default_rng(seed).standard_normal(len(x))
+        result = extrapolate(t, noisy, lowpass_hz=0.5, bootstrap=100)
+        assert result.sigma_s_refined == pytest.approx(2.0, rel=0.01)
+        assert result.sigma_s_sqrt3 == pytest.approx(2.0, rel=0.02)
+        estimates.append(result.sigma_s_sqrt3)
+        sds.append(result.sigma_s_sqrt3_sd)
+    scatter = float(np.std(estimates, ddof=1))
+    assert 0.4 < scatter / float(np.mean(sds)) < 2.5
+
+
+def test_extrema_envelope_of_a_known_decay() -> None:
+    t = np.arange(0, 60, 0.05)
+    x = 0.3 * np.exp(-0.02 * t) * np.cos(2.5 * t)
+    env = extrema_envelope(t, x)
+    true = 0.3 * np.exp(-0.02 * env.time_s)
+    np.testing.assert_allclose(env.amplitude, true, rtol=2e-3)
+
+
+def test_errors_for_records_that_cannot_be_extrapolated() -> None:
+    t = np.arange(0, 100, 0.05)
+    with pytest.raises(ExtrapolationError, match="does not grow"):
+        extrapolate(t, 0.1 * np.exp(-0.01 * t) * np.cos(2 * t))
+    with pytest.raises(ExtrapolationError, match="without an inflection"):
+        extrapolate(t, 0.01 * np.exp(0.02 * t) * np.cos(2 * t))
+    with pytest.raises(ExtrapolationError, match="too short"):
+        extrapolate(t[:100], np.cos(2 * t[:100]))
+    with pytest.raises(ExtrapolationError, match="NaN"):
+        extrapolate(t, np.full_like(t, np.nan))
