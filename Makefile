@@ -26,7 +26,14 @@ setup: $(STAMP) ## Create .venv and install hp115id with its dev extra
 
 all: $(STAMP) pipeline ## Set up, then run the whole pipeline on the bundled data
 
-pipeline: $(PROC)/raw-verified.txt $(PROC)/model_flight_a21.json $(FIG)/fig12_frequency_damping.png
+LC     := $(PROC)/limitcycle
+GROWTH := growth_simulator_a12 growth_simulator_a13 growth_simulator_a14 growth_flight_a20 growth_flight_a21 growth_flight_a23
+EXTRAP := $(foreach r,$(GROWTH),$(LC)/extrapolate_$(r).json)
+FIGURES := $(FIG)/fig12_frequency_damping.png $(FIG)/fig10_averaging_vs_exact.png \
+           $(FIG)/fig13_amplitude_theory_vs_records.png $(FIG)/fig11_envelope_simulator_a13.png \
+           $(FIG)/bifurcation_diagram.png $(FIG)/table2.md
+
+pipeline: $(PROC)/raw-verified.txt $(PROC)/model_flight_a21.json $(FIGURES)
 
 $(PROC)/raw-verified.txt: $(STAMP) $(wildcard $(RAW)/*)
 	@mkdir -p $(PROC)
@@ -41,6 +48,43 @@ $(PROC)/modes_%.csv: $(STAMP) $(AIRCRAFT)
 
 $(FIG)/fig12_frequency_damping.png: $(PROC)/modes_flight.csv $(PROC)/modes_simulator.csv
 	$(HP) plot-modes flight=$(PROC)/modes_flight.csv simulator=$(PROC)/modes_simulator.csv --out $(FIG)/fig12_frequency_damping
+
+# ---- limit cycles (issue: averaging, exact orbits, continuation, sqrt(3) extrapolation)
+$(LC)/sweep_flight_%.csv: $(STAMP) $(AIRCRAFT)
+	$(HP) sweep --aircraft $(AIRCRAFT) --variant flight --alpha-deg-from 15 --alpha-deg-to 32 --points 35 --method $* --out $@ --quiet
+
+$(LC)/sweep_simulator_%.csv: $(STAMP) $(AIRCRAFT)
+	$(HP) sweep --aircraft $(AIRCRAFT) --variant simulator --alpha-deg-from 8 --alpha-deg-to 23.5 --points 32 --method $* --out $@ --quiet
+
+$(LC)/branch_%.csv: $(STAMP) $(AIRCRAFT)
+	$(HP) branch --aircraft $(AIRCRAFT) --variant $* --points 120 --out $@ --quiet
+
+$(LC)/extrapolate_%.json: $(RAW)/%.csv $(STAMP)
+	@mkdir -p $(LC)
+	$(HP) extrapolate $< --channel beta --json > $@.tmp && mv $@.tmp $@
+
+$(LC)/lc_simulator_a12p9_%.json: $(STAMP) $(AIRCRAFT)
+	@mkdir -p $(LC)
+	$(HP) limit-cycle --aircraft $(AIRCRAFT) --alpha-deg 12.9 --variant simulator --method $* --json > $@.tmp && mv $@.tmp $@
+
+$(FIG)/fig10_averaging_vs_exact.png: $(LC)/sweep_flight_approx.csv $(LC)/sweep_flight_exact.csv $(LC)/sweep_simulator_approx.csv $(LC)/sweep_simulator_exact.csv
+	$(HP) figure amplitude --out $(basename $@) --title "Averaging against exact orbits (cf. paper Fig. 10)" \
+	  --sweep "flight, averaging=$(LC)/sweep_flight_approx.csv" --sweep "flight, exact=$(LC)/sweep_flight_exact.csv" \
+	  --sweep "simulator, averaging=$(LC)/sweep_simulator_approx.csv" --sweep "simulator, exact=$(LC)/sweep_simulator_exact.csv"
+
+$(FIG)/fig13_amplitude_theory_vs_records.png: $(LC)/sweep_flight_approx.csv $(LC)/sweep_simulator_approx.csv $(EXTRAP)
+	$(HP) figure amplitude --out $(basename $@) --title "Theory against sqrt(3)-extrapolated growth records (cf. paper Fig. 13)" \
+	  --sweep "flight, averaging=$(LC)/sweep_flight_approx.csv" --sweep "simulator, averaging=$(LC)/sweep_simulator_approx.csv" \
+	  $(foreach e,$(EXTRAP),--extrapolation $(e))
+
+$(FIG)/fig11_envelope_simulator_a13.png: $(RAW)/growth_simulator_a13.csv $(LC)/extrapolate_growth_simulator_a13.json
+	$(HP) figure envelope --record $< --extrapolation $(LC)/extrapolate_growth_simulator_a13.json --out $(basename $@)
+
+$(FIG)/bifurcation_diagram.png: $(LC)/branch_flight.csv $(LC)/branch_simulator.csv
+	$(HP) figure branch --branch flight=$(LC)/branch_flight.csv --branch simulator=$(LC)/branch_simulator.csv --out $(basename $@)
+
+$(FIG)/table2.md: $(LC)/lc_simulator_a12p9_approx.json $(LC)/lc_simulator_a12p9_exact.json
+	$(HP) figure table2 --approx $(LC)/lc_simulator_a12p9_approx.json --exact $(LC)/lc_simulator_a12p9_exact.json --out $(basename $@)
 
 test: $(STAMP) lint typecheck pytest ## Set up, then ruff, mypy and pytest
 

@@ -239,6 +239,40 @@ class Aircraft(_Strict):
         )
 
 
+    def at_many(self, alphas_rad: np.ndarray, variant: str = "flight") -> FlightCondition:
+        """A *batch* condition: every scalar field an array over ``alphas_rad`` and ``y, l, n``
+        of shape (K, M). For vectorised coefficients (``LateralDynamics.quartic``) over many
+        alphas; controls are left out."""
+        alphas = np.asarray(alphas_rad, dtype=float)
+        for a in (alphas.min(), alphas.max()):
+            self.check_alpha(float(a))
+        var = self.variant(variant)
+        g = self.atmosphere.g_mps2
+        CL = np.array([self.lift.CL(float(a)) for a in alphas])
+        if np.any(CL <= 0):
+            raise ModelError("C_L <= 0 in the alpha range: no level trim")
+        weight = self.inertia.mass_kg * g
+        V = np.sqrt(2 * weight / (self.atmosphere.rho_kgm3 * self.geometry.S_m2 * CL))
+
+        def poly(c: AlphaPolynomial) -> np.ndarray:
+            return np.polynomial.polynomial.polyval(alphas, c)
+
+        def odd(rows: list[AlphaPolynomial], scale: float = 1.0) -> np.ndarray:
+            return np.array([scale * poly(c) for c in rows])
+
+        ones = np.ones_like(alphas)
+        batch: dict[str, Any] = {
+            "alpha_rad": alphas, "variant": variant, "V": V, "rho": self.atmosphere.rho_kgm3,
+            "m": self.inertia.mass_kg, "Ix": self.inertia.Ix_kgm2, "Iz": self.inertia.Iz_kgm2,
+            "Ixz": self.inertia.Ixz_kgm2, "S": self.geometry.S_m2, "s": self.geometry.s_m,
+            "g1": g * np.cos(alphas), "g2": -g * np.sin(alphas),
+            "y": odd(self.sideslip.y, var.side_force_scale), "l": odd(self.sideslip.l),
+            "n": odd(self.sideslip.n),
+        }
+        batch.update({k: poly(self.rotary[k]) * ones for k in ROTARY_NAMES})
+        return FlightCondition(**batch)
+
+
 @dataclass(frozen=True)
 class FlightCondition:
     """The model's numbers at one trimmed alpha, SI units, paper normalisation.

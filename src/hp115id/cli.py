@@ -402,6 +402,112 @@ def sweep(
 
 
 @app.command()
+def branch(
+    out: Annotated[Path, typer.Option("--out", help="Output CSV, one row per orbit.")],
+    aircraft: AircraftOpt = DEFAULT_AIRCRAFT,
+    variant: VariantOpt = "flight",
+    alpha_deg_to: Annotated[float | None, typer.Option(
+        help="Stop when alpha passes this (deg); default the model's limit.")] = None,
+    points: Annotated[int, typer.Option(help="Largest number of orbits.")] = 100,
+    step: Annotated[float, typer.Option(help="Initial arclength step.")] = 0.02,
+    quiet: QuietOpt = False,
+) -> None:
+    """Continuation of the limit cycles in alpha from the Hopf point (bifurcation diagram)."""
+    from hp115id.limitcycle.continuation import continue_branch
+
+    if points < 2:
+        raise ParameterError(f"--points must be >= 2, got {points}")
+    result = continue_branch(_load(aircraft), variant, alpha_deg_to, points, step,
+                             progress=not quiet)
+    from hp115id.io import atomic_write
+
+    with atomic_write(out) as handle:
+        result.frame.to_csv(handle, index=False, float_format="%.10g", lineterminator="\n")
+    if not quiet:
+        folds = ", ".join(f"{f:.2f}" for f in result.folds_deg) or "none"
+        typer.echo(f"wrote {out}: {len(result.frame)} orbits from the Hopf point at "
+                   f"{result.hopf_alpha_deg:.2f} deg; folds at {folds} deg")
+
+
+class FigureKind(StrEnum):
+    """Figures ``hp115id figure`` draws."""
+
+    amplitude = "amplitude"
+    branch = "branch"
+    envelope = "envelope"
+    table2 = "table2"
+
+
+@app.command()
+def figure(
+    kind: Annotated[FigureKind, typer.Argument(help="amplitude (Figs. 10/13), branch "
+                                               "(bifurcation diagram), envelope (Fig. 11), "
+                                               "table2.")],
+    out: Annotated[Path, typer.Option("--out", help="Path without extension (PNG + SVG; "
+                                      "CSV + Markdown for table2).")],
+    sweep_files: Annotated[list[str] | None, typer.Option(
+        "--sweep", help="LABEL=CSV of `hp115id sweep` (amplitude).")] = None,
+    branch_files: Annotated[list[str] | None, typer.Option(
+        "--branch", help="LABEL=CSV of `hp115id branch` (amplitude, branch).")] = None,
+    extrapolation_files: Annotated[list[Path] | None, typer.Option(
+        "--extrapolation", help="JSON of `hp115id extrapolate --json` (amplitude, envelope)."
+    )] = None,
+    record: Annotated[Path | None, typer.Option(help="Growth record CSV (envelope).")] = None,
+    approx_file: Annotated[Path | None, typer.Option(
+        "--approx", help="JSON of `hp115id limit-cycle --method approx --json` (table2).")]
+    = None,
+    exact_file: Annotated[Path | None, typer.Option(
+        "--exact", help="JSON of `hp115id limit-cycle --method exact --json` (table2).")]
+    = None,
+    title: Annotated[str, typer.Option(help="Figure title (amplitude).")] = "",
+) -> None:
+    """Draw a figure of the limit-cycle analysis from result files (reports/figures)."""
+    from hp115id.io import write_text_atomic
+    from hp115id.report import limitcycle_figures as lf
+    from hp115id.report.figures import save_figure
+
+    sweeps = _labelled(sweep_files or [])
+    branches = _labelled(branch_files or [])
+    if kind is FigureKind.amplitude:
+        fig = lf.amplitude_figure(sweeps, branches, extrapolation_files or [], title)
+    elif kind is FigureKind.branch:
+        fig = lf.branch_figure(branches)
+    elif kind is FigureKind.envelope:
+        if record is None or not extrapolation_files:
+            raise ParameterError("figure envelope needs --record and --extrapolation")
+        fig = lf.envelope_figure(record, extrapolation_files[0])
+    else:
+        if approx_file is None or exact_file is None:
+            raise ParameterError("figure table2 needs --approx and --exact")
+        table = lf.table2(approx_file, exact_file)
+        write_text_atomic(out.with_suffix(".csv"), table.to_csv(index=False,
+                                                                float_format="%.4g"))
+        write_text_atomic(out.with_suffix(".md"), _markdown(table))
+        typer.echo(f"wrote {out.with_suffix('.csv')} and {out.with_suffix('.md')}")
+        return
+    for written in save_figure(fig, out):
+        typer.echo(f"wrote {written}")
+
+
+def _labelled(items: list[str]) -> dict[str, Path]:
+    files: dict[str, Path] = {}
+    for item in items:
+        label, sep, path = item.partition("=")
+        if not sep:
+            raise ParameterError(f"{item!r}: expected LABEL=FILE")
+        files[label] = Path(path)
+    return files
+
+
+def _markdown(table: Any) -> str:
+    header = "| " + " | ".join(table.columns) + " |\n|" + "---|" * len(table.columns) + "\n"
+    body = "".join("| " + " | ".join(f"{v:.4g}" if isinstance(v, float) else str(v)
+                                     for v in row) + " |\n" for row in table.itertuples(
+                                         index=False))
+    return header + body
+
+
+@app.command()
 def extrapolate(
     record: Annotated[Path, typer.Argument(help="Record CSV with unit headers (time[s], ...).")],
     channel: Annotated[str, typer.Option(help="Channel whose envelope is extrapolated.")]
@@ -415,6 +521,8 @@ def extrapolate(
     from hp115id.limitcycle.record import extrapolate_record
 
     out = extrapolate_record(record, channel, lowpass_hz)
+    if out.get("alpha_deg") is None:
+        out.pop("alpha_deg", None)
     if as_json:
         typer.echo(json.dumps(out, indent=2))
         return

@@ -108,28 +108,32 @@ class LateralDynamics:
         n_terms = max(len(fc.y), len(fc.l), len(fc.n))
 
         def pad(c: FloatArray) -> FloatArray:
-            return np.pad(np.asarray(c, dtype=float), (0, n_terms - len(c)))
+            c = np.asarray(c, dtype=float)
+            return np.pad(c, [(0, n_terms - len(c))] + [(0, 0)] * (c.ndim - 1))
 
-        Lb, Nb = decouple(roll_force * pad(fc.l), yaw_force * pad(fc.n))
+        Lb, Nb = decouple(roll_force * pad(fc.l), yaw_force * pad(fc.n))  # (K,) or (K, M)
         Lp, Np = decouple(roll_force * rate * fc.lp, yaw_force * rate * fc.np)
         Lr, Nr = decouple(roll_force * rate * fc.lr, yaw_force * rate * fc.nr)
         c = fc.controls
-        L_u, N_u = decouple(
-            roll_force * np.array([c.get("l_da", 0.0), c.get("l_dr", 0.0)]),
-            yaw_force * np.array([c.get("n_da", 0.0), c.get("n_dr", 0.0)]),
-        )
-        Y_u = K * np.array([c.get("y_da", 0.0), c.get("y_dr", 0.0)])
+        if np.ndim(K):  # a batch over alpha (Aircraft.at_many): controls are not batched
+            Y_u = L_u = N_u = np.zeros(2)
+        else:
+            L_u, N_u = decouple(
+                roll_force * np.array([c.get("l_da", 0.0), c.get("l_dr", 0.0)]),
+                yaw_force * np.array([c.get("n_da", 0.0), c.get("n_dr", 0.0)]),
+            )
+            Y_u = K * np.array([c.get("y_da", 0.0), c.get("y_dr", 0.0)])
         return cls(
             condition=fc,
             Yb=K * pad(fc.y),
             Lb=Lb,
             Nb=Nb,
-            Yp=float(fc.alpha_rad + K * fc.yp * rate),
-            Yr=float(-1.0 + K * fc.yr * rate),
-            Lp=float(Lp),
-            Lr=float(Lr),
-            Np=float(Np),
-            Nr=float(Nr),
+            Yp=_scalar(fc.alpha_rad + K * fc.yp * rate),
+            Yr=_scalar(-1.0 + K * fc.yr * rate),
+            Lp=_scalar(Lp),
+            Lr=_scalar(Lr),
+            Np=_scalar(Np),
+            Nr=_scalar(Nr),
             Gphi=fc.g1 / fc.V,
             Gpsi=-fc.g2 / fc.V,
             B=np.vstack([Y_u, L_u, N_u]),
@@ -229,6 +233,12 @@ class LateralDynamics:
         """
         rows = [quartic_row(self, k, include_constant=(k == 0)) for k in range(len(self.Yb))]
         return np.array(rows)
+
+
+def _scalar(value: ArrayLike) -> float:
+    """A float for one flight condition; an array passes through for a batch over alpha."""
+    arr = np.asarray(value, dtype=float)
+    return float(arr) if arr.ndim == 0 else arr  # type: ignore[return-value]
 
 
 def quartic_row(dyn: LateralDynamics, k: int, include_constant: bool) -> FloatArray:

@@ -167,6 +167,7 @@ def continue_branch(
     frame = pd.DataFrame(rows)
     frame = frame[(frame.alpha_deg >= math.degrees(alpha_lo))
                   & (frame.alpha_deg <= math.degrees(alpha_hi))].reset_index(drop=True)
+    frame["hopf_alpha_deg"] = math.degrees(hopf)
     return Branch(variant, math.degrees(hopf), frame, _folds(frame))
 
 

@@ -67,8 +67,18 @@ def extrapolate_record(path: Path, channel: str = "beta",
         lowpass_hz = 3.0 * dominant_frequency_hz(t, x)
     result = extrapolate(t, x, lowpass_hz=lowpass_hz).to_dict()
     result.update({"record": str(path), "channel": channel, "lowpass_hz": lowpass_hz,
-                   "sigma_s_true": true_terminal_amplitude(path, channel)})
+                   "sigma_s_true": true_terminal_amplitude(path, channel),
+                   "alpha_deg": _sidecar(path).get("alpha_deg"),
+                   "variant": _sidecar(path).get("variant")})
     return result
+
+
+def _sidecar(path: Path) -> dict[str, Any]:
+    sidecar = path.with_suffix(".json")
+    try:
+        return dict(json.loads(sidecar.read_text(encoding="utf-8")))
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError):
+        return {}
 
 
 def true_terminal_amplitude(path: Path, channel: str) -> float | None:
