@@ -31,7 +31,7 @@ GROWTH := growth_simulator_a12 growth_simulator_a13 growth_simulator_a14 growth_
 EXTRAP := $(foreach r,$(GROWTH),$(LC)/extrapolate_$(r).json)
 FIGURES := $(FIG)/fig12_frequency_damping.png $(FIG)/fig10_averaging_vs_exact.png \
            $(FIG)/fig13_amplitude_theory_vs_records.png $(FIG)/fig11_envelope_simulator_a13.png \
-           $(FIG)/bifurcation_diagram.png $(FIG)/table2.md
+           $(FIG)/bifurcation_diagram.png $(FIG)/table2.md $(FIG)/extrapolation_table.md
 
 pipeline: $(PROC)/raw-verified.txt $(PROC)/model_flight_a21.json $(FIGURES)
 
@@ -85,6 +85,9 @@ $(FIG)/bifurcation_diagram.png: $(LC)/branch_flight.csv $(LC)/branch_simulator.c
 
 $(FIG)/table2.md: $(LC)/lc_simulator_a12p9_approx.json $(LC)/lc_simulator_a12p9_exact.json
 	$(HP) figure table2 --approx $(LC)/lc_simulator_a12p9_approx.json --exact $(LC)/lc_simulator_a12p9_exact.json --out $(basename $@)
+
+$(FIG)/extrapolation_table.md: $(EXTRAP)
+	$(HP) figure extrapolation-table $(foreach e,$(EXTRAP),--extrapolation $(e)) --out $(basename $@)
 
 test: $(STAMP) lint typecheck pytest ## Set up, then ruff, mypy and pytest
 

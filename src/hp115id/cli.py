@@ -436,13 +436,14 @@ class FigureKind(StrEnum):
     branch = "branch"
     envelope = "envelope"
     table2 = "table2"
+    extrapolation_table = "extrapolation-table"
 
 
 @app.command()
 def figure(
     kind: Annotated[FigureKind, typer.Argument(help="amplitude (Figs. 10/13), branch "
                                                "(bifurcation diagram), envelope (Fig. 11), "
-                                               "table2.")],
+                                               "table2, extrapolation-table.")],
     out: Annotated[Path, typer.Option("--out", help="Path without extension (PNG + SVG; "
                                       "CSV + Markdown for table2).")],
     sweep_files: Annotated[list[str] | None, typer.Option(
@@ -477,9 +478,14 @@ def figure(
             raise ParameterError("figure envelope needs --record and --extrapolation")
         fig = lf.envelope_figure(record, extrapolation_files[0])
     else:
-        if approx_file is None or exact_file is None:
+        if kind is FigureKind.extrapolation_table:
+            if not extrapolation_files:
+                raise ParameterError("figure extrapolation-table needs --extrapolation files")
+            table = lf.extrapolation_table(extrapolation_files)
+        elif approx_file is None or exact_file is None:
             raise ParameterError("figure table2 needs --approx and --exact")
-        table = lf.table2(approx_file, exact_file)
+        else:
+            table = lf.table2(approx_file, exact_file)
         write_text_atomic(out.with_suffix(".csv"), table.to_csv(index=False,
                                                                 float_format="%.4g"))
         write_text_atomic(out.with_suffix(".md"), _markdown(table))

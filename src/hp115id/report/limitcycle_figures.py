@@ -87,6 +87,9 @@ def amplitude_figure(sweeps: dict[str, Path], branches: dict[str, Path] | None =
                        label="record, sqrt(3) x inflection" if first else None)
         ax[0].plot([alpha], [math.degrees(e["sigma_s_refined"])], "k+", ms=9,
                    label="record, refined growth law" if first else None)
+        if e.get("sigma_s_true"):
+            ax[0].plot([alpha], [math.degrees(e["sigma_s_true"])], "rx", ms=6,
+                       label="record, true terminal amplitude (exact orbit)" if first else None)
         first = False
     ax[0].set_ylabel("sideslip amplitude [deg]\n(first harmonic)")
     ax[1].set_ylabel("frequency [Hz]")
@@ -186,6 +189,28 @@ def envelope_figure(record: Path, extrapolation: Path) -> Figure:
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7, loc="lower right")
     return fig
+
+
+def extrapolation_table(extrapolations: list[Path]) -> pd.DataFrame:
+    """One row per growth record: sqrt(3) rule and refined estimate (deg, with 1 sd) against
+    the true terminal amplitude, and their errors in per cent."""
+    rows = []
+    for path in extrapolations:
+        e = _read_json(path)
+        true = e.get("sigma_s_true")
+        row = {
+            "record": Path(e["record"]).stem, "alpha_deg": e.get("alpha_deg"),
+            "sqrt3_deg": math.degrees(e["sigma_s_sqrt3"]),
+            "sqrt3_sd_deg": math.degrees(e["sigma_s_sqrt3_sd"]),
+            "refined_deg": math.degrees(e["sigma_s_refined"]),
+            "refined_sd_deg": math.degrees(e["sigma_s_refined_sd"]),
+            "true_deg": math.degrees(true) if true else float("nan"),
+            "nu": e["growth_law"][2],
+        }
+        row["sqrt3_error_pct"] = 100 * (row["sqrt3_deg"] / row["true_deg"] - 1)
+        row["refined_error_pct"] = 100 * (row["refined_deg"] / row["true_deg"] - 1)
+        rows.append(row)
+    return pd.DataFrame(rows)
 
 
 def table2(approx: Path, exact: Path) -> pd.DataFrame:
