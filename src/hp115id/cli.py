@@ -538,6 +538,63 @@ def extrapolate(
                + (f", true {out['sigma_s_true']:.5g}" if out.get("sigma_s_true") else ""))
 
 
+def _pairs(items: list[str] | None, flag: str) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip() or not value.strip():
+            raise ParameterError(f"{flag} {item!r}: expected KEY=VALUE")
+        out[key.strip()] = value.strip()
+    return out
+
+
+@app.command()
+def ingest(
+    src: Annotated[Path, typer.Argument(help="Raw record or table, or a pipeline TOML with "
+                                        "[[ingest]] entries.")],
+    out: Annotated[Path | None, typer.Option("--out", help="Processed CSV (a JSON sidecar "
+                                             "is written beside it).")] = None,
+    fmt: Annotated[str, typer.Option("--format", help="auto, csv, wpd-json, wpd-csv, asc, "
+                                     "mat, or static (tunnel table).")] = "auto",
+    mapping: Annotated[list[str] | None, typer.Option(
+        "--map", help="COL=CHANNEL (header, 1-based column or dataset name); repeatable.")]
+    = None,
+    units: Annotated[list[str] | None, typer.Option(
+        "--units", help="COL=UNIT where the file does not say; repeatable.")] = None,
+    dt: Annotated[float | None, typer.Option("--dt", help="Resample onto this step (s).")]
+    = None,
+    max_gap: Annotated[float | None, typer.Option(help="Largest gap allowed (s).")] = None,
+    require: Annotated[list[str] | None, typer.Option(
+        help="Channel that must be present; repeatable.")] = None,
+    check: Annotated[bool, typer.Option(help="Print the lateral data-compatibility check.")]
+    = False,
+    kinematics: Annotated[str, typer.Option(
+        help="Kinematics of the check: euler, or paper (Eqs. 1a, 1d as the HP 115 "
+        "simulator flies them).")] = "euler",
+    quiet: QuietOpt = False,
+) -> None:
+    """Read a raw record into SI units on a uniform time base, with provenance."""
+    from hp115id.records.ingest import IngestOptions, ingest_config, ingest_one
+
+    if src.suffix.lower() == ".toml":
+        for written in ingest_config(src, progress=not quiet):
+            if not quiet:
+                typer.echo(f"wrote {written}")
+        return
+    if out is None:
+        raise ParameterError("--out FILE is required (or give a pipeline TOML)")
+    options = IngestOptions(format=fmt, mapping=_pairs(mapping, "--map"),
+                            units=_pairs(units, "--units"), dt_s=dt, max_gap_s=max_gap,
+                            require=tuple(require or ()))
+    if kinematics not in ("euler", "paper"):
+        raise ParameterError(f"--kinematics must be euler or paper, got {kinematics!r}")
+    sidecar, report = ingest_one(src, out, options, compat=check, kinematics=kinematics)
+    if not quiet:
+        typer.echo(f"wrote {out} and {sidecar}")
+    if report is not None:
+        typer.echo(json.dumps(report, indent=2))
+
+
 @app.command("bundle-data")
 def bundle_data(
     aircraft: AircraftOpt = DEFAULT_AIRCRAFT,

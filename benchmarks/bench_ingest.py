@@ -1,0 +1,38 @@
+"""Ingest throughput on a 1-million-row CSV with unit headers, against pandas' own read_csv of
+the same file (the floor; the target is within a factor of 2 of it)."""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from benchmarks.timing import best_of
+from hp115id.records.ingest import ingest_time_history
+
+ROWS = 1_000_000
+
+
+def run() -> None:
+    """Write the file, time both readers, print rows per second and the ratio."""
+    rng = np.random.default_rng(0)
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "big.csv"
+        t = np.arange(ROWS) * 0.01
+        frame = pd.DataFrame({
+            "time[s]": t, "beta[deg]": rng.normal(size=ROWS), "p[dps]": rng.normal(size=ROWS),
+            "r[dps]": rng.normal(size=ROWS), "phi[deg]": rng.normal(size=ROWS),
+            "ay[g]": rng.normal(size=ROWS), "ail[deg]": rng.normal(size=ROWS),
+            "rdr[deg]": rng.normal(size=ROWS), "V[fps]": 200 + rng.normal(size=ROWS),
+        })
+        frame.to_csv(path, index=False, float_format="%.8g")
+        size_mb = path.stat().st_size / 1e6
+        floor_s, _ = best_of(lambda: pd.read_csv(path), repeat=2)
+        ours_s, th = best_of(lambda: ingest_time_history(path), repeat=2)
+        print(f"   file: {ROWS} rows x 9 columns, {size_mb:.0f} MB")
+        print(f"   pandas read_csv (floor): {floor_s:6.2f} s  {ROWS / floor_s:10.0f} rows/s")
+        print(f"   hp115id ingest:          {ours_s:6.2f} s  {ROWS / ours_s:10.0f} rows/s"
+              f"  ({len(th.frame)} rows, sha256 and validation included)")
+        print(f"   ratio ingest / read_csv: {ours_s / floor_s:6.2f}x  (target <= 2)")
