@@ -41,6 +41,17 @@ def test_ingest_writes_csv_and_sidecar(tmp_path: Path, capsys: pytest.CaptureFix
         ("1 2\n3 4\n", ["--format", "asc"], "no header; name columns with --map"),
         ("time[s],beta[deg]\n0,1\n", ["--format", "tiff"], "unknown format 'tiff'"),
         ("time[s],beta[deg]\n0,1\n", ["--map", "beta"], "expected KEY=VALUE"),
+        ("\x00\x01\x02garbage", [], "binary data"),
+        ("time[s],beta[parsec]\n0,1\n1,2\n", [], "unknown unit 'parsec'"),
+        ("time[s],beta[deg]\n0,1\n1,2\n1,3\n", [], "time duplicated"),
+        ("time[s],beta[deg]\n0,1\n1,nan\n", [], "NaN, empty or infinite"),
+        ("time[s],beta[deg]\n" + "".join(f"{i / 10},0\n" for i in range(10)) + "9,0\n", [],
+         "exceeds the allowed"),
+        ("time[s],beta[deg]\n0,1\n1,2\n", [], "record too short"),
+        ('{"axesColl": [{"name": "XY", "type": "XYAxes", "calibrationPoints": ['
+         '{"px": 0, "py": 0, "dx": "0"}, {"px": 10, "py": 0, "dx": "1"}, '
+         '{"px": 20, "py": 0, "dy": "0"}, {"px": 30, "py": 0, "dy": "1"}]}], '
+         '"datasetColl": []}', ["--format", "wpd-json"], "collinear"),
     ],
 )
 def test_ingest_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str],
