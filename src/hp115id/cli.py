@@ -281,14 +281,10 @@ def plot_modes(
     """Figure of Dutch-roll frequency and damping against alpha (paper Fig. 12)."""
     from hp115id.report.figures import figure_from_files, save_figure
 
-    files: dict[str, Path] = {}
-    for item in sweeps:
-        label, sep, path = item.partition("=")
-        if not sep:
-            raise ParameterError(f"{item!r}: expected LABEL=CSV")
-        if not Path(path).is_file():
+    files = _labelled(sweeps)
+    for path in files.values():
+        if not path.is_file():
             raise ParameterError(f"{path}: sweep file not found")
-        files[label] = Path(path)
     for written in save_figure(figure_from_files("modes", files), out):
         typer.echo(f"wrote {written}")
 
@@ -394,9 +390,10 @@ def sweep(
     result = alpha_sweep(ac, variant, alphas, method.value, progress=not quiet)
     result.write(out)
     if plot is not None:
-        from hp115id.report.figures import save_figure, sweep_figure
+        from hp115id.report.figures import save_figure
+        from hp115id.report.limitcycle_figures import amplitude_figure
 
-        save_figure(sweep_figure({f"{variant}, {method.value}": result.to_frame()}), plot)
+        save_figure(amplitude_figure({f"{variant}, {method.value}": out}), plot)
     if not quiet:
         typer.echo(f"wrote {out} ({len(result.frame)} rows)")
 

@@ -21,6 +21,7 @@ from hp115id.records.channels import CHANNELS, standard_name
 from hp115id.records.units import SI_NAME, lookup, split_header
 from hp115id.records.validate import (
     check_time,
+    is_number,
     numeric_columns,
     numeric_columns_finite,
     read_text,
@@ -203,7 +204,7 @@ def read_asc(path: str, mapping: dict[str, str], units: dict[str, str]) -> RawCh
         try:
             rows.append([float(c) for c in cells])
         except ValueError:
-            bad = next(i for i, c in enumerate(cells, 1) if not _is_float(c))
+            bad = next(i for i, c in enumerate(cells, 1) if not is_number(c))
             raise InputFileError(f"{path}, line {line_no}, column {bad}: non-numeric value "
                                  f"{cells[bad - 1]!r}") from None
     matrix = np.asarray(rows, dtype=float)
@@ -212,14 +213,6 @@ def read_asc(path: str, mapping: dict[str, str], units: dict[str, str]) -> RawCh
         raise InputFileError(f"{path}: NaN or infinite values at line(s) "
                              f"{', '.join(str(r + 1) for r in bad_rows[:5])}")
     return _indexed(path, matrix, mapping, units, "asc", first_line=1)
-
-
-def _is_float(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 def read_mat(path: str, mapping: dict[str, str], units: dict[str, str]) -> RawChannels:

@@ -9,11 +9,15 @@ import pandas as pd
 
 from hp115id.errors import InputFileError
 
+HEAD_BYTES = 65536
 
-def read_text(path: str) -> str:
-    """The file as text; clear errors for missing, empty, binary or undecodable files."""
+
+def _read_bytes(path: str, limit: int = -1) -> bytes:
+    """The file's bytes (the first ``limit`` if given); clear errors for a missing file, a
+    folder, an unreadable, empty or binary file."""
     try:
-        raw = open(path, "rb").read()
+        with open(path, "rb") as handle:
+            raw = handle.read(limit)
     except FileNotFoundError:
         raise InputFileError(f"{path}: file not found") from None
     except IsADirectoryError:
@@ -22,38 +26,38 @@ def read_text(path: str) -> str:
         raise InputFileError(f"{path}: cannot read ({exc.strerror})") from None
     if not raw.strip():
         raise InputFileError(f"{path}: file is empty")
-    if b"\x00" in raw[:65536]:
+    if b"\x00" in raw[:HEAD_BYTES]:
         raise InputFileError(f"{path}: binary data, not a text file")
+    return raw
+
+
+def _decode(raw: bytes, path: str, truncated: bool) -> str:
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
+        if truncated and exc.start >= len(raw) - 4:  # a character cut at the read limit
+            return raw[: exc.start].decode("utf-8-sig")
         line = raw[: exc.start].count(b"\n") + 1
         raise InputFileError(f"{path}, line {line}: not UTF-8 text (binary garbage?)") from None
 
 
+def read_text(path: str) -> str:
+    """The file as text; clear errors for missing, empty, binary or undecodable files."""
+    return _decode(_read_bytes(path), path, truncated=False)
+
+
 def sniff_text(path: str) -> None:
-    """Cheap checks on the start of a file (missing, empty, binary, not UTF-8) without reading
-    it whole: the fast path for large CSV files."""
+    """The same checks on the first 64 KiB only (the fast path for large CSV files)."""
+    _decode(_read_bytes(path, HEAD_BYTES), path, truncated=True)
+
+
+def is_number(text: str) -> bool:
+    """Whether ``float(text)`` succeeds."""
     try:
-        with open(path, "rb") as handle:
-            head = handle.read(65536)
-    except FileNotFoundError:
-        raise InputFileError(f"{path}: file not found") from None
-    except IsADirectoryError:
-        raise InputFileError(f"{path}: is a folder, not a file") from None
-    except OSError as exc:
-        raise InputFileError(f"{path}: cannot read ({exc.strerror})") from None
-    if not head.strip():
-        raise InputFileError(f"{path}: file is empty")
-    if b"\x00" in head:
-        raise InputFileError(f"{path}: binary data, not a text file")
-    try:
-        head.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        if exc.start < len(head) - 4:  # not just a multi-byte character cut at 64 KiB
-            line = head[: exc.start].count(b"\n") + 1
-            raise InputFileError(f"{path}, line {line}: not UTF-8 text (binary garbage?)") \
-                from None
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def numeric_columns(frame: pd.DataFrame, path: str, first_line: int) -> pd.DataFrame:

@@ -27,7 +27,7 @@ import numpy as np
 from hp115id.errors import InputFileError
 from hp115id.records.readers import RawChannel, RawChannels, _si, resolve
 from hp115id.records.units import split_header
-from hp115id.records.validate import read_text
+from hp115id.records.validate import is_number, read_text
 
 #: Relative disagreement (of the axis span) above which a stored value is reported.
 VALUE_TOLERANCE = 1e-3
@@ -189,7 +189,7 @@ def read_wpd_csv(path: str, mapping: dict[str, str], units: dict[str, str],
     for line_no, row in enumerate(rows, 1):
         if not row or not any(c.strip() for c in row):
             continue
-        if line_no == 1 and not _is_number(row[0]):
+        if line_no == 1 and not is_number(row[0]):
             continue  # a header row such as "x,y"
         if len(row) < 2:
             raise InputFileError(f"{path}, line {line_no}: expected two numbers X,Y")
@@ -201,14 +201,6 @@ def read_wpd_csv(path: str, mapping: dict[str, str], units: dict[str, str],
     arr = np.asarray(pts)
     _add_digitized(out, name_raw, arr[:, 0], arr[:, 1], mapping, units, path)
     return out
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 def _pair(a: str, b: str, path: str, line_no: int, col: int) -> tuple[float, float]:

@@ -63,35 +63,3 @@ def figure_from_files(kind: str, files: dict[str, Path]) -> Any:
         return mode_sweep_figure(frames)
     raise ValueError(f"unknown figure kind {kind!r}")
 
-
-def sweep_figure(sweeps: dict[str, pd.DataFrame]) -> Figure:
-    """Limit-cycle sideslip amplitude and frequency against alpha (paper Figs. 10 and 13).
-
-    Parameters
-    ----------
-    sweeps : dict
-        Label -> frame written by ``hp115id sweep`` (stable cycles are drawn solid, unstable
-        dashed).
-    """
-    import numpy as np
-
-    fig, ax = plt.subplots(2, 1, sharex=True, figsize=(6.5, 5.5))
-    for i, (label, frame) in enumerate(sweeps.items()):
-        f = frame[frame["exists"].astype(bool)]
-        for stable, style in ((True, "-"), (False, "--")):
-            g = f[f["stable"].astype(bool) == stable]
-            if g.empty:
-                continue
-            tag = label if stable else f"{label} (unstable)"
-            ax[0].plot(g["alpha_deg"], np.degrees(g["sigma_s_rad"]), style, color=f"C{i}",
-                       label=tag)
-            ax[1].plot(g["alpha_deg"], g["omega_s"] / (2 * np.pi), style, color=f"C{i}",
-                       label=tag)
-    ax[0].set_ylabel("sideslip amplitude [deg]\n(first harmonic)")
-    ax[1].set_ylabel("frequency [Hz]")
-    ax[1].set_xlabel("trimmed angle of attack [deg]")
-    for a in ax:
-        a.grid(True, alpha=0.3)
-        a.legend(fontsize=8)
-    fig.suptitle("Sustained oscillation: amplitude and frequency (cf. paper Figs. 10 and 13)")
-    return fig
