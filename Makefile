@@ -72,9 +72,21 @@ $(FIG)/fig10_averaging_vs_exact.png: $(LC)/sweep_flight_approx.csv $(LC)/sweep_f
 	  --sweep "flight, averaging=$(LC)/sweep_flight_approx.csv" --sweep "flight, exact=$(LC)/sweep_flight_exact.csv" \
 	  --sweep "simulator, averaging=$(LC)/sweep_simulator_approx.csv" --sweep "simulator, exact=$(LC)/sweep_simulator_exact.csv"
 
-$(FIG)/fig13_amplitude_theory_vs_records.png: $(LC)/sweep_flight_approx.csv $(LC)/sweep_simulator_approx.csv $(EXTRAP)
+# ---- fits of the tunnel tables (issue: constrained odd-polynomial fits), fed to the predictor
+FITS := $(PROC)/fits
+$(FITS)/tunnel_static_Cn.json: $(RAW)/tunnel_static.csv $(STAMP)
+	$(HP) fit-static $< --coefficient Cn --degree auto --constraint "n3>=1e-4" --out $@ > /dev/null
+
+$(FITS)/tunnel_static_%.json: $(RAW)/tunnel_static.csv $(STAMP)
+	$(HP) fit-static $< --coefficient $* --degree 1 --out $@ > /dev/null
+
+$(FITS)/predictions_flight.json: $(FITS)/tunnel_static_Cn.json $(FITS)/tunnel_static_CY.json $(FITS)/tunnel_static_Cl.json $(AIRCRAFT)
+	$(HP) predict-from-fits $(filter %.json,$^) --aircraft $(AIRCRAFT) --variant flight --json > $@.tmp && mv $@.tmp $@
+
+$(FIG)/fig13_amplitude_theory_vs_records.png: $(LC)/sweep_flight_approx.csv $(LC)/sweep_simulator_approx.csv $(EXTRAP) $(FITS)/predictions_flight.json
 	$(HP) figure amplitude --out $(basename $@) --title "Theory against sqrt(3)-extrapolated growth records (cf. paper Fig. 13)" \
 	  --sweep "flight, averaging=$(LC)/sweep_flight_approx.csv" --sweep "simulator, averaging=$(LC)/sweep_simulator_approx.csv" \
+	  --prediction "flight, from tunnel-table fits=$(FITS)/predictions_flight.json" \
 	  $(foreach e,$(EXTRAP),--extrapolation $(e))
 
 $(FIG)/fig11_envelope_simulator_a13.png: $(RAW)/growth_simulator_a13.csv $(LC)/extrapolate_growth_simulator_a13.json

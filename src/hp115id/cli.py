@@ -458,6 +458,9 @@ def figure(
         "--exact", help="JSON of `hp115id limit-cycle --method exact --json` (table2).")]
     = None,
     title: Annotated[str, typer.Option(help="Figure title (amplitude).")] = "",
+    prediction_files: Annotated[list[str] | None, typer.Option(
+        "--prediction", help="LABEL=JSON of `hp115id predict-from-fits --json` (amplitude).")]
+    = None,
 ) -> None:
     """Draw a figure of the limit-cycle analysis from result files (reports/figures)."""
     from hp115id.io import write_text_atomic
@@ -467,7 +470,8 @@ def figure(
     sweeps = _labelled(sweep_files or [])
     branches = _labelled(branch_files or [])
     if kind is FigureKind.amplitude:
-        fig = lf.amplitude_figure(sweeps, branches, extrapolation_files or [], title)
+        fig = lf.amplitude_figure(sweeps, branches, extrapolation_files or [], title,
+                                  _labelled(prediction_files or []))
     elif kind is FigureKind.branch:
         fig = lf.branch_figure(branches)
     elif kind is FigureKind.envelope:
@@ -590,6 +594,82 @@ def ingest(
         typer.echo(f"wrote {out} and {sidecar}")
     if report is not None:
         typer.echo(json.dumps(report, indent=2))
+
+
+@app.command("fit-static")
+def fit_static(
+    table: Annotated[Path, typer.Argument(help="Static table: raw CSV with unit headers "
+                                          "(alpha[deg], beta[deg], CY, Cl, Cn) or ingested.")],
+    coefficient: Annotated[str, typer.Option(help="Cn, CY or Cl.")] = "Cn",
+    degree: Annotated[str, typer.Option(help="1, 3, 5 or auto (lowest BIC).")] = "auto",
+    constraint: Annotated[list[str] | None, typer.Option(
+        help="Named constraint, e.g. 'n3>=1e-4' or 'slope>=0[0:0.35]'; repeatable.")] = None,
+    joint_alpha_degree: Annotated[int | None, typer.Option(
+        help="Fit all alphas at once, coefficients polynomial in alpha of this degree.")]
+    = None,
+    bootstrap: Annotated[int, typer.Option(help="Bootstrap resamples for the stderr.")] = 200,
+    out: Annotated[Path | None, typer.Option(
+        help="Fits JSON (default data/processed/fits/<table>_<coefficient>.json).")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the fits as JSON.")] = False,
+) -> None:
+    """Constrained odd-polynomial fits of a tunnel coefficient against sideslip (cvxpy)."""
+    from hp115id.nonlinear.table_fits import fit_joint, fit_per_alpha, write_fits
+    from hp115id.records.ingest import IngestOptions, ingest_static_table
+
+    if coefficient not in ("Cn", "CY", "Cl"):
+        raise ParameterError(f"--coefficient must be Cn, CY or Cl, got {coefficient!r}")
+    if degree not in ("1", "3", "5", "auto"):
+        raise ParameterError(f"--degree must be 1, 3, 5 or auto, got {degree!r}")
+    deg: int | str = degree if degree == "auto" else int(degree)
+    data = ingest_static_table(table, IngestOptions(format="static"))
+    cons = tuple(constraint or ())
+    if joint_alpha_degree is not None:
+        if deg == "auto":
+            raise ParameterError("--joint-alpha-degree needs --degree 1, 3 or 5")
+        fits = [fit_joint(data, coefficient, int(deg), joint_alpha_degree, cons, bootstrap)]
+    else:
+        fits = fit_per_alpha(data, coefficient, deg, cons, bootstrap)
+    target = out or Path("data/processed/fits") / f"{table.stem}_{coefficient}.json"
+    write_fits(target, fits, data, {"coefficient": coefficient, "degree": degree,
+                                    "constraints": list(cons),
+                                    "joint_alpha_degree": joint_alpha_degree})
+    if as_json:
+        typer.echo(json.dumps({"fits": fits}, indent=2))
+        return
+    for fit in fits:
+        where = f"alpha = {fit['alpha_deg']:g} deg" if fit["alpha_deg"] is not None else "joint"
+        coeffs = ", ".join(f"{k} = {v}" for k, v in fit["coefficients"].items())
+        typer.echo(f"{where}: degree {fit['degree']}: {coeffs}")
+        for note in fit["active_constraints"]:
+            typer.echo(f"  {note}")
+    typer.echo(f"wrote {target}")
+
+
+@app.command("predict-from-fits")
+def predict_from_fits_cmd(
+    fits: Annotated[list[Path], typer.Argument(help="Fits JSON files (Cn, and CY/Cl).")],
+    aircraft: AircraftOpt = DEFAULT_AIRCRAFT,
+    variant: VariantOpt = "flight",
+    method: Annotated[Method, typer.Option(help="approx or exact.")] = Method.approx,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Limit cycles predicted from fitted polynomials over the fitted alpha range."""
+    from hp115id.nonlinear.predict import predict_from_fits
+    from hp115id.nonlinear.table_fits import read_fits
+
+    rows = predict_from_fits(_load(aircraft), variant, [read_fits(f) for f in fits],
+                             method.value)
+    if as_json:
+        typer.echo(json.dumps({"predictions": rows}, indent=2))
+        return
+    for r in rows:
+        if r["exists"]:
+            typer.echo(f"alpha = {r['alpha_deg']:g} deg: sideslip amplitude "
+                       f"{math.degrees(r['sigma_s_rad']):.2f} deg (model "
+                       f"{math.degrees(r['model_sigma_s_rad'] or float('nan')):.2f}), bank "
+                       f"{math.degrees(r['phi_amp']):.1f} deg")
+        else:
+            typer.echo(f"alpha = {r['alpha_deg']:g} deg: no stable limit cycle")
 
 
 @app.command("bundle-data")

@@ -38,7 +38,8 @@ def _read_json(path: Path) -> dict[str, Any]:
 
 
 def amplitude_figure(sweeps: dict[str, Path], branches: dict[str, Path] | None = None,
-                     extrapolations: list[Path] | None = None, title: str = "") -> Figure:
+                     extrapolations: list[Path] | None = None, title: str = "",
+                     predictions: dict[str, Path] | None = None) -> Figure:
     """Limit-cycle sideslip amplitude (deg) and frequency (Hz) against alpha.
 
     Parameters
@@ -50,6 +51,9 @@ def amplitude_figure(sweeps: dict[str, Path], branches: dict[str, Path] | None =
     extrapolations : list of paths, optional
         JSON of ``hp115id extrapolate --json`` for growth records; each point is placed at its
         record's alpha (from the record's sidecar): sqrt(3) rule (with 2-sd bars), refined.
+    predictions : dict, optional
+        Label -> JSON of ``hp115id predict-from-fits --json`` (amplitude from fitted
+        polynomials, e.g. tunnel tables), drawn as diamonds.
     """
     frames = {label: _read_csv(path) for label, path in sweeps.items()}
     methods = {str(f["method"].iloc[0]) for f in frames.values() if len(f)}
@@ -76,6 +80,13 @@ def amplitude_figure(sweeps: dict[str, Path], branches: dict[str, Path] | None =
         b = _read_csv(path)
         ax[0].plot(b["alpha_deg"], np.degrees(b["sigma_s_rad"]), ":", color=f"C{j + 5}",
                    label=f"{label} (continuation)")
+    for j, (label, path) in enumerate((predictions or {}).items()):
+        rows = [r for r in _read_json(path)["predictions"] if r["exists"]]
+        ax[0].plot([r["alpha_deg"] for r in rows], [math.degrees(r["sigma_s_rad"]) for r in rows],
+                   "D", color=f"C{j + 3}", mfc="none", label=label)
+        ax[1].plot([r["alpha_deg"] for r in rows],
+                   [r["omega_s"] / (2 * math.pi) for r in rows], "D", color=f"C{j + 3}",
+                   mfc="none", label=label)
     first = True
     for path in extrapolations or []:
         e = _read_json(path)
