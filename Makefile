@@ -10,7 +10,7 @@ PROC   := data/processed/hp115
 FIG    := reports/figures
 
 .DEFAULT_GOAL := help
-.PHONY: help setup all pipeline test lint typecheck pytest bench data clean
+.PHONY: help setup all pipeline test lint typecheck pytest bench data clean twin-otter
 
 help: ## Show this help
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | sort | \
@@ -33,7 +33,16 @@ FIGURES := $(FIG)/fig12_frequency_damping.png $(FIG)/fig10_averaging_vs_exact.pn
            $(FIG)/fig13_amplitude_theory_vs_records.png $(FIG)/fig11_envelope_simulator_a13.png \
            $(FIG)/bifurcation_diagram.png $(FIG)/table2.md $(FIG)/extrapolation_table.md
 
-pipeline: $(PROC)/raw-verified.txt $(PROC)/model_flight_a21.json $(FIGURES)
+pipeline: $(PROC)/raw-verified.txt $(PROC)/model_flight_a21.json $(FIGURES) twin-otter
+
+REFDATA ?= $(or $(HP115ID_REFERENCE_DATA),../shared/reference-data)
+# Real flight data are read from HP115ID_REFERENCE_DATA, never copied; skipped when absent.
+twin-otter: $(STAMP)
+	@if [ -f "$(REFDATA)/sidpac-twin-otter-lateral/totter_f1_017.csv" ]; then \
+	  HP115ID_REFERENCE_DATA="$(REFDATA)" $(HP) estimate pipelines/twin_otter.toml --method ee \
+	    --out data/processed/twin_otter/estimate_ee.json > /dev/null && \
+	  echo "Twin Otter equation error: data/processed/twin_otter/estimate_ee.json"; \
+	else echo "skipping Twin Otter: reference data not found in $(REFDATA) (set HP115ID_REFERENCE_DATA)"; fi
 
 $(PROC)/raw-verified.txt: $(STAMP) $(wildcard $(RAW)/*)
 	@mkdir -p $(PROC)

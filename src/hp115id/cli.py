@@ -672,6 +672,47 @@ def predict_from_fits_cmd(
             typer.echo(f"alpha = {r['alpha_deg']:g} deg: no stable limit cycle")
 
 
+class EstimationMethod(StrEnum):
+    """Estimation methods."""
+
+    timevector = "timevector"
+    ee = "ee"
+    oe = "oe"
+    ekf = "ekf"
+
+
+@app.command()
+def estimate(
+    config: Annotated[Path, typer.Argument(help="Pipeline TOML (pipelines/*.toml).")],
+    method: Annotated[EstimationMethod, typer.Option(help="Estimation method.")]
+    = EstimationMethod.ee,
+    record: Annotated[str | None, typer.Option(help="Record name (default: the method's).")]
+    = None,
+    out: Annotated[Path | None, typer.Option(
+        help="Full result JSON (default data/processed/<pipeline>/estimate_<method>.json).")]
+    = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
+) -> None:
+    """Estimate aerodynamic derivatives from a pipeline's records."""
+    from hp115id.estimation.run import run_estimate
+    from hp115id.io import write_json_atomic
+    from hp115id.pipeline_config import PipelineConfig
+
+    cfg = PipelineConfig.from_toml(config)
+    result = run_estimate(cfg, method.value, record)
+    target = out or Path("data/processed") / cfg.name / f"estimate_{method.value}.json"
+    full = {**result.to_dict(), "covariance": result.covariance.to_dict(),
+            "extra": result.extra}
+    write_json_atomic(target, full)
+    if as_json:
+        typer.echo(json.dumps(result.to_dict(), indent=2))
+        return
+    for name, p in result.parameters.items():
+        typer.echo(f"{name:>10} = {p['value']: .5f}  se {p['se']:.5f}  "
+                   f"corrected {p['se_corrected']:.5f}")
+    typer.echo(f"wrote {target}")
+
+
 @app.command("bundle-data")
 def bundle_data(
     aircraft: AircraftOpt = DEFAULT_AIRCRAFT,

@@ -1,0 +1,1 @@
+"""Derivative estimation: one module per method, one :class:`EstimationResult`."""

@@ -1,0 +1,50 @@
+"""The result every estimation method returns."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+
+@dataclass(frozen=True)
+class EstimationResult:
+    """Parameter estimates with their uncertainty and the fit to each output.
+
+    Attributes
+    ----------
+    method : str
+        ``ee``, ``oe``, ``ekf`` or ``timevector``.
+    parameters : dict
+        Name -> ``{"value", "se", "se_corrected"}`` (se: conventional; se_corrected: for
+        coloured residuals, Morelli's method).
+    fit : dict
+        Output -> ``{"rms", "r2"}``.
+    covariance : pandas.DataFrame
+        Parameter covariance (conventional), indexed by name.
+    """
+
+    method: str
+    parameters: dict[str, dict[str, float]]
+    fit: dict[str, dict[str, float]]
+    covariance: pd.DataFrame
+    converged: bool = True
+    iterations: int = 1
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The CLI's JSON form (keys are a contract)."""
+        return {"method": self.method, "converged": self.converged,
+                "iterations": self.iterations, "parameters": self.parameters, "fit": self.fit}
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per parameter."""
+        return pd.DataFrame.from_dict(self.parameters, orient="index")
+
+    def correlation(self) -> pd.DataFrame:
+        """Parameter correlation matrix."""
+        sd = np.sqrt(np.diag(self.covariance.to_numpy()))
+        corr = self.covariance.to_numpy() / np.outer(sd, sd)
+        return pd.DataFrame(corr, index=self.covariance.index, columns=self.covariance.columns)

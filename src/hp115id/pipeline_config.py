@@ -1,0 +1,76 @@
+"""Pipeline configurations (``pipelines/*.toml``), validated with pydantic.
+
+A mistake is reported with the key's path, e.g.
+``pipelines/x.toml: estimate.ee.models.Cl: Input should be a valid dictionary``.
+``${HP115ID_REFERENCE_DATA}`` in a path expands to that variable (default
+``../shared/reference-data``); relative paths are relative to the repository root (the folder
+``make`` runs in).
+"""
+
+from __future__ import annotations
+
+import os
+import tomllib
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from hp115id.errors import InputFileError
+
+DEFAULT_REFERENCE = "../shared/reference-data"
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class RecordConfig(_Strict):
+    """One input record: its raw file and how to read it."""
+
+    src: str
+    format: str = "auto"
+    map: dict[str, str] = Field(default_factory=dict)
+    units: dict[str, str] = Field(default_factory=dict)
+    needs_reference_data: bool = False
+
+
+class EquationErrorConfig(_Strict):
+    """Equation error: which record, and per output the parameter -> regressor map."""
+
+    record: str
+    models: dict[str, dict[str, str]]
+
+
+class EstimateConfig(_Strict):
+    ee: EquationErrorConfig | None = None
+
+
+class PipelineConfig(_Strict):
+    """A whole pipeline file."""
+
+    name: str
+    records: dict[str, RecordConfig] = Field(default_factory=dict)
+    estimate: EstimateConfig = Field(default_factory=EstimateConfig)
+    reference: dict[str, str] = Field(default_factory=dict)
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> PipelineConfig:
+        source = Path(path)
+        try:
+            raw = tomllib.loads(source.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise InputFileError(f"{source}: pipeline file not found") from None
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise InputFileError(f"{source}: not valid TOML: {exc}") from None
+        try:
+            return cls.model_validate(raw)
+        except ValidationError as exc:
+            first = exc.errors()[0]
+            where = ".".join(str(p) for p in first["loc"]) or "(top level)"
+            raise InputFileError(f"{source}: {where}: {first['msg']}") from None
+
+
+def expand(path: str) -> Path:
+    """Expand ``${HP115ID_REFERENCE_DATA}`` and return the path."""
+    reference = os.environ.get("HP115ID_REFERENCE_DATA", DEFAULT_REFERENCE)
+    return Path(path.replace("${HP115ID_REFERENCE_DATA}", reference))
