@@ -31,7 +31,8 @@ GROWTH := growth_simulator_a12 growth_simulator_a13 growth_simulator_a14 growth_
 EXTRAP := $(foreach r,$(GROWTH),$(LC)/extrapolate_$(r).json)
 FIGURES := $(FIG)/fig12_frequency_damping.png $(FIG)/fig10_averaging_vs_exact.png \
            $(FIG)/fig13_amplitude_theory_vs_records.png $(FIG)/fig11_envelope_simulator_a13.png \
-           $(FIG)/bifurcation_diagram.png $(FIG)/table2.md $(FIG)/extrapolation_table.md
+           $(FIG)/bifurcation_diagram.png $(FIG)/table2.md $(FIG)/extrapolation_table.md \
+           $(FIG)/n3_tunnel_flight_truth.md
 
 pipeline: $(PROC)/raw-verified.txt $(PROC)/model_flight_a21.json $(FIGURES) twin-otter
 
@@ -109,6 +110,21 @@ $(FIG)/table2.md: $(LC)/lc_simulator_a12p9_approx.json $(LC)/lc_simulator_a12p9_
 
 $(FIG)/extrapolation_table.md: $(EXTRAP)
 	$(HP) figure extrapolation-table $(foreach e,$(EXTRAP),--extrapolation $(e)) --out $(basename $@)
+
+# ---- n3 from the tunnel and from flight, against the truth (issue: fits; estimation)
+$(FITS)/tunnel_static_Cn_joint.json: $(RAW)/tunnel_static.csv $(STAMP)
+	$(HP) fit-static $< --coefficient Cn --degree 3 --joint-alpha-degree 2 --constraint "n3>=1e-4" --out $@ > /dev/null
+
+$(PROC)/estimate_oe.json: pipelines/hp115.toml $(RAW)/growth_flight_a21.csv $(STAMP)
+	$(HP) estimate pipelines/hp115.toml --method oe --out $@ > /dev/null
+
+$(PROC)/estimate_describing_function.json: pipelines/hp115.toml $(RAW)/growth_flight_a21.csv $(STAMP)
+	$(HP) estimate pipelines/hp115.toml --method timevector --record growth_flight_a21 --out $@ > /dev/null
+
+$(FIG)/n3_tunnel_flight_truth.md: $(FITS)/tunnel_static_Cn_joint.json $(PROC)/estimate_oe.json $(PROC)/estimate_describing_function.json
+	$(HP) figure n3-comparison --joint-fit $(FITS)/tunnel_static_Cn_joint.json --alpha-deg 21 --variant flight \
+	  --estimate "flight, output error=$(PROC)/estimate_oe.json" \
+	  --estimate "flight, time-vector describing function=$(PROC)/estimate_describing_function.json" --out $(basename $@)
 
 test: $(STAMP) lint typecheck pytest ## Set up, then ruff, mypy and pytest
 

@@ -434,6 +434,7 @@ class FigureKind(StrEnum):
     envelope = "envelope"
     table2 = "table2"
     extrapolation_table = "extrapolation-table"
+    n3_comparison = "n3-comparison"
 
 
 @app.command()
@@ -461,6 +462,15 @@ def figure(
     prediction_files: Annotated[list[str] | None, typer.Option(
         "--prediction", help="LABEL=JSON of `hp115id predict-from-fits --json` (amplitude).")]
     = None,
+    joint_fit: Annotated[Path | None, typer.Option(
+        help="Joint Cn fit JSON of `hp115id fit-static --joint-alpha-degree` (n3-comparison).")]
+    = None,
+    estimate_files: Annotated[list[str] | None, typer.Option(
+        "--estimate", help="LABEL=JSON of `hp115id estimate` with n1, n3 (n3-comparison).")]
+    = None,
+    aircraft: AircraftOpt = DEFAULT_AIRCRAFT,
+    alpha_deg: Annotated[float, typer.Option(help="Alpha of the comparison (deg).")] = 21.0,
+    variant: VariantOpt = "flight",
 ) -> None:
     """Draw a figure of the limit-cycle analysis from result files (reports/figures)."""
     from hp115id.io import write_text_atomic
@@ -479,7 +489,14 @@ def figure(
             raise ParameterError("figure envelope needs --record and --extrapolation")
         fig = lf.envelope_figure(record, extrapolation_files[0])
     else:
-        if kind is FigureKind.extrapolation_table:
+        if kind is FigureKind.n3_comparison:
+            from hp115id.report.comparison import n3_comparison
+
+            if joint_fit is None:
+                raise ParameterError("figure n3-comparison needs --joint-fit")
+            table = n3_comparison(_load(aircraft), alpha_deg, variant, joint_fit,
+                                  _labelled(estimate_files or []))
+        elif kind is FigureKind.extrapolation_table:
             if not extrapolation_files:
                 raise ParameterError("figure extrapolation-table needs --extrapolation files")
             table = lf.extrapolation_table(extrapolation_files)

@@ -2,9 +2,18 @@
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from hp115id.aircraft import FlightCondition
 from hp115id.errors import InputFileError, ParameterError
 from hp115id.estimation.equation_error import EquationError
+from hp115id.estimation.output_error import OutputError
 from hp115id.estimation.result import EstimationResult
+from hp115id.estimation.time_vector import describing_function_fit, time_vector
 from hp115id.pipeline_config import PipelineConfig, expand
 from hp115id.records.ingest import IngestOptions, ingest_time_history
 from hp115id.records.timehistory import TimeHistory
@@ -24,6 +33,28 @@ def load_record(cfg: PipelineConfig, name: str) -> TimeHistory:
                                                    units=rec.units))
 
 
+def _window(th: TimeHistory, t_start: float | None, t_end: float | None) -> pd.DataFrame:
+    frame = th.frame
+    if t_start is not None:
+        frame = frame[frame["time"] >= t_start]
+    if t_end is not None:
+        frame = frame[frame["time"] <= t_end]
+    if len(frame) < 20:
+        raise ParameterError("the chosen time window leaves fewer than 20 samples")
+    return frame.reset_index(drop=True)
+
+
+def _condition(cfg: PipelineConfig, name: str) -> FlightCondition:
+    from hp115id.aircraft import Aircraft
+
+    rec = cfg.records[name]
+    if cfg.aircraft is None or rec.alpha_deg is None:
+        raise ParameterError(f"pipeline {cfg.name!r}: the model-based methods need "
+                             f"'aircraft' and records.{name}.alpha_deg")
+    return Aircraft.from_toml(expand(cfg.aircraft)).at(math.radians(rec.alpha_deg),
+                                                       rec.variant)
+
+
 def run_estimate(cfg: PipelineConfig, method: str, record: str | None = None
                  ) -> EstimationResult:
     """The configured method on the configured (or named) record."""
@@ -34,5 +65,61 @@ def run_estimate(cfg: PipelineConfig, method: str, record: str | None = None
         result = EquationError(cfg.estimate.ee.models).fit(th.frame).result()
         result.extra["record"] = th.provenance["source"]
         return result
-    raise ParameterError(f"method {method!r} is not implemented yet (only ee); see the "
-                         "estimation issue")
+    if method == "oe":
+        oe_cfg = cfg.estimate.oe
+        if oe_cfg is None:
+            raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.oe] section")
+        name = record or oe_cfg.record
+        th = load_record(cfg, name)
+        oe = OutputError(_condition(cfg, name), oe_cfg.free, oe_cfg.bounds, oe_cfg.start,
+                         hold=oe_cfg.hold).fit(_window(th, oe_cfg.t_start, oe_cfg.t_end))
+        result = oe.result()
+        result.extra["record"] = th.provenance["source"]
+        return result
+    if method == "timevector":
+        tv = cfg.estimate.timevector
+        df = cfg.estimate.describing_function
+        if tv is not None and (record is None or record == tv.record):
+            th = load_record(cfg, tv.record)
+            result = time_vector(_window(th, tv.t_start, tv.t_end), _condition(cfg, tv.record),
+                                 tv.assumed, tv.assumed_sd)
+            result.extra["record"] = th.provenance["source"]
+            return result
+        if df is not None:
+            return _describing_function(cfg, df, record or df.record)
+        raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.timevector] section")
+    raise ParameterError(f"method {method!r} is not implemented yet (ee, oe, timevector); "
+                         "see the estimation issue")
+
+
+def _describing_function(cfg: PipelineConfig, df: Any, name: str) -> EstimationResult:
+    """Window-by-window time vectors on a growing record -> n1, n3 (describing function)."""
+    th = load_record(cfg, name)
+    fc = _condition(cfg, name)
+    frame = _window(th, df.t_start, df.t_end)
+    amplitudes, n_eq, sd = [], [], []
+    t0, t_last = float(frame["time"].iloc[0]), float(frame["time"].iloc[-1])
+    while t0 + df.window_s <= t_last:
+        window = frame[(frame["time"] >= t0) & (frame["time"] < t0 + df.window_s)]
+        try:
+            r = time_vector(window, fc)
+        except (ParameterError, np.linalg.LinAlgError):
+            t0 += df.step_s
+            continue
+        lam = r.extra["lambda"][0]
+        amplitudes.append(r.extra["beta_amplitude_rad"] * math.exp(lam * df.window_s / 2))
+        n_eq.append(r.parameters["n1"]["value"])
+        sd.append(r.parameters["n1"]["se"])
+        t0 += df.step_s
+    if len(amplitudes) < 4:
+        raise ParameterError(f"{name}: fewer than 4 usable windows for the describing function")
+    fit = describing_function_fit(np.array(amplitudes), np.array(n_eq), np.array(sd),
+                                  df.degree)
+    names = [k for k in fit if not k.endswith("_se")]
+    params = {n: {"value": fit[n], "se": fit[f"{n}_se"], "se_corrected": fit[f"{n}_se"]}
+              for n in names}
+    cov = pd.DataFrame(np.diag([fit[f"{n}_se"] ** 2 for n in names]), index=names,
+                       columns=names)
+    return EstimationResult("timevector", params, {}, cov, extra={
+        "record": th.provenance["source"], "route": "describing function",
+        "windows": {"amplitude_rad": amplitudes, "n_eq": n_eq, "n_eq_se": sd}})

@@ -1,0 +1,57 @@
+"""n1 and n3 from the tunnel, from flight (output error, describing function) and the truth
+model, each carried to the limit cycle it predicts (the loop the paper closed by hand)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from hp115id.aircraft import Aircraft
+from hp115id.dynamics import LateralDynamics
+from hp115id.errors import InputFileError
+from hp115id.limitcycle.lateral import predict_approx
+
+
+def _amplitude_deg(aircraft: Aircraft, alpha_deg: float, variant: str, n1: float,
+                   n3: float) -> float:
+    fc = aircraft.at(math.radians(alpha_deg), variant)
+    cycles = [c for c in predict_approx(LateralDynamics.from_condition(
+        fc.replace(n=np.array([n1, n3])))).cycles if c.stable]
+    return math.degrees(cycles[0].sigma_s_rad) if cycles else float("nan")
+
+
+def _read(path: Path) -> dict:
+    try:
+        return dict(json.loads(path.read_text(encoding="utf-8")))
+    except FileNotFoundError:
+        raise InputFileError(f"{path}: result file not found (run its stage first)") from None
+
+
+def n3_comparison(aircraft: Aircraft, alpha_deg: float, variant: str, joint_fit: Path,
+                  estimates: dict[str, Path]) -> pd.DataFrame:
+    """One row per source: n1, n3 (with se) and the predicted sideslip amplitude (deg)."""
+    fc = aircraft.at(math.radians(alpha_deg), variant)
+    rows = [{"source": "truth model", "n1": fc.n[0], "n1_se": 0.0, "n3": fc.n[1], "n3_se": 0.0}]
+    fit = next(f for f in _read(joint_fit)["fits"] if f.get("alpha_deg") is None)
+    a = math.radians(alpha_deg)
+    value = {k: float(np.polynomial.polynomial.polyval(a, v))
+             for k, v in fit["coefficients"].items()}
+    # Bootstrap sd of each alpha-polynomial coefficient combined as if independent: a bound.
+    se = {k: float(np.sqrt(np.sum((np.array(v) * a ** np.arange(len(v))) ** 2)))
+          for k, v in fit["stderr"].items()}
+    rows.append({"source": "tunnel table (joint fit in alpha)", "n1": value["n1"],
+                 "n1_se": se["n1"], "n3": value["n3"], "n3_se": se["n3"]})
+    for label, path in estimates.items():
+        p = _read(path)["parameters"]
+        rows.append({"source": label, "n1": p["n1"]["value"], "n1_se": p["n1"]["se"],
+                     "n3": p["n3"]["value"], "n3_se": p["n3"]["se"]})
+    frame = pd.DataFrame(rows)
+    frame["amplitude_deg"] = [_amplitude_deg(aircraft, alpha_deg, variant, float(r["n1"]),
+                                             float(r["n3"])) for r in rows]
+    truth = frame["amplitude_deg"].iloc[0]
+    frame["amplitude_error_pct"] = 100 * (frame["amplitude_deg"] / truth - 1)
+    return frame
