@@ -19,15 +19,14 @@ Conventions (the seed paper's, see ``README.md``)
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from hp115id.errors import InputFileError, ModelError, ParameterError
+from hp115id.errors import ModelError, ParameterError
 
 AlphaPolynomial = list[float]
 """Ascending coefficients of a polynomial in alpha (rad): ``[c0, c1, c2]`` = c0 + c1 a + c2 a^2."""
@@ -163,22 +162,9 @@ class Aircraft(_Strict):
             The file is missing, not TOML, or a key is missing or of the wrong type (the
             message names the file and the key path).
         """
-        source = Path(path)
-        try:
-            raw = tomllib.loads(source.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise InputFileError(f"{source}: aircraft file not found") from None
-        except (UnicodeDecodeError, IsADirectoryError, PermissionError) as exc:
-            raise InputFileError(f"{source}: cannot read aircraft file ({exc})") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise InputFileError(f"{source}: not valid TOML: {exc}") from None
-        try:
-            return cls.model_validate(raw)
-        except ValidationError as exc:
-            first = exc.errors()[0]
-            where = ".".join(str(p) for p in first["loc"]) or "(top level)"
-            more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
-            raise InputFileError(f"{source}: {where}: {first['msg']}{more}") from None
+        from hp115id.config_files import read_toml, validate
+
+        return validate(cls, read_toml(path, "aircraft"), path)
 
     def check_alpha(self, alpha_rad: float) -> None:
         """Raise :class:`ModelError` if ``alpha_rad`` is outside the model's range."""

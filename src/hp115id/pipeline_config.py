@@ -10,12 +10,11 @@ A mistake is reported with the key's path, e.g.
 from __future__ import annotations
 
 import os
-import tomllib
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 
-from hp115id.errors import InputFileError
+from hp115id.config_files import read_toml, validate
 
 DEFAULT_REFERENCE = "../shared/reference-data"
 
@@ -95,19 +94,7 @@ class PipelineConfig(_Strict):
 
     @classmethod
     def from_toml(cls, path: str | Path) -> PipelineConfig:
-        source = Path(path)
-        try:
-            raw = tomllib.loads(source.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise InputFileError(f"{source}: pipeline file not found") from None
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise InputFileError(f"{source}: not valid TOML: {exc}") from None
-        try:
-            return cls.model_validate(raw)
-        except ValidationError as exc:
-            first = exc.errors()[0]
-            where = ".".join(str(p) for p in first["loc"]) or "(top level)"
-            raise InputFileError(f"{source}: {where}: {first['msg']}") from None
+        return validate(cls, read_toml(path, "pipeline"), path)
 
 
 def expand(path: str) -> Path:

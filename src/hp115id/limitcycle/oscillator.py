@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -45,13 +44,10 @@ class PolynomialOscillator:
     @classmethod
     def from_toml(cls, path: str | Path) -> PolynomialOscillator:
         """Read ``[[term]]`` tables ``{x = i, v = j, coef = c}`` (c x^i v^j)."""
+        from hp115id.config_files import read_toml
+
         source = Path(path)
-        try:
-            raw = tomllib.loads(source.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise InputFileError(f"{source}: oscillator file not found") from None
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise InputFileError(f"{source}: not valid TOML: {exc}") from None
+        raw = read_toml(source, "oscillator")
         items = raw.get("term")
         if not isinstance(items, list) or not items:
             raise InputFileError(f"{source}: needs [[term]] tables with x, v and coef")

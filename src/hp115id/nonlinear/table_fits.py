@@ -3,7 +3,6 @@ alpha, and the files they are written to (the input of ``predict-from-fits``).""
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -136,13 +135,10 @@ def write_fits(path: str | Path, fits: list[dict[str, Any]], table: StaticTable,
 
 def read_fits(path: str | Path) -> dict[str, Any]:
     """A fits file written by :func:`write_fits`."""
+    from hp115id.config_files import read_json
+
     source = Path(path)
-    try:
-        data = json.loads(source.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputFileError(f"{source}: fits file not found") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise InputFileError(f"{source}: not a fits JSON file ({exc})") from None
+    data = read_json(source, "fits")
     if not isinstance(data, dict) or "fits" not in data:
         raise InputFileError(f"{source}: no 'fits' list (write it with hp115id fit-static)")
     return data
