@@ -116,7 +116,7 @@ $(FITS)/tunnel_static_Cn_joint.json: $(RAW)/tunnel_static.csv $(STAMP)
 	$(HP) fit-static $< --coefficient Cn --degree 3 --joint-alpha-degree 2 --constraint "n3>=1e-4" --out $@ > /dev/null
 
 $(PROC)/estimate_oe.json: pipelines/hp115.toml $(RAW)/growth_flight_a21.csv $(STAMP)
-	$(HP) estimate pipelines/hp115.toml --method oe --out $@ > /dev/null
+	$(HP) estimate pipelines/hp115.toml --method oe --quiet --out $@ > /dev/null
 
 $(PROC)/estimate_describing_function.json: pipelines/hp115.toml $(RAW)/growth_flight_a21.csv $(STAMP)
 	$(HP) estimate pipelines/hp115.toml --method timevector --record growth_flight_a21 --out $@ > /dev/null

@@ -709,6 +709,7 @@ def estimate(
         help="Full result JSON (default data/processed/<pipeline>/estimate_<method>.json).")]
     = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
+    quiet: QuietOpt = False,
 ) -> None:
     """Estimate aerodynamic derivatives from a pipeline's records."""
     from hp115id.estimation.run import run_estimate
@@ -716,7 +717,7 @@ def estimate(
     from hp115id.pipeline_config import PipelineConfig
 
     cfg = PipelineConfig.from_toml(config)
-    result = run_estimate(cfg, method.value, record)
+    result = run_estimate(cfg, method.value, record, progress=not quiet)
     target = out or Path("data/processed") / cfg.name / f"estimate_{method.value}.json"
     full = {**result.to_dict(), "covariance": result.covariance.to_dict(),
             "extra": result.extra}

@@ -181,6 +181,8 @@ class OutputError:
         Gauss-Newton iterations at most.
     hold : {"linear", "zoh"}
         How controls vary between samples.
+    progress : bool
+        Show a tqdm bar of Gauss-Newton iterations.
     """
 
     condition: FlightCondition
@@ -190,6 +192,7 @@ class OutputError:
     max_iter: int = 40
     outputs: Sequence[str] = OUTPUTS
     hold: str = "linear"
+    progress: bool = False
     params_: dict[str, float] = field(default_factory=dict, init=False)
     stderr_: dict[str, float] = field(default_factory=dict, init=False)
     cov_: pd.DataFrame = field(default_factory=pd.DataFrame, init=False)
@@ -242,7 +245,12 @@ class OutputError:
         v = z - y0
         R = np.diag(np.mean(v**2, axis=1))
         cost = float(np.sum(v**2 / np.diag(R)[:, None]))
+        from tqdm import tqdm
+
+        bar = tqdm(total=self.max_iter, desc="output error", unit="it", leave=False,
+                   disable=not self.progress)
         for iteration in range(1, self.max_iter + 1):
+            bar.update(1)
             perturbed = [theta + steps[j] * np.eye(len(theta))[j] for j in range(len(theta))]
             ys = predict([theta, *perturbed])
             y0 = ys[0]
@@ -279,6 +287,7 @@ class OutputError:
             if rel < 1e-6 or np.max(np.abs(step) / sd) < 1e-2:
                 self.converged_ = True
                 break
+        bar.close()
         ys = predict([theta, *[theta + steps[j] * np.eye(len(theta))[j]
                                for j in range(len(theta))]])
         S = (ys[1:] - ys[0][None]) / steps[:, None, None]

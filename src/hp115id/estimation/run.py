@@ -55,8 +55,8 @@ def _condition(cfg: PipelineConfig, name: str) -> FlightCondition:
                                                        rec.variant)
 
 
-def run_estimate(cfg: PipelineConfig, method: str, record: str | None = None
-                 ) -> EstimationResult:
+def run_estimate(cfg: PipelineConfig, method: str, record: str | None = None,
+                 progress: bool = False) -> EstimationResult:
     """The configured method on the configured (or named) record."""
     if method == "ee":
         if cfg.estimate.ee is None:
@@ -72,7 +72,8 @@ def run_estimate(cfg: PipelineConfig, method: str, record: str | None = None
         name = record or oe_cfg.record
         th = load_record(cfg, name)
         oe = OutputError(_condition(cfg, name), oe_cfg.free, oe_cfg.bounds, oe_cfg.start,
-                         hold=oe_cfg.hold).fit(_window(th, oe_cfg.t_start, oe_cfg.t_end))
+                         hold=oe_cfg.hold, progress=progress)
+        oe.fit(_window(th, oe_cfg.t_start, oe_cfg.t_end))
         result = oe.result()
         result.extra["record"] = th.provenance["source"]
         return result
