@@ -13,7 +13,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +28,7 @@ from hp115id.aircraft import Aircraft
 from hp115id.dynamics import STATE_NAMES, LateralDynamics
 from hp115id.errors import ParameterError
 from hp115id.inputs import Signal, Zero
-from hp115id.io import atomic_write, sha256_of, write_many_atomic
+from hp115id.io import sha256_of, write_many_atomic
 from hp115id.turbulence import dryden_side_gust
 
 FloatArray = NDArray[np.float64]
@@ -281,7 +281,8 @@ def simulate(
     states = integrate(rhs, x0_arr, t, breakpoints, rtol=rtol, atol=rtol * 1e-2,
                        progress=progress)
 
-    truth = _record_frame(t, states, aileron(t), rudder(t), gust, dynamics_at)
+    truth = _record_frame(t, states, aileron(t), rudder(t), gust, dynamics_at,
+                          constant=alpha_schedule is None)
     measured = truth.copy()
     for name in MEASURED_CHANNELS:
         std = noise_std.get(name, 0.0)
@@ -318,9 +319,10 @@ def _record_frame(
     dr: FloatArray,
     gust: FloatArray,
     dynamics_at: Callable[[float], LateralDynamics],
+    constant: bool,
 ) -> pd.DataFrame:
-    """Channels of a record from the integrated states (ay, alpha and V evaluated per sample)."""
-    constant = dynamics_at(0.0) is dynamics_at(float(t[-1]))
+    """Channels of a record from the integrated states (ay, alpha and V evaluated per sample
+    when the trim alpha varies)."""
     if constant:
         dyn = dynamics_at(0.0)
         ay = dyn.side_acceleration(states, np.vstack([da, dr]), gust)
@@ -344,7 +346,6 @@ class BatchResult:
 
     time_s: FloatArray
     states: FloatArray
-    labels: list[str] = field(default_factory=list)
 
 
 def simulate_batch(
@@ -379,10 +380,3 @@ def simulate_batch(
     states = flat.reshape(5, n_runs, len(t)).transpose(1, 0, 2)
     return BatchResult(time_s=t, states=states)
 
-
-def write_record_atomic_csv(frame: pd.DataFrame, path: str | Path) -> None:
-    """Write a record frame with unit headers (for records assembled outside ``simulate``)."""
-    header = {c: f"{c}[{RECORD_UNITS.get(c, '1')}]" for c in frame.columns}
-    with atomic_write(path) as handle:
-        frame.rename(columns=header).to_csv(handle, index=False, float_format="%.10g",
-                                            lineterminator="\n")

@@ -25,7 +25,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from hp115id.aircraft import FlightCondition
-from hp115id.dynamics import LateralDynamics, odd_polynomial
+from hp115id.dynamics import LateralDynamics
 from hp115id.errors import ParameterError
 from hp115id.estimation.result import EstimationResult
 
@@ -152,14 +152,8 @@ def simulate_outputs(dyns: list[LateralDynamics], x0: FloatArray, t: FloatArray,
                              "model): try other start values or bounds")
     out = np.empty((P, 5, N))
     for j, d in enumerate(dyns):
-        fc = d.condition
-        K = fc.rho * fc.S * fc.V / fc.m
-        rate = fc.s / fc.V
-        beta, p, r = states[0, j], states[1, j], states[2, j]
-        c = fc.controls
-        bracket = (odd_polynomial(d.Yb / K, beta) + fc.yp * rate * p + fc.yr * rate * r
-                   + c.get("y_da", 0.0) * u[0] + c.get("y_dr", 0.0) * u[1])
-        out[j] = np.stack([beta, p, r, states[3, j], K * fc.V * bracket])
+        x = states[:, j]
+        out[j] = np.stack([x[0], x[1], x[2], x[3], d.side_acceleration(x, u)])
     return out
 
 

@@ -22,7 +22,7 @@ import pandas as pd
 from hp115id.dynamics import LateralDynamics
 from hp115id.limitcycle.averaging import AveragingResult, average
 from hp115id.limitcycle.exact import PeriodicOrbit, ShootingError, settle_onto_section, shoot
-from hp115id.limitcycle.operator import OddOperator
+from hp115id.limitcycle.operator import OddOperator, harmonic_gain
 
 CHANNELS = ("p", "r", "phi", "psi")
 
@@ -68,7 +68,7 @@ def reduced_field(dyn: LateralDynamics) -> tuple[Any, Any]:
 def phasors(dyn: LateralDynamics, sigma: float, omega: float) -> dict[str, complex]:
     """First-harmonic phasors of p, r, phi, psi, chi per unit beta phasor, from the
     describing-function (equivalent linear) beta column at amplitude ``sigma``."""
-    gains = OddOperator(np.ones((2, len(dyn.Yb)))).gains()
+    gains = np.array([harmonic_gain(n) for n in range(len(dyn.Yb))])
     weights = gains * sigma ** (2 * np.arange(len(dyn.Yb)))
     Lb, Nb = float(np.dot(dyn.Lb, weights)), float(np.dot(dyn.Nb, weights))
     s = complex(0.0, omega)

@@ -66,10 +66,10 @@ def extrapolate_record(path: Path, channel: str = "beta",
     if lowpass_hz is None:
         lowpass_hz = 3.0 * dominant_frequency_hz(t, x)
     result = extrapolate(t, x, lowpass_hz=lowpass_hz).to_dict()
+    meta = _sidecar(path)
     result.update({"record": str(path), "channel": channel, "lowpass_hz": lowpass_hz,
-                   "sigma_s_true": true_terminal_amplitude(path, channel),
-                   "alpha_deg": _sidecar(path).get("alpha_deg"),
-                   "variant": _sidecar(path).get("variant")})
+                   "sigma_s_true": true_terminal_amplitude(meta) if channel == "beta" else None,
+                   "alpha_deg": meta.get("alpha_deg"), "variant": meta.get("variant")})
     return result
 
 
@@ -81,16 +81,10 @@ def _sidecar(path: Path) -> dict[str, Any]:
         return {}
 
 
-def true_terminal_amplitude(path: Path, channel: str) -> float | None:
-    """First-harmonic amplitude of the exact stable orbit for a simulated record's model, or
-    ``None`` (no sidecar, no model file, not a constant-alpha record, no cycle)."""
-    sidecar = path.with_suffix(".json")
-    if channel != "beta" or not sidecar.is_file():
-        return None
-    try:
-        meta = json.loads(sidecar.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError):
-        return None
+def true_terminal_amplitude(meta: dict[str, Any]) -> float | None:
+    """First-harmonic sideslip amplitude of the exact stable orbit for a simulated record's
+    model (from its sidecar ``meta``), or ``None`` (no model file, not a constant-alpha record,
+    no cycle)."""
     model_file = meta.get("aircraft_file")
     if not model_file or meta.get("alpha_schedule") or not Path(model_file).is_file():
         return None

@@ -2,7 +2,7 @@
 
 :func:`ingest_time_history` picks the reader (``auto`` by extension and content), applies the
 column map and units, validates, puts digitized channels on a common uniform grid, records
-provenance, and :func:`write_processed` writes CSV + JSON atomically. Nothing is written when
+provenance, and the result's ``write`` puts CSV + JSON atomically. Nothing is written when
 any check fails; the raw file is only read.
 """
 
@@ -208,11 +208,6 @@ def _read_table(path: str, options: IngestOptions) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def write_processed(result: TimeHistory | StaticTable, out: str | Path) -> Path:
-    """Write the processed CSV + JSON (atomically); returns the JSON path."""
-    return result.write(out)
-
-
 def ingest_one(src: str | Path, out: str | Path, options: IngestOptions,
                compat: bool = False, kinematics: str = "euler"
                ) -> tuple[Path, dict[str, Any] | None]:
@@ -235,15 +230,13 @@ def ingest_config(config: str | Path, progress: bool = False) -> list[Path]:
     map = {COL = CHANNEL}, units = {COL = UNIT}, dt, max_gap, require = [...]``. Paths are
     relative to the TOML's folder, ``${HP115ID_REFERENCE_DATA}`` expands."""
     import os
-    import tomllib
 
     from tqdm import tqdm
 
+    from hp115id.config_files import read_toml
+
     path = Path(config)
-    try:
-        raw = tomllib.loads(read_text(str(path)))
-    except tomllib.TOMLDecodeError as exc:
-        raise InputFileError(f"{path}: not valid TOML: {exc}") from None
+    raw = read_toml(path, "pipeline")
     entries = raw.get("ingest")
     if not isinstance(entries, list) or not entries:
         raise InputFileError(f"{path}: no [[ingest]] entries")
