@@ -696,6 +696,7 @@ class EstimationMethod(StrEnum):
     ee = "ee"
     oe = "oe"
     ekf = "ekf"
+    fem = "fem"
 
 
 @app.command()

@@ -11,10 +11,13 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
 from hp115id.config_files import read_toml, validate
+from hp115id.errors import ParameterError
+from hp115id.estimation.state_space import StateSpaceSpec
 
 DEFAULT_REFERENCE = "../shared/reference-data"
 
@@ -43,15 +46,56 @@ class EquationErrorConfig(_Strict):
 
 
 class OutputErrorConfig(_Strict):
-    """Output error on the paper's model: free parameters, start values, bounds by name."""
+    """Output error: on the paper's model (no ``model``) or on a state-space ``model``
+    (:class:`StateSpaceSpec`); free parameters, start values and bounds by name; further
+    ``records`` fitted at once; ``predict`` records with only ``per_record`` parameters
+    re-estimated; ``start_from = "ee"`` starts from the equation-error estimates."""
 
     record: str
-    free: list[str]
+    records: list[str] = Field(default_factory=list)
+    predict: list[str] = Field(default_factory=list)
+    free: list[str] = Field(default_factory=list)
+    per_record: list[str] = Field(default_factory=list)
     start: dict[str, float] = Field(default_factory=dict)
+    start_from: Literal["ee"] | None = None
     bounds: dict[str, tuple[float, float]] = Field(default_factory=dict)
-    hold: str = "linear"
+    hold: Literal["linear", "zoh"] = "linear"
+    noise_rule: Literal["full", "sidpac"] = "full"
+    compare_noise_rules: bool = False
+    max_iter: int = Field(50, ge=1)
     t_start: float | None = None
     t_end: float | None = None
+    model: StateSpaceSpec | str | None = None
+
+
+class ExtendedKalmanConfig(_Strict):
+    """EKF: a state-space ``model`` (a spec or the name of one under ``[models]``; without
+    it, the paper's model at the record's alpha), parameters started from another method's
+    estimates or ``start``, process noise by state (a density, or ``"fem"`` for the
+    filter-error estimates)."""
+
+    record: str
+    model: StateSpaceSpec | str | None = None
+    free: list[str] = Field(default_factory=list)
+    start: dict[str, float] = Field(default_factory=dict)
+    start_from: Literal["ee", "oe", "fem"] | None = None
+    start_sd: dict[str, float] = Field(default_factory=dict)
+    measurement_sd: dict[str, float] = Field(default_factory=dict)
+    process_noise: dict[str, float] | Literal["fem"] = Field(default_factory=dict)
+    hold: Literal["linear", "zoh"] = "linear"
+    smooth: bool = False
+
+
+class FilterErrorConfig(_Strict):
+    """Filter error: a linear state-space model, the states with process noise."""
+
+    record: str
+    model: StateSpaceSpec | str
+    free: list[str] = Field(default_factory=list)
+    process_noise: list[str] = Field(default_factory=list)
+    start: dict[str, float] = Field(default_factory=dict)
+    bounds: dict[str, tuple[float, float]] = Field(default_factory=dict)
+    measurement_sd: dict[str, float] = Field(default_factory=dict)
 
 
 class TimeVectorConfig(_Strict):
@@ -81,6 +125,8 @@ class EstimateConfig(_Strict):
     oe: OutputErrorConfig | None = None
     timevector: TimeVectorConfig | None = None
     describing_function: DescribingFunctionConfig | None = None
+    ekf: ExtendedKalmanConfig | None = None
+    fem: FilterErrorConfig | None = None
 
 
 class PipelineConfig(_Strict):
@@ -89,12 +135,22 @@ class PipelineConfig(_Strict):
     name: str
     aircraft: str | None = None
     records: dict[str, RecordConfig] = Field(default_factory=dict)
+    models: dict[str, StateSpaceSpec] = Field(default_factory=dict)
     estimate: EstimateConfig = Field(default_factory=EstimateConfig)
     reference: dict[str, str] = Field(default_factory=dict)
 
     @classmethod
     def from_toml(cls, path: str | Path) -> PipelineConfig:
         return validate(cls, read_toml(path, "pipeline"), path)
+
+    def model_spec(self, model: StateSpaceSpec | str, where: str) -> StateSpaceSpec:
+        """A model given inline or by its name under ``[models]``."""
+        if isinstance(model, StateSpaceSpec):
+            return model
+        if model not in self.models:
+            raise ParameterError(f"{where}: no model {model!r} under [models] "
+                                 f"(models: {sorted(self.models)})")
+        return self.models[model]
 
 
 def expand(path: str) -> Path:

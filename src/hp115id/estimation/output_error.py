@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 from hp115id.aircraft import FlightCondition
 from hp115id.dynamics import LateralDynamics
 from hp115id.errors import ParameterError
+from hp115id.estimation.ml import MLFit, Problem, maximum_likelihood
 from hp115id.estimation.result import EstimationResult
 
 FloatArray = NDArray[np.float64]
@@ -159,7 +160,7 @@ def simulate_outputs(dyns: list[LateralDynamics], x0: FloatArray, t: FloatArray,
 
 @dataclass
 class OutputError:
-    """Output-error estimator on one record.
+    """Output-error estimator on one record of the paper's model.
 
     Parameters
     ----------
@@ -175,6 +176,8 @@ class OutputError:
         Gauss-Newton iterations at most.
     hold : {"linear", "zoh"}
         How controls vary between samples.
+    noise_rule : {"full", "sidpac"}
+        How the noise covariance is re-estimated (:mod:`hp115id.estimation.ml`).
     progress : bool
         Show a tqdm bar of Gauss-Newton iterations.
     """
@@ -186,15 +189,18 @@ class OutputError:
     max_iter: int = 40
     outputs: Sequence[str] = OUTPUTS
     hold: str = "linear"
+    noise_rule: str = "full"
     progress: bool = False
     params_: dict[str, float] = field(default_factory=dict, init=False)
     stderr_: dict[str, float] = field(default_factory=dict, init=False)
+    stderr_corrected_: dict[str, float] = field(default_factory=dict, init=False)
     cov_: pd.DataFrame = field(default_factory=pd.DataFrame, init=False)
     noise_cov_: FloatArray = field(default_factory=lambda: np.zeros(0), init=False)
     iterations_: int = field(default=0, init=False)
     converged_: bool = field(default=False, init=False)
     simulations_: int = field(default=0, init=False)
     residuals_: FloatArray = field(default_factory=lambda: np.zeros(0), init=False)
+    measured_: FloatArray = field(default_factory=lambda: np.zeros(0), init=False)
     history_: list[float] = field(default_factory=list, init=False)
 
     def fit(self, record: pd.DataFrame) -> OutputError:
@@ -218,10 +224,9 @@ class OutputError:
                 theta[i] = float(record[state_channel].iloc[0]) if state_channel else 0.0
         lo = np.array([self.bounds.get(n, (-np.inf, np.inf))[0] for n in names])
         hi = np.array([self.bounds.get(n, (-np.inf, np.inf))[1] for n in names])
-        theta = np.clip(theta, lo, hi)
         idx = [list(OUTPUTS).index(o) for o in self.outputs]
 
-        def predict(thetas: list[FloatArray]) -> FloatArray:
+        def predict(thetas: FloatArray) -> FloatArray:
             dyns, x0s, biases = [], [], []
             for th in thetas:
                 values = dict(zip(names, th.tolist(), strict=True))
@@ -230,84 +235,46 @@ class OutputError:
                 x0s.append([values.get(s, 0.0) for s in STATE_PARAMS])
                 biases.append([values.get(f"bias_{o}", 0.0) for o in self.outputs])
             y = simulate_outputs(dyns, np.array(x0s).T, t, u, self.hold)[:, idx, :]
-            self.simulations_ += len(thetas)
             return y + np.array(biases)[:, :, None]
 
-        steps = 1e-6 * np.maximum(np.abs(theta), 1e-3)
-        lam = 1e-3
-        y0 = predict([theta])[0]
-        v = z - y0
-        R = np.diag(np.mean(v**2, axis=1))
-        cost = float(np.sum(v**2 / np.diag(R)[:, None]))
-        from tqdm import tqdm
-
-        bar = tqdm(total=self.max_iter, desc="output error", unit="it", leave=False,
-                   disable=not self.progress)
-        for iteration in range(1, self.max_iter + 1):
-            bar.update(1)
-            perturbed = [theta + steps[j] * np.eye(len(theta))[j] for j in range(len(theta))]
-            ys = predict([theta, *perturbed])
-            y0 = ys[0]
-            S = (ys[1:] - y0[None]) / steps[:, None, None]  # (n_par, n_out, N)
-            v = z - y0
-            R = np.diag(np.mean(v**2, axis=1))
-            Rinv = 1.0 / np.diag(R)
-            M = np.einsum("iok,o,jok->ij", S, Rinv, S)
-            g = np.einsum("iok,o,ok->i", S, Rinv, v)
-            cost = float(np.sum(v**2 * Rinv[:, None]))
-            self.history_.append(cost)
-            improved = False
-            for _ in range(12):
-                A = M + lam * np.diag(np.diag(M))
-                step = np.linalg.solve(A, g)
-                trial = np.clip(theta + step, lo, hi)
-                try:
-                    y_trial = predict([trial])[0]
-                except ParameterError:
-                    lam *= 10
-                    continue
-                trial_cost = float(np.sum((z - y_trial) ** 2 * Rinv[:, None]))
-                if trial_cost < cost:
-                    improved = True
-                    rel = (cost - trial_cost) / cost
-                    theta, lam = trial, max(lam / 10, 1e-9)
-                    break
-                lam *= 10
-            self.iterations_ = iteration
-            if not improved:
-                self.converged_ = True
-                break
-            sd = np.sqrt(np.clip(np.diag(np.linalg.inv(M)), 1e-300, None))
-            if rel < 1e-6 or np.max(np.abs(step) / sd) < 1e-2:
-                self.converged_ = True
-                break
-        bar.close()
-        ys = predict([theta, *[theta + steps[j] * np.eye(len(theta))[j]
-                               for j in range(len(theta))]])
-        S = (ys[1:] - ys[0][None]) / steps[:, None, None]
-        v = z - ys[0]
-        R = np.diag(np.mean(v**2, axis=1))
-        M = np.einsum("iok,o,jok->ij", S, 1.0 / np.diag(R), S)
-        if np.linalg.cond(M) > 1e14:
-            _, vectors = np.linalg.eigh(M)
-            weak = names[int(np.argmax(np.abs(vectors[:, 0])))]
-            raise ParameterError(f"output error: information matrix singular (parameters "
-                                 f"not identifiable from this record; {weak} is the least "
-                                 "determined)")
-        cov = np.linalg.inv(M)
-        self.params_ = dict(zip(names, theta.tolist(), strict=True))
-        self.stderr_ = dict(zip(names, np.sqrt(np.diag(cov)).tolist(), strict=True))
-        self.cov_ = pd.DataFrame(cov, index=names, columns=names)
-        self.noise_cov_ = R
-        self.residuals_ = v
+        fit = maximum_likelihood([Problem("record", z, predict)], names, theta, lo, hi,
+                                 self.noise_rule, self.max_iter, self.progress)
+        self._store(names, fit)
+        self.measured_ = z
         return self
 
+    def _store(self, names: list[str], fit: MLFit) -> None:
+        self.params_ = dict(zip(names, fit.theta.tolist(), strict=True))
+        self.stderr_ = dict(zip(names, np.sqrt(np.diag(fit.cov)).tolist(), strict=True))
+        self.stderr_corrected_ = dict(zip(names, np.sqrt(np.diag(fit.cov_corrected)).tolist(),
+                                          strict=True))
+        self.cov_ = pd.DataFrame(fit.cov, index=names, columns=names)
+        self.noise_cov_ = np.diag(fit.noise_cov)
+        self.residuals_ = fit.residuals[0]
+        self.iterations_, self.converged_ = fit.iterations, fit.converged
+        self.simulations_, self.history_ = fit.simulations, fit.history
+
     def result(self) -> EstimationResult:
-        """As an :class:`EstimationResult` (se = Cramer-Rao bound; no coloured correction
-        yet, so se_corrected repeats it)."""
+        """As an :class:`EstimationResult` (se: Cramer-Rao bound; se_corrected: corrected
+        for coloured residuals)."""
         params = {n: {"value": self.params_[n], "se": self.stderr_[n],
-                      "se_corrected": self.stderr_[n]} for n in self.params_}
-        fit = {o: {"rms": float(np.sqrt(np.mean(self.residuals_[i] ** 2))), "r2": math.nan}
-               for i, o in enumerate(self.outputs)}
-        return EstimationResult("oe", params, fit, self.cov_, self.converged_,
-                                self.iterations_, {"simulations": self.simulations_})
+                      "se_corrected": self.stderr_corrected_[n]} for n in self.params_}
+        return EstimationResult("oe", params, fit_statistics(self.outputs, [self.residuals_],
+                                                             [self.measured_]),
+                                self.cov_, self.converged_, self.iterations_,
+                                {"simulations": self.simulations_,
+                                 "noise_rule": self.noise_rule})
+
+
+def fit_statistics(outputs: Sequence[str], residuals: Sequence[FloatArray],
+                   measured: Sequence[FloatArray] | None) -> dict[str, dict[str, float]]:
+    """RMS residual and coefficient of determination of each output over all records."""
+    v = np.concatenate(residuals, axis=1)
+    out = {}
+    for i, o in enumerate(outputs):
+        r2 = math.nan
+        if measured is not None:
+            z = np.concatenate([m[i] for m in measured])
+            r2 = float(1.0 - np.sum(v[i] ** 2) / np.sum((z - z.mean()) ** 2))
+        out[o] = {"rms": float(np.sqrt(np.mean(v[i] ** 2))), "r2": r2}
+    return out

@@ -10,9 +10,14 @@ import pandas as pd
 
 from hp115id.aircraft import FlightCondition
 from hp115id.errors import InputFileError, ParameterError
+from hp115id.estimation.ekf import ExtendedKalmanEstimator
 from hp115id.estimation.equation_error import EquationError
+from hp115id.estimation.filter_error import FilterError
+from hp115id.estimation.hp115_model import hp115_spec
 from hp115id.estimation.output_error import OutputError
 from hp115id.estimation.result import EstimationResult
+from hp115id.estimation.state_space import StateSpaceSpec
+from hp115id.estimation.state_space_oe import StateSpaceOutputError
 from hp115id.estimation.time_vector import describing_function_fit, time_vector
 from hp115id.pipeline_config import PipelineConfig, expand
 from hp115id.records.ingest import IngestOptions, ingest_time_history
@@ -66,17 +71,7 @@ def run_estimate(cfg: PipelineConfig, method: str, record: str | None = None,
         result.extra["record"] = th.provenance["source"]
         return result
     if method == "oe":
-        oe_cfg = cfg.estimate.oe
-        if oe_cfg is None:
-            raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.oe] section")
-        name = record or oe_cfg.record
-        th = load_record(cfg, name)
-        oe = OutputError(_condition(cfg, name), oe_cfg.free, oe_cfg.bounds, oe_cfg.start,
-                         hold=oe_cfg.hold, progress=progress)
-        oe.fit(_window(th, oe_cfg.t_start, oe_cfg.t_end))
-        result = oe.result()
-        result.extra["record"] = th.provenance["source"]
-        return result
+        return _output_error(cfg, record, progress)
     if method == "timevector":
         tv = cfg.estimate.timevector
         df = cfg.estimate.describing_function
@@ -89,8 +84,101 @@ def run_estimate(cfg: PipelineConfig, method: str, record: str | None = None,
         if df is not None:
             return _describing_function(cfg, df, record or df.record)
         raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.timevector] section")
-    raise ParameterError(f"method {method!r} is not implemented yet (ee, oe, timevector); "
-                         "see the estimation issue")
+    if method == "ekf":
+        return _ekf(cfg, record, progress)
+    if method == "fem":
+        return _filter_error(cfg, record, progress)
+    raise ParameterError(f"unknown method {method!r} (ee, oe, timevector, ekf, fem)")
+
+
+def _ekf(cfg: PipelineConfig, record: str | None, progress: bool) -> EstimationResult:
+    ek = cfg.estimate.ekf
+    if ek is None:
+        raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.ekf] section")
+    name = record or ek.record
+    frame = load_record(cfg, name).frame
+    spec = hp115_spec(_condition(cfg, name)) if ek.model is None else \
+        cfg.model_spec(ek.model, "estimate.ekf.model")
+    start = dict(ek.start)
+    if ek.start_from is not None:
+        earlier = run_estimate(cfg, ek.start_from)
+        start = {**{k: p["value"] for k, p in earlier.parameters.items()}, **start}
+    process = ek.process_noise
+    if process == "fem":
+        fem = run_estimate(cfg, "fem")
+        process = {k[2:]: p["value"] for k, p in fem.parameters.items() if k.startswith("q_")}
+    est = ExtendedKalmanEstimator(spec, ek.free or None, start, ek.start_sd, ek.measurement_sd,
+                                  process, smooth=ek.smooth, hold=ek.hold, progress=progress)
+    result = est.fit(frame).result()
+    result.extra.update({"record": name, "process_noise": process,
+                         "history": est.history_.to_dict(orient="list")})
+    return result
+
+
+def _filter_error(cfg: PipelineConfig, record: str | None, progress: bool
+                  ) -> EstimationResult:
+    fe = cfg.estimate.fem
+    if fe is None:
+        raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.fem] section")
+    name = record or fe.record
+    spec = cfg.model_spec(fe.model, "estimate.fem.model")
+    est = FilterError(spec, fe.free or None, fe.process_noise, fe.start, fe.bounds,
+                      fe.measurement_sd, progress=progress)
+    result = est.fit(load_record(cfg, name).frame).result()
+    result.extra["record"] = name
+    return result
+
+
+def _output_error(cfg: PipelineConfig, record: str | None, progress: bool
+                  ) -> EstimationResult:
+    oe_cfg = cfg.estimate.oe
+    if oe_cfg is None:
+        raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.oe] section")
+    names = [record] if record else [oe_cfg.record, *oe_cfg.records]
+    frames = {n: _window(load_record(cfg, n), oe_cfg.t_start, oe_cfg.t_end) for n in names}
+    start = dict(oe_cfg.start)
+    if oe_cfg.start_from == "ee":
+        ee = run_estimate(cfg, "ee")
+        start = {**{k: p["value"] for k, p in ee.parameters.items()}, **start}
+    if oe_cfg.model is None:
+        if len(frames) > 1:
+            raise ParameterError("estimate.oe.records: several records need a state-space "
+                                 "model (estimate.oe.model)")
+        if not oe_cfg.free:
+            raise ParameterError("estimate.oe.free: name the parameters to estimate")
+        oe = OutputError(_condition(cfg, names[0]), oe_cfg.free, oe_cfg.bounds, start,
+                         oe_cfg.max_iter, hold=oe_cfg.hold, noise_rule=oe_cfg.noise_rule,
+                         progress=progress)
+        result = oe.fit(frames[names[0]]).result()
+        result.extra["record"] = names[0]
+        return result
+    spec = cfg.model_spec(oe_cfg.model, "estimate.oe.model")
+    fitted = _state_space_oe(oe_cfg, spec, start, oe_cfg.noise_rule, progress).fit(
+        frames if len(frames) > 1 else frames[names[0]])
+    result = fitted.result()
+    result.extra["records"] = names
+    predictions = {}
+    for name in ([] if record else oe_cfg.predict):
+        frame = _window(load_record(cfg, name), oe_cfg.t_start, oe_cfg.t_end)
+        predictions[name] = fitted.predict(frame, name).fit
+    result.extra["predictions"] = predictions
+    if oe_cfg.compare_noise_rules:
+        other = "full" if oe_cfg.noise_rule == "sidpac" else "sidpac"
+        alt = _state_space_oe(oe_cfg, spec, start, other, False).fit(
+            frames if len(frames) > 1 else frames[names[0]]).result()
+        result.extra["noise_rule_comparison"] = {
+            "other_rule": other, "other_iterations": alt.iterations,
+            "difference_in_se": {
+                n: (alt.parameters[n]["value"] - p["value"]) / p["se"]
+                for n, p in result.parameters.items()}}
+    return result
+
+
+def _state_space_oe(oe_cfg: Any, spec: StateSpaceSpec, start: dict[str, float],
+                    noise_rule: str, progress: bool) -> StateSpaceOutputError:
+    return StateSpaceOutputError(spec, oe_cfg.free or None, oe_cfg.per_record, start,
+                                 oe_cfg.bounds, noise_rule, oe_cfg.hold, oe_cfg.max_iter,
+                                 progress)
 
 
 def _describing_function(cfg: PipelineConfig, df: Any, name: str) -> EstimationResult:

@@ -1,0 +1,327 @@
+"""Extended Kalman filter with the unknown parameters as augmented states (filterpy 2.0).
+
+filterpy's :class:`~filterpy.kalman.ExtendedKalmanFilter` propagates linearly in ``predict``;
+:class:`AugmentedStateEKF` overrides it with the nonlinear propagation of the augmented state
+``(x, theta)`` of a :class:`StateSpaceModel` (RK4 over the sample, inputs linear between
+samples) and the covariance through the transition Jacobian (second-order series of the
+continuous Jacobian, exact for the model's affine parameter structure). filterpy's own
+``update`` (Joseph form) is used unchanged. The covariance is kept symmetric and positive
+definite after every step (eigenvalues floored). An optional Rauch-Tung-Striebel pass smooths
+the states and parameters.
+
+Noise: measurement standard deviations per output (default: estimated from the record by
+second differences, ``sd = std(diff(z, 2)) / sqrt(6)`` for white noise on a smooth signal);
+process noise per state (turbulence: a standard-deviation density q, so the discrete
+covariance over a sample is ``q^2 dt``, as in :mod:`hp115id.estimation.filter_error`;
+default 0) and a random walk of the same kind on the parameters (default 0: constant).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from filterpy.kalman import ExtendedKalmanFilter
+from numpy.typing import NDArray
+from tqdm import tqdm
+
+from hp115id.errors import ParameterError
+from hp115id.estimation.result import EstimationResult
+from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
+
+FloatArray = NDArray[np.float64]
+
+
+def white_noise_sd(z: FloatArray) -> FloatArray:
+    """Measurement-noise sd of each row of ``z`` from second differences."""
+    d2 = np.diff(np.asarray(z, dtype=float), n=2, axis=-1)
+    return np.asarray(np.std(d2, axis=-1) / np.sqrt(6.0))
+
+
+class AugmentedStateEKF(ExtendedKalmanFilter):  # type: ignore[misc]
+    """filterpy EKF on ``(x, theta_free)`` of a state-space model.
+
+    Parameters
+    ----------
+    model : StateSpaceModel
+        The model.
+    free : sequence of int
+        Indices of the estimated model parameters; the others stay at ``theta``.
+    theta : ndarray
+        All model parameters (start values).
+    """
+
+    def __init__(self, model: StateSpaceModel, free: Sequence[int], theta: FloatArray) -> None:
+        n, k = len(model.states), len(free)
+        super().__init__(dim_x=n + k, dim_z=len(model.outputs))
+        self.model, self.free = model, np.asarray(free, dtype=int)
+        self.theta_full = np.asarray(theta, dtype=float).copy()
+        self.n = n
+        self.Phi = np.eye(n + k)
+        ns = len(model.signals)
+        self._eq_flat = model.eq_grad.reshape(len(theta), -1)
+        self._out_flat = model.out_grad.reshape(len(theta), -1)
+        self._eq_free = np.transpose(model.eq_grad[self.free], (1, 2, 0))  # (n, ns, k)
+        self._out_free = np.transpose(model.out_grad[self.free], (1, 2, 0))
+        self._shape_eq, self._shape_out = (n, ns), (len(model.outputs), ns)
+        self._cache: tuple[bytes, FloatArray, FloatArray] | None = None
+        self._updates = 0
+        self._power_state = np.array([i for i, _ in model.powers], dtype=int)
+        self._power_exp = np.array([p for _, p in model.powers], dtype=float)
+
+    # ---------------------------------------------------------------- model pieces
+    def _theta(self, xa: FloatArray) -> FloatArray:
+        theta = self.theta_full.copy()
+        theta[self.free] = xa[self.n:, 0]
+        return theta
+
+    def _matrices_at(self, xa: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Model matrices at the parameters held in the augmented state ``xa``."""
+        key = xa[self.n:, 0].tobytes()
+        if self._cache is None or self._cache[0] != key:
+            theta = self._theta(xa)
+            Ceq = (self.model.eq0.ravel() + theta @ self._eq_flat).reshape(self._shape_eq)
+            Cout = (self.model.out0.ravel() + theta @ self._out_flat).reshape(self._shape_out)
+            self._cache = (key, Ceq, Cout)
+        return self._cache[1], self._cache[2]
+
+    def _signals(self, x: FloatArray, w: FloatArray) -> FloatArray:
+        if not len(self._power_state):
+            return np.concatenate((x, w))
+        return np.concatenate((x, w, x[self._power_state] ** self._power_exp))
+
+    # ---------------------------------------------------------------- filter steps
+    def _split(self, C: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        n, m = self.n, len(self.model.inputs) + 1
+        return C[:, :n], C[:, n:n + m], C[:, n + m:]
+
+    def predict(self, u: object = None) -> None:
+        """Propagate from one sample to the next; ``u = (w0, w1, dt)`` (inputs with the
+        constant at both ends of the interval, and its length)."""
+        w0, w1, dt = u  # type: ignore[misc]
+        Ceq, _ = self._matrices_at(self.x)
+        A, B, Cp = self._split(Ceq)
+        x = self.x[:self.n, 0]
+        wm = 0.5 * (w0 + w1)
+        b0, bm, b1 = B @ w0, B @ wm, B @ w1
+        ps, pe = self._power_state, self._power_exp
+        if len(ps):
+            def f(xx: FloatArray, b: FloatArray) -> FloatArray:
+                return np.asarray(A @ xx + b + Cp @ xx[ps] ** pe)
+        else:
+            def f(xx: FloatArray, b: FloatArray) -> FloatArray:
+                return np.asarray(A @ xx + b)
+        k1 = f(x, b0)
+        k2 = f(x + 0.5 * dt * k1, bm)
+        k3 = f(x + 0.5 * dt * k2, bm)
+        k4 = f(x + dt * k3, b1)
+        J = np.zeros((self.dim_x, self.dim_x))
+        J[:self.n] = self._jacobian(Ceq, self._eq_free, x, wm)
+        Jdt = J * dt
+        self.Phi = self._I + Jdt + 0.5 * Jdt @ Jdt
+        self.x = np.concatenate((x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4),
+                                 self.x[self.n:, 0]))[:, None]
+        P = self.Phi @ self.P @ self.Phi.T + self.Q * dt
+        self.P = 0.5 * (P + P.T)
+        self.x_prior, self.P_prior = self.x, self.P  # new arrays every step: no copies needed
+
+    def update(self, z: FloatArray, HJacobian: Any, Hx: Any, R: Any = None,  # noqa: N803
+               args: tuple[Any, ...] = (), hx_args: tuple[Any, ...] = (),
+               residual: Any = np.subtract) -> None:
+        """filterpy's ``update`` (same signature, same equations, Joseph form), without its
+        per-call deep copies and with numpy's (not scipy's checked) inverse. The covariance
+        is symmetrised every step; Joseph form keeps it positive semi-definite up to rounding,
+        and every 10th step (or at once if a variance is not positive) eigenvalues are floored. ``tests/test_ekf.py`` checks it against the base
+        class."""
+        R = self.R if R is None else (np.eye(self.dim_z) * R if np.isscalar(R) else R)
+        H = HJacobian(self.x, *args)
+        PHT = self.P @ H.T
+        self.S = H @ PHT + R
+        self.SI = np.linalg.inv(self.S)
+        self.K = PHT @ self.SI
+        self.y = residual(z, Hx(self.x, *hx_args))
+        self.x = self.x + self.K @ self.y
+        I_KH = self._I - self.K @ H
+        P = I_KH @ self.P @ I_KH.T + self.K @ R @ self.K.T
+        self.P = 0.5 * (P + P.T)
+        self._updates += 1
+        if self._updates % 10 == 0 or np.min(np.diag(self.P)) <= 0:
+            self.P = _spd(self.P)
+        self._log_likelihood = self._likelihood = self._mahalanobis = None
+        self.z = z
+        self.x_post = self.x
+        self.P_post = self.P
+
+    def _jacobian(self, C: FloatArray, grad_free: FloatArray, x: FloatArray, w: FloatArray
+                  ) -> FloatArray:
+        """Jacobian of ``C(theta) s(x, w)`` with respect to ``(x, theta_free)``."""
+        A, _, Cp = self._split(C)
+        dx = A.copy()
+        ps, pe = self._power_state, self._power_exp
+        for j in range(len(ps)):
+            dx[:, ps[j]] += Cp[:, j] * pe[j] * x[ps[j]] ** (pe[j] - 1)
+        return np.hstack([dx, self._signals(x, w) @ grad_free])
+
+    def hx(self, xa: FloatArray, w: FloatArray) -> FloatArray:
+        """Predicted measurement (column)."""
+        _, Cout = self._matrices_at(xa)
+        return np.asarray(Cout @ self._signals(xa[:self.n, 0], w))[:, None]
+
+    def h_jacobian(self, xa: FloatArray, w: FloatArray) -> FloatArray:
+        """Measurement Jacobian with respect to the augmented state."""
+        _, Cout = self._matrices_at(xa)
+        return self._jacobian(Cout, self._out_free, xa[:self.n, 0], w)
+
+
+def _spd(P: FloatArray, floor: float = 1e-30) -> FloatArray:
+    """Symmetric, positive definite (eigenvalues floored) copy of ``P``."""
+    P = 0.5 * (P + P.T)
+    try:
+        np.linalg.cholesky(P)
+        return P
+    except np.linalg.LinAlgError:
+        values, vectors = np.linalg.eigh(P)
+        return np.asarray((vectors * np.maximum(values, floor)) @ vectors.T)
+
+
+@dataclass
+class ExtendedKalmanEstimator:
+    """Parameter estimation by the augmented-state EKF on one record.
+
+    Parameters
+    ----------
+    spec : StateSpaceSpec
+        The model.
+    free : sequence of str, optional
+        Estimated parameters (default: every model parameter).
+    start : mapping
+        Start values by name (over the model file's).
+    start_sd : mapping
+        Prior sd of each free parameter (default 50 % of |start|, at least 0.1).
+    measurement_sd : mapping
+        Output -> noise sd (default: from second differences of the record).
+    process_noise : mapping
+        State -> process-noise density q (turbulence; covariance ``q^2 dt``); default 0.
+    parameter_noise : float
+        Random-walk density on the parameters (default 0).
+    smooth : bool
+        Run the RTS smoother after the filter.
+    hold : {"linear", "zoh"}
+        Inputs between samples (``"zoh"`` for steps that change exactly at a sample).
+    """
+
+    spec: StateSpaceSpec
+    free: Sequence[str] | None = None
+    start: Mapping[str, float] = field(default_factory=dict)
+    start_sd: Mapping[str, float] = field(default_factory=dict)
+    measurement_sd: Mapping[str, float] = field(default_factory=dict)
+    process_noise: Mapping[str, float] = field(default_factory=dict)
+    parameter_noise: float = 0.0
+    smooth: bool = False
+    hold: str = "linear"
+    progress: bool = False
+    params_: dict[str, float] = field(default_factory=dict, init=False)
+    stderr_: dict[str, float] = field(default_factory=dict, init=False)
+    cov_: pd.DataFrame = field(default_factory=pd.DataFrame, init=False)
+    history_: pd.DataFrame = field(default_factory=pd.DataFrame, init=False)
+    innovations_: FloatArray = field(default_factory=lambda: np.zeros(0), init=False)
+    outputs_: tuple[str, ...] = field(default=(), init=False)
+    z_: FloatArray = field(default_factory=lambda: np.zeros(0), init=False)
+
+    def fit(self, record: pd.DataFrame) -> ExtendedKalmanEstimator:
+        """Filter the record; the estimates are the final (or smoothed initial) values."""
+        model = StateSpaceModel.build(self.spec, record, "model")
+        names = list(self.free) if self.free else list(model.parameters)
+        unknown = [n for n in names if n not in model.parameters]
+        if unknown:
+            raise ParameterError(f"ekf: unknown parameter(s) {unknown} (the model has "
+                                 f"{list(model.parameters)})")
+        t, w, z = model.data(record, "record")
+        theta = np.array([self.start.get(p, model.start.get(p, 0.0)) for p in model.parameters])
+        free = [model.parameters.index(n) for n in names]
+        ekf = AugmentedStateEKF(model, free, theta)
+        self._initialise(ekf, model, names, theta, free, z)
+        N, n = len(t), len(model.states)
+        xs, Ps, xp, Pp, Phis = [], [], [], [], []
+        innovations = np.zeros((len(model.outputs), N))
+        for k in tqdm(range(N), desc="ekf", unit="sample", leave=False,
+                      disable=not self.progress):
+            if k > 0:
+                ekf.predict((w[:, k - 1], w[:, k - 1] if self.hold == "zoh" else w[:, k],
+                             t[k] - t[k - 1]))
+            if self.smooth:
+                xp.append(ekf.x)
+                Pp.append(ekf.P)
+                Phis.append(ekf.Phi)
+            ekf.update(z[:, k:k + 1], ekf.h_jacobian, ekf.hx, args=(w[:, k],),
+                       hx_args=(w[:, k],))
+            innovations[:, k] = ekf.y[:, 0]
+            xs.append(ekf.x)
+            Ps.append(ekf.P)
+        if not np.all(np.isfinite(ekf.x)):
+            raise ParameterError("ekf: the filter diverged; give better start values or "
+                                 "smaller start_sd")
+        if self.smooth:
+            xs, Ps = _rts(xs, Ps, xp, Pp, Phis)
+        X = np.hstack(xs)[n:]  # (k, N)
+        sd = np.sqrt(np.array([np.diag(P)[n:] for P in Ps])).T
+        pick = 0 if self.smooth else -1
+        self.params_ = dict(zip(names, X[:, pick].tolist(), strict=True))
+        self.stderr_ = dict(zip(names, sd[:, pick].tolist(), strict=True))
+        self.cov_ = pd.DataFrame(Ps[pick][n:, n:], index=names, columns=names)
+        self.history_ = pd.DataFrame({"time": t, **{nm: X[i] for i, nm in enumerate(names)},
+                                      **{f"{nm}_sd": sd[i] for i, nm in enumerate(names)}})
+        self.innovations_, self.outputs_, self.z_ = innovations, model.outputs, z
+        return self
+
+    def _initialise(self, ekf: AugmentedStateEKF, model: StateSpaceModel, names: list[str],
+                    theta: FloatArray, free: list[int], z: FloatArray) -> None:
+        n = len(model.states)
+        sd_meas = white_noise_sd(z)
+        for i, o in enumerate(model.outputs):
+            sd_meas[i] = self.measurement_sd.get(o, sd_meas[i])
+        if np.any(sd_meas <= 0):
+            raise ParameterError("ekf: a measurement has zero noise; give measurement_sd")
+        ekf.R = np.diag(sd_meas**2)
+        x0 = np.zeros(n)
+        p0 = np.ones(n) * 1e-4
+        for i, s in enumerate(model.states):
+            if s in model.outputs:
+                j = model.outputs.index(s)
+                x0[i], p0[i] = z[j, 0], sd_meas[j] ** 2
+        ekf.x = np.concatenate([x0, theta[free]])[:, None]
+        prior = [self.start_sd.get(nm, max(0.5 * abs(theta[j]), 0.1))
+                 for nm, j in zip(names, free, strict=True)]
+        ekf.P = np.diag(np.concatenate([p0, np.square(prior)]))
+        q = [self.process_noise.get(s, 0.0) for s in model.states]
+        ekf.Q = np.diag(np.square(np.concatenate([q, np.full(len(free),
+                                                             self.parameter_noise)])))
+
+    def result(self) -> EstimationResult:
+        """As an :class:`EstimationResult` (se: the filter's parameter sd; the filter has no
+        coloured-residual correction, so se_corrected repeats it)."""
+        params = {n: {"value": v, "se": self.stderr_[n], "se_corrected": self.stderr_[n]}
+                  for n, v in self.params_.items()}
+        fit = {}
+        for i, o in enumerate(self.outputs_):
+            v = self.innovations_[i]
+            zc = self.z_[i] - self.z_[i].mean()
+            fit[o] = {"rms": float(np.sqrt(np.mean(v**2))),
+                      "r2": float(1 - np.sum(v**2) / np.sum(zc**2))}
+        return EstimationResult("ekf", params, fit, self.cov_, True, 1,
+                                {"smoothed": self.smooth, "fit_is": "innovations"})
+
+
+def _rts(xs: list[FloatArray], Ps: list[FloatArray], xp: list[FloatArray],
+         Pp: list[FloatArray], Phis: list[FloatArray]) -> tuple[list[FloatArray],
+                                                                 list[FloatArray]]:
+    """Rauch-Tung-Striebel smoother on the stored filter pass."""
+    xs_s, Ps_s = list(xs), list(Ps)
+    for k in range(len(xs) - 2, -1, -1):
+        G = Ps[k] @ Phis[k + 1].T @ np.linalg.inv(Pp[k + 1])
+        xs_s[k] = xs[k] + G @ (xs_s[k + 1] - xp[k + 1])
+        Ps_s[k] = _spd(Ps[k] + G @ (Ps_s[k + 1] - Pp[k + 1]) @ G.T)
+    return xs_s, Ps_s

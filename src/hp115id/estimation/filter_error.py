@@ -1,0 +1,161 @@
+"""Filter error: output error with a Kalman filter inside, for records with turbulence.
+
+Plain output error assumes the only noise is on the measurements; turbulence (process noise)
+then biases it. The filter-error method predicts each output one step ahead with a
+steady-state Kalman filter of the model and fits the parameters *and* the process-noise
+intensities to the innovations by maximum likelihood (the prediction-error form of
+Jategaonkar's filter-error method, chapter 5).
+
+Here: linear state-space models on a uniform time base; process noise ``q_<state>``
+(standard deviation density, so the discrete covariance is ``q^2 dt``) on the states named in
+``process_noise``; measurement-noise standard deviations fixed from the record by second
+differences (:func:`hp115id.estimation.ekf.white_noise_sd`) unless given. The gain comes
+from the discrete algebraic Riccati equation for every parameter set of a Gauss-Newton batch;
+the cost and its minimisation are :func:`hp115id.estimation.ml.maximum_likelihood`'s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+from scipy.linalg import LinAlgError, expm, solve_discrete_are
+
+from hp115id.errors import ParameterError
+from hp115id.estimation.ekf import white_noise_sd
+from hp115id.estimation.ml import MLFit, Problem, maximum_likelihood
+from hp115id.estimation.output_error import fit_statistics
+from hp115id.estimation.result import EstimationResult
+from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
+
+FloatArray = NDArray[np.float64]
+
+
+def kalman_predictions(model: StateSpaceModel, theta: FloatArray, q: FloatArray,
+                       r_sd: FloatArray, w: FloatArray, z: FloatArray, dt: float
+                       ) -> FloatArray:
+    """One-step-ahead output predictions (P, n_out, N) of a steady-state Kalman filter.
+
+    ``theta`` (P, n_parameters), ``q`` (P, n_states) process-noise densities, ``r_sd``
+    (n_out,) measurement sd; inputs held over each sample (the filter's discretisation).
+    """
+    Ceq, Cout = model.matrices(theta)
+    P, n = theta.shape[0], len(model.states)
+    m = w.shape[0]
+    Y = np.empty((P, z.shape[0], z.shape[1]))
+    R = np.diag(np.asarray(r_sd, dtype=float) ** 2)
+    for j in range(P):
+        big = np.zeros((n + m, n + m))
+        big[:n, :n] = Ceq[j, :, :n] * dt
+        big[:n, n:] = Ceq[j, :, n:n + m] * dt
+        E = expm(big)
+        Phi, Gam = E[:n, :n], E[:n, n:]
+        C, D = Cout[j, :, :n], Cout[j, :, n:n + m]
+        Q = np.diag(np.asarray(q[j], dtype=float) ** 2 * dt) + 1e-14 * np.eye(n)
+        try:
+            Pp = solve_discrete_are(Phi.T, C.T, Q, R)
+        except (LinAlgError, ValueError):
+            raise ParameterError("filter error: no steady-state Kalman gain for these "
+                                 "parameters (unstable or undetectable model)") from None
+        K = Pp @ C.T @ np.linalg.inv(C @ Pp @ C.T + R)
+        x = np.zeros(n)
+        drive = Gam @ w  # (n, N)
+        feed = D @ w
+        for k in range(z.shape[1]):
+            y = C @ x + feed[:, k]
+            Y[j, :, k] = y
+            x = Phi @ (x + K @ (z[:, k] - y)) + drive[:, k]
+    return Y
+
+
+@dataclass
+class FilterError:
+    """Filter-error estimator (see the module docstring).
+
+    Parameters
+    ----------
+    spec : StateSpaceSpec
+        A linear model.
+    free : sequence of str, optional
+        Estimated model parameters (default all).
+    process_noise : sequence of str
+        States driven by process noise; their ``q_<state>`` are estimated.
+    start, bounds : mapping
+        By name (``q_<state>`` included; default start 0.01).
+    measurement_sd : mapping
+        Output -> measurement sd (default: from the record).
+    """
+
+    spec: StateSpaceSpec
+    free: Sequence[str] | None = None
+    process_noise: Sequence[str] = ()
+    start: Mapping[str, float] = field(default_factory=dict)
+    bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    measurement_sd: Mapping[str, float] = field(default_factory=dict)
+    max_iter: int = 50
+    progress: bool = False
+    params_: dict[str, float] = field(default_factory=dict, init=False)
+    stderr_: dict[str, float] = field(default_factory=dict, init=False)
+    fit_: MLFit | None = field(default=None, init=False)
+    outputs_: tuple[str, ...] = field(default=(), init=False)
+    z_: FloatArray = field(default_factory=lambda: np.zeros(0), init=False)
+
+    def fit(self, record: pd.DataFrame) -> FilterError:
+        """Fit the parameters and process-noise densities; returns ``self``."""
+        model = StateSpaceModel.build(self.spec, record, "model")
+        if not model.is_linear:
+            raise ParameterError("filter error needs a linear model (no state powers)")
+        t, w, z = model.data(record, "record")
+        dt = np.diff(t)
+        if np.ptp(dt) > 1e-6 * dt[0]:
+            raise ParameterError("filter error needs a uniform time base (resample first)")
+        names = list(self.free) if self.free else list(model.parameters)
+        unknown = [n for n in names if n not in model.parameters]
+        bad_states = [s for s in self.process_noise if s not in model.states]
+        if unknown or bad_states:
+            raise ParameterError(f"filter error: unknown parameter(s) {unknown + bad_states} "
+                                 f"(parameters {list(model.parameters)}, states "
+                                 f"{list(model.states)})")
+        q_names = [f"q_{s}" for s in self.process_noise]
+        all_names = [*names, *q_names]
+        base = np.array([self.start.get(p, model.start.get(p, 0.0)) for p in model.parameters])
+        idx = [model.parameters.index(n) for n in names]
+        q_idx = [model.states.index(s) for s in self.process_noise]
+        r_sd = white_noise_sd(z)
+        for i, o in enumerate(model.outputs):
+            r_sd[i] = self.measurement_sd.get(o, r_sd[i])
+
+        def predict(thetas: FloatArray) -> FloatArray:
+            theta = np.tile(base, (len(thetas), 1))
+            theta[:, idx] = thetas[:, :len(names)]
+            q = np.zeros((len(thetas), len(model.states)))
+            q[:, q_idx] = thetas[:, len(names):]
+            return kalman_predictions(model, theta, q, r_sd, w, z, float(dt[0]))
+
+        theta0 = np.array([self.start.get(n, model.start.get(n, 0.01 if n in q_names else 0.0))
+                           for n in all_names])
+        lo = np.array([self.bounds.get(n, (0.0 if n in q_names else -np.inf, np.inf))[0]
+                       for n in all_names])
+        hi = np.array([self.bounds.get(n, (-np.inf, np.inf))[1] for n in all_names])
+        fit = maximum_likelihood([Problem("record", z, predict)], all_names, theta0, lo, hi,
+                                 "full", self.max_iter, self.progress)
+        self.fit_, self.outputs_, self.z_ = fit, model.outputs, z
+        self.params_ = dict(zip(all_names, fit.theta.tolist(), strict=True))
+        self.stderr_ = dict(zip(all_names, np.sqrt(np.diag(fit.cov)).tolist(), strict=True))
+        return self
+
+    def result(self) -> EstimationResult:
+        """As an :class:`EstimationResult` (``fit`` is of the innovations)."""
+        assert self.fit_ is not None
+        corrected = np.sqrt(np.diag(self.fit_.cov_corrected))
+        params = {n: {"value": v, "se": self.stderr_[n], "se_corrected": float(corrected[i])}
+                  for i, (n, v) in enumerate(self.params_.items())}
+        names = list(self.params_)
+        return EstimationResult(
+            "fem", params, fit_statistics(self.outputs_, self.fit_.residuals, [self.z_]),
+            pd.DataFrame(self.fit_.cov, index=names, columns=names), self.fit_.converged,
+            self.fit_.iterations, {"simulations": self.fit_.simulations,
+                                   "fit_is": "innovations"})

@@ -1,0 +1,53 @@
+"""The paper's lateral model (Eqs. 1a-1e at one flight condition) as a
+:class:`StateSpaceSpec`, so the state-space estimators (EKF, filter error, output error) run
+on the HP 115 records with the paper's parameter names (``y1, y3, l1, l3, n1, n3, n5, yp, yr,
+lp, lr, np, nr, y_da, y_dr, l_da, l_dr, n_da, n_dr``).
+
+The dimensional factors (``rho S V / m`` and so on, and the inertia decoupling) are the
+constants of the spec, computed exactly as :meth:`LateralDynamics.from_condition` does; the
+start values are the condition's.
+"""
+
+from __future__ import annotations
+
+from hp115id.aircraft import FlightCondition
+from hp115id.estimation.state_space import StateSpaceSpec
+
+
+def hp115_spec(fc: FlightCondition) -> StateSpaceSpec:
+    """States ``beta, p, r, phi, psi``; inputs ``da, dr``; outputs ``beta, p, r, phi, ay``."""
+    K = fc.rho * fc.S * fc.V / fc.m
+    ex, ez = -fc.Ixz / fc.Ix, -fc.Ixz / fc.Iz
+    constants: dict[str, float | str] = {
+        "K": K, "V": fc.V, "rate": fc.s / fc.V, "alpha": fc.alpha_rad,
+        "roll": fc.rho * fc.S * fc.V**2 * fc.s / fc.Ix,
+        "yaw": fc.rho * fc.S * fc.V**2 * fc.s / fc.Iz,
+        "ex": ex, "ez": ez, "det": 1.0 - ex * ez,
+        "Gphi": fc.g1 / fc.V, "Gpsi": -fc.g2 / fc.V,
+    }
+    start: dict[str, float] = {
+        "yp": fc.yp, "yr": fc.yr, "lp": fc.lp, "lr": fc.lr, "np": fc.np, "nr": fc.nr}
+    side: dict[str, float | str] = {"p": "yp*rate", "r": "yr*rate", "da": "y_da",
+                                    "dr": "y_dr"}
+    roll: dict[str, float | str] = {"p": "roll*lp*rate", "r": "roll*lr*rate",
+                                    "da": "roll*l_da", "dr": "roll*l_dr"}
+    yaw: dict[str, float | str] = {"p": "yaw*np*rate", "r": "yaw*nr*rate",
+                                   "da": "yaw*n_da", "dr": "yaw*n_dr"}
+    for key, coeffs, term, scale in (("y", fc.y, side, ""), ("l", fc.l, roll, "roll*"),
+                                     ("n", fc.n, yaw, "yaw*")):
+        for k, value in enumerate(coeffs):
+            name = f"{key}{2 * k + 1}"
+            term["beta" if k == 0 else f"beta^{2 * k + 1}"] = f"{scale}{name}"
+            start[name] = float(value)
+    for name in ("y_da", "y_dr", "l_da", "l_dr", "n_da", "n_dr"):
+        start[name] = float(fc.controls.get(name, 0.0))
+    return StateSpaceSpec(
+        states=["beta", "p", "r", "phi", "psi"], inputs=["da", "dr"], constants=constants,
+        terms={"Y": side, "Lraw": roll, "Nraw": yaw},
+        equations={"beta": {"Y": "K", "p": "alpha", "r": -1.0, "phi": "Gphi", "psi": "Gpsi"},
+                   "p": {"Lraw": "1/det", "Nraw": "-ex/det"},
+                   "r": {"Nraw": "1/det", "Lraw": "-ez/det"},
+                   "phi": {"p": 1.0}, "psi": {"r": 1.0}},
+        outputs={"beta": {"beta": 1.0}, "p": {"p": 1.0}, "r": {"r": 1.0}, "phi": {"phi": 1.0},
+                 "ay": {"Y": "K*V"}},
+        start=start, perturbation="none")

@@ -1,0 +1,245 @@
+"""Maximum-likelihood output-error core shared by every model: Gauss-Newton with
+Levenberg-Marquardt damping and bounds, the measurement-noise covariance estimated, one or
+several records at once, Cramer-Rao bounds conventional and corrected for coloured residuals.
+
+Two rules for the noise covariance ``R`` (diagonal, one variance per output, shared by all
+records):
+
+``"full"``
+    ``R`` is re-estimated from the residuals before every Gauss-Newton step and the
+    iteration runs to convergence (relative cost change below 1e-6 or every step below 1 %
+    of its standard error).
+``"sidpac"``
+    SIDPAC's ``oe.m``: ``R`` is held fixed for a block of Gauss-Newton steps (until the
+    relative cost change is below 1e-3), then re-estimated; stop once no variance changes
+    by more than 5 %.
+
+The corrected bounds follow Morelli and Klein (1997): with the residual autocorrelation
+``r_o(k)`` of each output, ``Cov = M^-1 [sum_o S_o^T T(r_o) S_o / R_o^2] M^-1``, ``T`` the
+Toeplitz matrix of ``r_o`` and ``S_o`` the output sensitivities (products by ``T`` done by FFT).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import matmul_toeplitz
+from tqdm import tqdm
+
+from hp115id.errors import ParameterError
+from hp115id.estimation.colored import residual_autocorrelation
+
+FloatArray = NDArray[np.float64]
+Predictor = Callable[[FloatArray], FloatArray]  # (P, n_theta) -> (P, n_out, N)
+NOISE_RULES = ("full", "sidpac")
+
+
+@dataclass
+class Problem:
+    """One record: measured outputs ``z`` (n_out, N) and a batched predictor."""
+
+    name: str
+    z: FloatArray
+    predict: Predictor
+
+
+@dataclass
+class MLFit:
+    """What :func:`maximum_likelihood` found."""
+
+    theta: FloatArray
+    cov: FloatArray
+    cov_corrected: FloatArray
+    noise_cov: FloatArray
+    residuals: list[FloatArray]
+    iterations: int
+    converged: bool
+    simulations: int
+    history: list[float] = field(default_factory=list)
+    noise_updates: int = 0
+
+
+def _evaluate(problems: Sequence[Problem], thetas: FloatArray
+              ) -> tuple[list[FloatArray], int]:
+    return [p.predict(thetas) for p in problems], len(thetas) * len(problems)
+
+
+def _noise(residuals: Sequence[FloatArray]) -> FloatArray:
+    v = np.concatenate(residuals, axis=1)
+    return np.maximum(np.mean(v**2, axis=1), 1e-300)
+
+
+def _cost(problems: Sequence[Problem], ys: Sequence[FloatArray], Rinv: FloatArray) -> float:
+    return float(sum(np.sum((p.z - y) ** 2 * Rinv[:, None]) for p, y in zip(problems, ys,
+                                                                          strict=True)))
+
+
+def _information(problems: Sequence[Problem], theta: FloatArray, steps: FloatArray,
+                 Rinv: FloatArray) -> tuple[FloatArray, FloatArray, list[FloatArray],
+                                            list[FloatArray]]:
+    """Information matrix, gradient, sensitivities and residuals (forward differences)."""
+    n = len(theta)
+    batch = np.vstack([theta, theta + np.diag(steps)])
+    M, g = np.zeros((n, n)), np.zeros(n)
+    sens, res = [], []
+    for p in problems:
+        ys = p.predict(batch)
+        S = (ys[1:] - ys[0][None]) / steps[:, None, None]  # (n, n_out, N)
+        v = p.z - ys[0]
+        M += np.einsum("iok,o,jok->ij", S, Rinv, S)
+        g += np.einsum("iok,o,ok->i", S, Rinv, v)
+        sens.append(S)
+        res.append(v)
+    return M, g, sens, res
+
+
+def colored_information(sensitivities: Sequence[FloatArray], residuals: Sequence[FloatArray],
+                        Rinv: FloatArray) -> FloatArray:
+    """``sum_o S_o^T T(r_o) S_o / R_o^2`` over records (Morelli-Klein middle factor)."""
+    n = sensitivities[0].shape[0]
+    middle = np.zeros((n, n))
+    for S, v in zip(sensitivities, residuals, strict=True):
+        for o in range(v.shape[0]):
+            r = residual_autocorrelation(v[o])
+            So = S[:, o, :].T  # (N, n)
+            TS = matmul_toeplitz((r, r), So)
+            middle += Rinv[o] ** 2 * (So.T @ TS)
+    return middle
+
+
+def _step(problems: Sequence[Problem], theta: FloatArray, M: FloatArray, g: FloatArray,
+          Rinv: FloatArray, cost: float, lam: float, lo: FloatArray, hi: FloatArray
+          ) -> tuple[FloatArray | None, float, float, int]:
+    """One Levenberg-Marquardt step: new theta (None if no improvement), its cost, lambda."""
+    sims = 0
+    for _ in range(12):
+        A = M + lam * np.diag(np.diag(M))
+        try:
+            step = np.linalg.solve(A, g)
+        except np.linalg.LinAlgError:
+            lam *= 10
+            continue
+        trial = np.clip(theta + step, lo, hi)
+        try:
+            ys, used = _evaluate(problems, trial[None])
+        except ParameterError:
+            lam *= 10
+            sims += len(problems)
+            continue
+        sims += used
+        trial_cost = _cost(problems, [y[0] for y in ys], Rinv)
+        if trial_cost < cost:
+            return trial, trial_cost, max(lam / 10, 1e-9), sims
+        lam *= 10
+    return None, cost, lam, sims
+
+
+def maximum_likelihood(problems: Sequence[Problem], names: Sequence[str], theta0: FloatArray,
+                       lo: FloatArray, hi: FloatArray, noise_rule: str = "full",
+                       max_iter: int = 40, progress: bool = False,
+                       noise_cov: FloatArray | None = None) -> MLFit:
+    """Fit ``theta`` to every problem at once.
+
+    Parameters
+    ----------
+    problems : sequence of Problem
+        The records.
+    names : sequence of str
+        Parameter names (for messages).
+    theta0, lo, hi : ndarray
+        Start values and bounds.
+    noise_rule : {"full", "sidpac"}
+        How the noise covariance is updated (module docstring).
+    max_iter : int
+        Gauss-Newton steps at most.
+    noise_cov : ndarray, optional
+        Fixed output variances (the noise covariance is then not estimated).
+    """
+    if noise_rule not in NOISE_RULES:
+        raise ParameterError(f"noise_rule must be one of {NOISE_RULES}, not {noise_rule!r}")
+    theta = np.clip(np.asarray(theta0, dtype=float), lo, hi)
+    steps = 1e-6 * np.maximum(np.abs(theta), 1e-3)
+    ys, sims = _evaluate(problems, theta[None])
+    R = _noise([p.z - y[0] for p, y in zip(problems, ys, strict=True)]) \
+        if noise_cov is None else np.asarray(noise_cov, dtype=float)
+    lam, history, converged, iteration, updates = 1e-3, [], False, 0, 0
+    bar = tqdm(total=max_iter, desc="output error", unit="it", leave=False,
+               disable=not progress)
+    block_start_R = R.copy()
+    while iteration < max_iter:
+        iteration += 1
+        bar.update(1)
+        M, g, sens, res = _information(problems, theta, steps, 1.0 / R)
+        sims += (len(theta) + 1) * len(problems)
+        if noise_rule == "full" and noise_cov is None:
+            R = _noise(res)
+            M, g = _rescale(M, g, sens, res, 1.0 / R)
+        Rinv = 1.0 / R
+        cost = float(sum(np.sum(v**2 * Rinv[:, None]) for v in res))
+        history.append(cost)
+        new, new_cost, lam, used = _step(problems, theta, M, g, Rinv, cost, lam, lo, hi)
+        sims += used
+        small = False
+        if new is not None:
+            sd = np.sqrt(np.clip(np.diag(_pinv(M)), 1e-300, None))
+            small = bool(np.max(np.abs(new - theta) / sd) < 1e-2)
+            rel = (cost - new_cost) / cost
+            theta = new
+        else:
+            rel = 0.0
+        if noise_rule == "full" or noise_cov is not None:
+            if new is None or rel < 1e-6 or small:
+                converged = True
+                break
+            continue
+        if new is None or rel < 1e-3 or small:  # end of a SIDPAC block: re-estimate R
+            ys, used = _evaluate(problems, theta[None])
+            sims += used
+            R_new = _noise([p.z - y[0] for p, y in zip(problems, ys, strict=True)])
+            updates += 1
+            change = float(np.max(np.abs(R_new - block_start_R) / block_start_R))
+            R, block_start_R = R_new, R_new.copy()
+            if change <= 0.05:
+                converged = True
+                break
+    bar.close()
+    Rinv = 1.0 / R
+    M, _, sens, res = _information(problems, theta, steps, Rinv)
+    sims += (len(theta) + 1) * len(problems)
+    _check_identifiable(M, names)
+    cov = np.linalg.inv(M)
+    cov_corrected = cov @ colored_information(sens, res, Rinv) @ cov
+    return MLFit(theta, cov, cov_corrected, R, res, iteration, converged, sims, history,
+                 updates)
+
+
+def _rescale(M: FloatArray, g: FloatArray, sens: Sequence[FloatArray],
+             res: Sequence[FloatArray], Rinv: FloatArray) -> tuple[FloatArray, FloatArray]:
+    M = sum(np.einsum("iok,o,jok->ij", S, Rinv, S) for S in sens)  # type: ignore[assignment]
+    g = sum(np.einsum("iok,o,ok->i", S, Rinv, v) for S, v in zip(sens, res, strict=True))  # type: ignore[assignment]
+    return M, g
+
+
+def _pinv(M: FloatArray) -> FloatArray:
+    try:
+        return np.linalg.inv(M)
+    except np.linalg.LinAlgError:
+        return np.linalg.pinv(M)
+
+
+def _check_identifiable(M: FloatArray, names: Sequence[str]) -> None:
+    """Raise naming the least-determined parameters when ``M`` is (nearly) singular."""
+    d = np.sqrt(np.clip(np.diag(M), 1e-300, None))
+    scaled = M / np.outer(d, d)
+    if np.any(np.diag(M) <= 0) or np.linalg.cond(scaled) > 1e12:
+        values, vectors = np.linalg.eigh(scaled)
+        weakest = vectors[:, 0]
+        order = np.argsort(-np.abs(weakest))
+        involved = [names[i] for i in order if abs(weakest[i]) > 0.2][:4]
+        raise ParameterError(
+            "information matrix singular: parameters not identifiable from this record "
+            f"(the least-determined combination involves {', '.join(involved)}; "
+            "fix one of them or add excitation)")

@@ -1,0 +1,316 @@
+"""State-space models described in pipeline files: linear in the parameters, linear or
+polynomial in the states (SIDPAC's non-dimensional Twin Otter model, FVSysID's dimensional
+ATTAS model, the HP 115's cubic yawing moment).
+
+A model file section names the states, the record channels used as inputs, constants, named
+*terms* (linear combinations of signals, e.g. the coefficient ``CY``), the state equations and
+the outputs. Every combination maps a signal or a term to a coefficient expression
+(:mod:`hp115id.estimation.expressions`)::
+
+    states = ["beta", "p", "r", "phi"]
+    inputs = ["da", "dr"]
+    constants = { V = "mean(V)", qbar = "mean(qbar)", S = 39.25, ... }
+    [terms]
+    CY = { beta = "CY_beta", r = "CY_r*b/(2*V)", dr = "CY_dr", 1 = "CY_0" }
+    [equations]
+    beta = { CY = "qbar*S/(m*V)", p = "sin(alpha0)", r = "-cos(alpha0)", phi = "g0*cos(theta0)/V" }
+    [outputs]
+    ay = { CY = "qbar*S/m", 1 = "bias_ay" }
+
+Signals are the states, the inputs, ``1`` (a constant) and odd or even powers of a state written
+``beta^3``. Names in coefficients that are not constants are parameters. Each coefficient must
+be affine in the parameters (checked when the model is built), so the model matrices are
+``C(theta) = C0 + sum_k theta_k G_k`` exactly: cheap for batches of parameter sets and exact
+Jacobians for the Kalman filter.
+
+Conventions: ``perturbation = "first"`` (SIDPAC's) fits perturbations from the first sample of
+every input and output channel, with the initial state zero unless ``<state>0`` parameters
+are estimated.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict, Field
+from scipy.linalg import expm
+
+from hp115id.errors import ParameterError
+from hp115id.estimation.expressions import Expression, evaluate_constants
+
+FloatArray = NDArray[np.float64]
+_POWER = re.compile(r"^([A-Za-z_]\w*)\^(\d+)$")
+Combination = dict[str, float | str]
+
+
+class StateSpaceSpec(BaseModel):
+    """The model section of a pipeline file (see the module docstring)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    states: list[str]
+    inputs: list[str] = Field(default_factory=list)
+    constants: dict[str, float | str] = Field(default_factory=dict)
+    terms: dict[str, Combination] = Field(default_factory=dict)
+    equations: dict[str, Combination]
+    outputs: dict[str, Combination]
+    start: dict[str, float] = Field(default_factory=dict)
+    perturbation: Literal["first", "none"] = "first"
+
+
+@dataclass(frozen=True)
+class StateSpaceModel:
+    """A compiled model: ``x' = Ceq(theta) s(x, u)``, ``y = Cout(theta) s(x, u)``.
+
+    Attributes
+    ----------
+    states, inputs, outputs : tuple of str
+        Names, in order.
+    signals : tuple of str
+        ``states + inputs + ("1",) + powers``: the columns of ``Ceq`` and ``Cout``.
+    parameters : tuple of str
+        Every parameter, in order of first use.
+    eq0, eq_grad : ndarray
+        ``Ceq = eq0 + theta @ eq_grad``: shapes (n_states, n_signals) and
+        (n_parameters, n_states, n_signals); likewise ``out0``, ``out_grad``.
+    powers : tuple of (int, int)
+        For each power signal after ``1``: (state index, exponent).
+    start : dict
+        Start values from the model file (default 0).
+    perturbation : str
+        ``"first"`` or ``"none"``.
+    """
+
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    signals: tuple[str, ...]
+    parameters: tuple[str, ...]
+    eq0: FloatArray
+    eq_grad: FloatArray
+    out0: FloatArray
+    out_grad: FloatArray
+    powers: tuple[tuple[int, int], ...]
+    start: dict[str, float]
+    perturbation: str
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def build(cls, spec: StateSpaceSpec, record: pd.DataFrame | None = None,
+              where: str = "model") -> StateSpaceModel:
+        """Compile a spec; constants may use ``mean(CHANNEL)``, ``first(CHANNEL)`` of the
+        record (raw values, before taking perturbations)."""
+        columns = None if record is None else {c: record[c].to_numpy() for c in record}
+        constants = evaluate_constants(spec.constants, columns, f"{where}.constants")
+        states, inputs = tuple(spec.states), tuple(spec.inputs)
+        missing = [s for s in states if s not in spec.equations]
+        extra = [s for s in spec.equations if s not in states]
+        if missing or extra:
+            raise ParameterError(f"{where}.equations: need one equation per state {list(states)}"
+                                 + (f"; missing {missing}" if missing else "")
+                                 + (f"; not states: {extra}" if extra else ""))
+        resolved_eq = [_resolve(spec.equations[s], spec.terms, f"{where}.equations.{s}", ())
+                       for s in states]
+        resolved_out = [_resolve(c, spec.terms, f"{where}.outputs.{o}", ())
+                        for o, c in spec.outputs.items()]
+        base = (*states, *inputs, "1")
+        powers: list[str] = []
+        parameters: list[str] = []
+        for paths in (*resolved_eq, *resolved_out):
+            for signal, exprs in paths:
+                if signal not in base and signal not in powers:
+                    match = _POWER.match(signal)
+                    if not match or match.group(1) not in states:
+                        raise ParameterError(f"{where}: {signal!r} is neither a state, an input, "
+                                             "'1', a term nor a power of a state (beta^3)")
+                    powers.append(signal)
+                for e in exprs:
+                    parameters.extend(n for n in sorted(e.names)
+                                      if n not in constants and n not in parameters)
+        signals = (*base, *powers)
+        power_index = tuple((states.index(_POWER.match(s).group(1)),  # type: ignore[union-attr]
+                             int(_POWER.match(s).group(2))) for s in powers)  # type: ignore[union-attr]
+        eq0, eq_grad = _affine(resolved_eq, signals, parameters, constants, f"{where}.equations")
+        out0, out_grad = _affine(resolved_out, signals, parameters, constants,
+                                 f"{where}.outputs")
+        unknown_start = sorted(set(spec.start) - set(parameters)
+                               - {f"{s}0" for s in states})
+        if unknown_start:
+            raise ParameterError(f"{where}.start: {unknown_start} are not parameters of the "
+                                 f"model (parameters: {parameters})")
+        return cls(states, inputs, tuple(spec.outputs), signals, tuple(parameters), eq0,
+                   eq_grad, out0, out_grad, power_index, dict(spec.start), spec.perturbation)
+
+    # ------------------------------------------------------------------ evaluation
+    @property
+    def is_linear(self) -> bool:
+        """No powers of states: exact discretisation applies."""
+        return not self.powers
+
+    def matrices(self, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``Ceq`` and ``Cout`` for parameter sets ``theta`` (P, n_parameters)."""
+        theta = np.atleast_2d(theta)
+        return (self.eq0 + np.einsum("pk,kij->pij", theta, self.eq_grad),
+                self.out0 + np.einsum("pk,kij->pij", theta, self.out_grad))
+
+    def signal_values(self, x: FloatArray, w: FloatArray) -> FloatArray:
+        """Signals from states ``x`` (..., n_states) and ``w = [inputs, 1]`` (..., m + 1)."""
+        parts = [x, np.broadcast_to(w, x.shape[:-1] + w.shape[-1:])]
+        if self.powers:
+            parts.append(np.stack([x[..., i] ** k for i, k in self.powers], axis=-1))
+        return np.concatenate(parts, axis=-1)
+
+    def data(self, record: pd.DataFrame, where: str = "record"
+             ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Time (N,), inputs with the constant ``w`` (m + 1, N) and measured outputs
+        (n_out, N) of a record, as perturbations if the model says so."""
+        missing = [c for c in ("time", *self.inputs, *self.outputs) if c not in record]
+        if missing:
+            raise ParameterError(f"{where}: lacks channel(s) {missing} that the model uses "
+                                 f"(channels: {list(record.columns)})")
+        t = record["time"].to_numpy(dtype=float)
+        u = np.stack([record[c].to_numpy(dtype=float) for c in self.inputs]) if self.inputs \
+            else np.zeros((0, len(t)))
+        z = np.stack([record[c].to_numpy(dtype=float) for c in self.outputs])
+        if self.perturbation == "first":
+            u = u - u[:, :1]
+            z = z - z[:, :1]
+        return t, np.vstack([u, np.ones((1, len(t)))]), z
+
+    def simulate(self, theta: FloatArray, t: FloatArray, w: FloatArray,
+                 x0: FloatArray | None = None, hold: str = "linear",
+                 max_step_s: float = 0.025) -> FloatArray:
+        """Outputs (P, n_out, N) for parameter sets ``theta`` (P, n_parameters).
+
+        Linear models on a uniform time base are discretised exactly (matrix exponential,
+        inputs linear between samples or held); others use RK4 with steps of at most
+        ``max_step_s``.
+        """
+        theta = np.atleast_2d(theta)
+        P, n = theta.shape[0], len(self.states)
+        Ceq, Cout = self.matrices(theta)
+        x0 = np.zeros((P, n)) if x0 is None else np.asarray(x0, dtype=float)
+        dt = np.diff(t)
+        uniform = len(dt) > 0 and np.ptp(dt) <= 1e-6 * float(dt[0])
+        with np.errstate(over="ignore", invalid="ignore"):
+            if self.is_linear and uniform:
+                X = _discrete(Ceq, w, x0, float(dt[0]), n, hold)
+            else:
+                X = self._rk4(Ceq, t, w, x0, hold, max_step_s)
+            S = self.signal_values(X, np.moveaxis(w, 0, -1)[None])  # (P, N, n_sig)
+            y = np.einsum("pos,pks->pok", Cout, S)
+        if not np.all(np.isfinite(y)):
+            raise ParameterError("the simulation diverged (parameters far from a stable "
+                                 "model): try other start values or bounds")
+        return np.asarray(y)
+
+    def _rk4(self, Ceq: FloatArray, t: FloatArray, w: FloatArray, x0: FloatArray, hold: str,
+             max_step_s: float) -> FloatArray:
+        P, n, N = Ceq.shape[0], len(self.states), len(t)
+        X = np.empty((P, N, n))
+        x = x0.copy()
+        X[:, 0] = x
+
+        def f(xx: FloatArray, ww: FloatArray) -> FloatArray:
+            return np.einsum("pis,ps->pi", Ceq, self.signal_values(xx, ww[None]))
+
+        for k in range(N - 1):
+            interval = t[k + 1] - t[k]
+            m = max(1, math.ceil(interval / max_step_s - 1e-9))
+            h = interval / m
+            wa = w[:, k]
+            wb = wa if hold == "zoh" else w[:, k + 1]
+            for j in range(m):
+                w0, w1 = wa + (wb - wa) * (j / m), wa + (wb - wa) * ((j + 1) / m)
+                wm = 0.5 * (w0 + w1)
+                k1 = f(x, w0)
+                k2 = f(x + 0.5 * h * k1, wm)
+                k3 = f(x + 0.5 * h * k2, wm)
+                k4 = f(x + h * k3, w1)
+                x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            X[:, k + 1] = x
+        return X
+
+
+def _discrete(Ceq: FloatArray, w: FloatArray, x0: FloatArray, dt: float, n: int,
+              hold: str) -> FloatArray:
+    """Exact discretisation: inputs held (zoh) or linear between samples (first-order hold)."""
+    P, m = Ceq.shape[0], w.shape[0]
+    big = np.zeros((P, n + 2 * m, n + 2 * m))
+    big[:, :n, :n] = Ceq[:, :, :n] * dt
+    big[:, :n, n:n + m] = Ceq[:, :, n:n + m] * dt
+    big[:, n:n + m, n + m:] = np.eye(m)
+    E = expm(big)
+    Phi, G1, G2 = E[:, :n, :n], E[:, :n, n:n + m], E[:, :n, n + m:]
+    dw = np.diff(w, axis=1)
+    drive = np.einsum("pim,mk->pki", G1, w[:, :-1])
+    if hold != "zoh":
+        drive += np.einsum("pim,mk->pki", G2, dw)
+    N = w.shape[1]
+    X = np.empty((P, N, n))
+    x = x0.copy()
+    X[:, 0] = x
+    PhiT = np.transpose(Phi, (0, 2, 1))
+    for k in range(N - 1):
+        x = np.matmul(x[:, None, :], PhiT)[:, 0] + drive[:, k]
+        X[:, k + 1] = x
+    return X
+
+
+def _resolve(combo: Mapping[str, float | str], terms: Mapping[str, Combination], where: str,
+             stack: tuple[str, ...]) -> list[tuple[str, list[Expression]]]:
+    """Expand terms: a list of (signal, product of coefficient expressions)."""
+    out: list[tuple[str, list[Expression]]] = []
+    for key, value in combo.items():
+        expr = Expression.parse(value, f"{where}.{key}")
+        if key in terms:
+            if key in stack:
+                raise ParameterError(f"{where}: term {key!r} refers to itself "
+                                     f"({' -> '.join((*stack, key))})")
+            for signal, exprs in _resolve(terms[key], terms, f"terms.{key}", (*stack, key)):
+                out.append((signal, [expr, *exprs]))
+        else:
+            out.append((key, [expr]))
+    return out
+
+
+def _coefficients(rows: Sequence[list[tuple[str, list[Expression]]]], signals: Sequence[str],
+                  values: Mapping[str, object], P: int) -> FloatArray:
+    C = np.zeros((P, len(rows), len(signals)))
+    for i, paths in enumerate(rows):
+        for signal, exprs in paths:
+            product: object = 1.0
+            for e in exprs:
+                product = product * e.evaluate(values)  # type: ignore[operator]
+            C[:, i, signals.index(signal)] += np.broadcast_to(
+                np.asarray(product, dtype=float), (P,))
+    return C
+
+
+def _affine(rows: Sequence[list[tuple[str, list[Expression]]]], signals: Sequence[str],
+            parameters: Sequence[str], constants: Mapping[str, float], where: str
+            ) -> tuple[FloatArray, FloatArray]:
+    """``C0`` and the gradient ``G`` of ``C(theta) = C0 + theta @ G``, checked to be exact."""
+    k = len(parameters)
+    rng = np.random.default_rng(0)
+    probes = np.vstack([np.zeros(k), np.eye(k), rng.uniform(-2.0, 2.0, (2, k))])
+    values: dict[str, object] = dict(constants)
+    values.update({name: probes[:, j] for j, name in enumerate(parameters)})
+    with np.errstate(divide="ignore", invalid="ignore"):
+        C = _coefficients(rows, signals, values, len(probes))
+    C0, G = C[0], C[1:k + 1] - C[0]
+    predicted = C0 + np.einsum("pk,kij->pij", probes[k + 1:], G)
+    bad = ~np.isclose(predicted, C[k + 1:], rtol=1e-9, atol=1e-12) | ~np.isfinite(C[k + 1:])
+    if np.any(bad) or not np.all(np.isfinite(C)):
+        _, i, j = np.argwhere(bad | ~np.isfinite(C[k + 1:]))[0] if np.any(bad) else (0, 0, 0)
+        raise ParameterError(f"{where}: the coefficient of {signals[j]!r} in row {i + 1} is not "
+                             "affine in the parameters (a parameter is multiplied by another, "
+                             "divides or sits inside a function)")
+    return C0, G

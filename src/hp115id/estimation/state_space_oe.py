@@ -1,0 +1,177 @@
+"""Output error on a state-space model from a pipeline file, one record or several at once,
+and prediction on a further record with only the per-record parameters re-estimated.
+
+Parameters are addressed by name: the model's (``CY_beta``, ``Lp``, ...) and the initial
+states ``<state>0`` (zero unless estimated). Names listed in ``per_record`` (biases, initial
+states) are estimated once per record and reported as ``NAME@RECORD`` when several records
+are fitted; every other free parameter is shared.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from hp115id.errors import ParameterError
+from hp115id.estimation.ml import MLFit, Problem, maximum_likelihood
+from hp115id.estimation.output_error import fit_statistics
+from hp115id.estimation.result import EstimationResult
+from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass
+class _Layout:
+    """Where each global parameter goes in one record's (model theta, x0)."""
+
+    model: StateSpaceModel
+    t: FloatArray
+    w: FloatArray
+    z: FloatArray
+    base_theta: FloatArray
+    base_x0: FloatArray
+    theta_slots: list[tuple[int, int]]  # (global index, model parameter index)
+    x0_slots: list[tuple[int, int]]     # (global index, state index)
+
+    def predict(self, thetas: FloatArray, hold: str) -> FloatArray:
+        P = thetas.shape[0]
+        theta = np.tile(self.base_theta, (P, 1))
+        x0 = np.tile(self.base_x0, (P, 1))
+        for g, j in self.theta_slots:
+            theta[:, j] = thetas[:, g]
+        for g, j in self.x0_slots:
+            x0[:, j] = thetas[:, g]
+        return self.model.simulate(theta, self.t, self.w, x0, hold)
+
+
+@dataclass
+class StateSpaceOutputError:
+    """Maximum-likelihood output error on a :class:`StateSpaceSpec` model.
+
+    Parameters
+    ----------
+    spec : StateSpaceSpec
+        The model.
+    free : sequence of str, optional
+        Estimated parameters (default: every model parameter).
+    per_record : sequence of str
+        Free parameters estimated separately for each record (biases, initial states).
+    start, bounds : mapping
+        Start values (over the model file's) and (low, high) bounds by name.
+    noise_rule : {"full", "sidpac"}
+        Noise-covariance rule (:mod:`hp115id.estimation.ml`).
+    hold : {"linear", "zoh"}
+        Inputs between samples.
+    """
+
+    spec: StateSpaceSpec
+    free: Sequence[str] | None = None
+    per_record: Sequence[str] = ()
+    start: Mapping[str, float] = field(default_factory=dict)
+    bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    noise_rule: str = "full"
+    hold: str = "linear"
+    max_iter: int = 50
+    progress: bool = False
+    params_: dict[str, float] = field(default_factory=dict, init=False)
+    stderr_: dict[str, float] = field(default_factory=dict, init=False)
+    stderr_corrected_: dict[str, float] = field(default_factory=dict, init=False)
+    cov_: pd.DataFrame = field(default_factory=pd.DataFrame, init=False)
+    fit_: MLFit | None = field(default=None, init=False)
+    outputs_: tuple[str, ...] = field(default=(), init=False)
+    measured_: list[FloatArray] = field(default_factory=list, init=False)
+
+    def fit(self, records: pd.DataFrame | Mapping[str, pd.DataFrame]) -> StateSpaceOutputError:
+        """Fit one record (a frame) or several (name -> frame) at once; returns ``self``."""
+        named = {"record": records} if isinstance(records, pd.DataFrame) else dict(records)
+        models = {n: StateSpaceModel.build(self.spec, f, f"model ({n})") for n, f in named.items()}
+        first = next(iter(models.values()))
+        known = [*first.parameters, *(f"{s}0" for s in first.states)]
+        free = list(self.free) if self.free else list(first.parameters)
+        unknown = [n for n in [*free, *self.per_record] if n not in known]
+        if unknown:
+            raise ParameterError(f"output error: unknown parameter(s) {unknown} "
+                                 f"(the model has {known})")
+        shared = [n for n in free if n not in self.per_record]
+        names = list(shared)
+        several = len(named) > 1
+        for rec in named:
+            names.extend(f"{n}@{rec}" if several else n for n in self.per_record)
+        layouts = [self._layout(models[rec], frame, rec, names, several)
+                   for rec, frame in named.items()]
+        theta0 = np.array([self._start_value(n.split("@")[0], first) for n in names])
+        lo = np.array([self.bounds.get(n.split("@")[0], (-np.inf, np.inf))[0] for n in names])
+        hi = np.array([self.bounds.get(n.split("@")[0], (-np.inf, np.inf))[1] for n in names])
+        hold = self.hold
+        problems = [Problem(rec, lay.z, lambda th, lay=lay: lay.predict(th, hold))
+                    for rec, lay in zip(named, layouts, strict=True)]
+        fit = maximum_likelihood(problems, names, theta0, lo, hi, self.noise_rule,
+                                 self.max_iter, self.progress)
+        self.fit_, self.outputs_ = fit, first.outputs
+        self.measured_ = [lay.z for lay in layouts]
+        self.params_ = dict(zip(names, fit.theta.tolist(), strict=True))
+        self.stderr_ = dict(zip(names, np.sqrt(np.diag(fit.cov)).tolist(), strict=True))
+        self.stderr_corrected_ = dict(zip(names, np.sqrt(np.diag(fit.cov_corrected)).tolist(),
+                                          strict=True))
+        self.cov_ = pd.DataFrame(fit.cov, index=names, columns=names)
+        return self
+
+    def _start_value(self, name: str, model: StateSpaceModel) -> float:
+        if name in self.start:
+            return float(self.start[name])
+        return float(model.start.get(name, 0.0))
+
+    def _layout(self, model: StateSpaceModel, frame: pd.DataFrame, rec: str,
+                names: list[str], several: bool) -> _Layout:
+        t, w, z = model.data(frame, f"record {rec}")
+        base_theta = np.array([self._start_value(n, model) for n in model.parameters])
+        base_x0 = np.array([self._start_value(f"{s}0", model) for s in model.states])
+        theta_slots, x0_slots = [], []
+        for g, full in enumerate(names):
+            name, _, owner = full.partition("@")
+            if owner and owner != rec:
+                continue
+            if name in model.parameters:
+                theta_slots.append((g, model.parameters.index(name)))
+            else:
+                x0_slots.append((g, model.states.index(name[:-1])))
+        return _Layout(model, t, w, z, base_theta, base_x0, theta_slots, x0_slots)
+
+    def predict(self, record: pd.DataFrame, name: str = "prediction") -> EstimationResult:
+        """Prediction on another record: every shared parameter fixed at its estimate, only
+        the ``per_record`` ones re-estimated. The result's ``fit`` is the prediction residual."""
+        if self.fit_ is None:
+            raise ParameterError("output error: fit before predicting")
+        fixed = {n: v for n, v in self.params_.items() if "@" not in n
+                 and n not in self.per_record}
+        if not self.per_record:
+            raise ParameterError("prediction needs per_record parameters (biases) to "
+                                 "re-estimate; the model has none listed")
+        start = {**self.start, **fixed}
+        pred = StateSpaceOutputError(self.spec, list(self.per_record), self.per_record,
+                                     start, self.bounds, self.noise_rule, self.hold,
+                                     self.max_iter).fit(record)
+        result = pred.result()
+        result.extra.update({"record": name, "fixed": fixed})
+        return EstimationResult("oe-prediction", result.parameters, result.fit,
+                                result.covariance, result.converged, result.iterations,
+                                result.extra)
+
+    def result(self) -> EstimationResult:
+        """As an :class:`EstimationResult` (se: Cramer-Rao bound, se_corrected: corrected for
+        coloured residuals)."""
+        assert self.fit_ is not None
+        params = {n: {"value": self.params_[n], "se": self.stderr_[n],
+                      "se_corrected": self.stderr_corrected_[n]} for n in self.params_}
+        return EstimationResult(
+            "oe", params, fit_statistics(self.outputs_, self.fit_.residuals, self.measured_),
+            self.cov_, self.fit_.converged, self.fit_.iterations,
+            {"simulations": self.fit_.simulations, "noise_rule": self.noise_rule,
+             "noise_updates": self.fit_.noise_updates,
+             "noise_sd": dict(zip(self.outputs_, np.sqrt(self.fit_.noise_cov).tolist(),
+                                  strict=True))})
