@@ -1,7 +1,8 @@
-"""Output error to convergence on a 3000-sample nonlinear HP 115 record (the first 300 s of
-the 21-deg flight growth record, free n1, n3 and beta0), with the number of model simulations
-(target in the estimation issue: under 10 s). Baseline: one batched simulation of the same
-record, so the ratio counts simulation-equivalents."""
+"""Output error to convergence on Twin Otter maneuver 17 and on a 3000-sample nonlinear HP 115
+record, and EKF time per sample, each with the number of model simulations (targets in the
+estimation issue: under 0.6 s, under 10 s, under 100 microseconds per sample). Baselines: one
+simulation of the same record in the same process, so the ratios count simulation-equivalents.
+"""
 
 from __future__ import annotations
 
@@ -11,25 +12,82 @@ import numpy as np
 
 from benchmarks.timing import best_of
 from hp115id.aircraft import Aircraft
-from hp115id.dynamics import LateralDynamics
-from hp115id.estimation.output_error import OutputError, simulate_outputs
+from hp115id.errors import HP115Error
+from hp115id.estimation.ekf import ExtendedKalmanEstimator
+from hp115id.estimation.hp115_model import hp115_spec
+from hp115id.estimation.output_error import OutputError
+from hp115id.estimation.run import load_record, run_estimate
+from hp115id.estimation.state_space import StateSpaceModel
+from hp115id.estimation.state_space_oe import StateSpaceOutputError
+from hp115id.pipeline_config import PipelineConfig
 from hp115id.records.ingest import ingest_time_history
 
 
-def run() -> None:
-    """Print the time to convergence and the simulation count."""
-    aircraft = Aircraft.from_toml("data/raw/hp115/aircraft.toml")
+def _twin_otter() -> None:
+    try:
+        cfg = PipelineConfig.from_toml("pipelines/twin_otter.toml")
+        frame = load_record(cfg, "totter_f1_017").frame
+    except HP115Error as exc:
+        print(f"   Twin Otter: skipped ({exc})")
+        return
+    ee = run_estimate(cfg, "ee")
+    start = {k: p["value"] for k, p in ee.parameters.items()}
+    oe_cfg = cfg.estimate.oe
+    assert oe_cfg is not None
+    spec = cfg.model_spec(oe_cfg.model, "estimate.oe.model")  # type: ignore[arg-type]
+    model = StateSpaceModel.build(spec, frame)
+    t, w, _ = model.data(frame)
+    theta = np.array([[start.get(p, 0.0) for p in model.parameters]])
+    one_s, _ = best_of(lambda: model.simulate(theta, t, w), repeat=5)
+    for rule in ("sidpac", "full"):
+        oe_s, oe = best_of(lambda rule=rule: StateSpaceOutputError(
+            spec, None, oe_cfg.per_record, start, noise_rule=rule).fit(frame), repeat=3)
+        assert oe.fit_ is not None
+        print(f"   Twin Otter 17 ({len(t)} samples, {len(oe.params_)} parameters, {rule} "
+              f"rule): {oe_s:6.3f} s, {oe.fit_.iterations} iterations, "
+              f"{oe.fit_.simulations} simulations  (target < 0.6 s; SIDPAC in Octave ~60 s, "
+              f"~1850 simulations)")
+    print(f"   one Twin Otter simulation: {one_s * 1e3:6.2f} ms; ratio {oe_s / one_s:6.1f}x")
+
+
+def _hp115_nonlinear(aircraft: Aircraft) -> None:
     record = ingest_time_history("data/raw/hp115/growth_flight_a21.csv").frame.iloc[:3000]
     fc = aircraft.at(math.radians(21.0), "flight")
-    t = record["time"].to_numpy()
-    u = np.zeros((2, len(t)))
-    one_s, _ = best_of(lambda: simulate_outputs([LateralDynamics.from_condition(fc)],
-                                                np.zeros((5, 1)), t, u), repeat=2)
+    model = StateSpaceModel.build(hp115_spec(fc), record)
+    t, w, _ = model.data(record)
+    theta = np.array([[model.start.get(p, 0.0) for p in model.parameters]])
+    x0 = np.array([[0.01, 0, 0, 0, 0]])
+    one_s, _ = best_of(lambda: model.simulate(theta, t, w, x0, hold="zoh"), repeat=2)
     oe_s, oe = best_of(lambda: OutputError(fc, ["n1", "n3", "beta0"],
                                            start={"n1": 0.9 * fc.n[0], "n3": 1.3 * fc.n[1]},
                                            hold="zoh").fit(record), repeat=1)
-    print(f"   one simulation of {len(t)} samples (RK4, 0.025-s steps): {one_s:6.3f} s")
-    print(f"   output error to convergence: {oe_s:6.2f} s, {oe.iterations_} iterations, "
-          f"{oe.simulations_} model simulations  (target < 10 s)")
-    print(f"   n3 = {oe.params_['n3']:.5f} +- {oe.stderr_['n3']:.5f} (truth {fc.n[1]:.5f})")
-    print(f"   ratio to one simulation: {oe_s / one_s:6.1f}x")
+    print(f"   one simulation of {len(t)} samples (integrating-factor RK4): {one_s:6.3f} s")
+    print(f"   HP 115 nonlinear output error to convergence: {oe_s:6.2f} s, "
+          f"{oe.iterations_} iterations, {oe.simulations_} model simulations  (target < 10 s)")
+    print(f"   n3 = {oe.params_['n3']:.5f} +- {oe.stderr_['n3']:.5f} (truth {fc.n[1]:.5f}); "
+          f"ratio to one simulation: {oe_s / one_s:6.1f}x")
+
+
+def _ekf(aircraft: Aircraft) -> None:
+    record = ingest_time_history("data/raw/hp115/dr_flight_a15.csv").frame
+    fc = aircraft.at(math.radians(15.0), "flight")
+    spec = hp115_spec(fc)
+    free = ["y1", "l1", "n1", "lp", "lr", "np", "nr"]
+    model = StateSpaceModel.build(spec, record)
+    t, w, _ = model.data(record)
+    theta = np.array([[model.start.get(p, 0.0) for p in model.parameters]])
+    one_s, _ = best_of(lambda: model.simulate(theta, t, w, hold="zoh"), repeat=3)
+    ekf_s, _ = best_of(lambda: ExtendedKalmanEstimator(spec, free, hold="zoh").fit(record),
+                       repeat=3)
+    per = ekf_s / len(record) * 1e6
+    print(f"   EKF on {len(record)} samples, {len(model.states)} states + {len(free)} "
+          f"parameters: {per:6.1f} us per sample, one model propagation per sample  "
+          f"(target < 100 us); ratio to one simulation: {ekf_s / one_s:6.1f}x")
+
+
+def run() -> None:
+    """Print the times, simulation counts and ratios."""
+    aircraft = Aircraft.from_toml("data/raw/hp115/aircraft.toml")
+    _twin_otter()
+    _hp115_nonlinear(aircraft)
+    _ekf(aircraft)

@@ -134,8 +134,5 @@ def test_estimate_cli_contract(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert set(data["fit"]["Cl"]) == {"rms", "r2"}
     assert "covariance" in json.loads(out.read_text())
     code, _, err = run(["estimate", str(ROOT / "pipelines" / "twin_otter.toml"), "--method",
-                        "ekf"], capsys)
-    assert code == 2 and "not implemented yet" in err
-    code, _, err = run(["estimate", str(ROOT / "pipelines" / "twin_otter.toml"), "--method",
-                        "oe"], capsys)
-    assert code == 2 and "no [estimate.oe] section" in err
+                        "fem"], capsys)
+    assert code == 2 and "no [estimate.fem] section" in err

@@ -72,7 +72,9 @@ class ExtendedKalmanConfig(_Strict):
     """EKF: a state-space ``model`` (a spec or the name of one under ``[models]``; without
     it, the paper's model at the record's alpha), parameters started from another method's
     estimates or ``start``, process noise by state (a density, or ``"fem"`` for the
-    filter-error estimates)."""
+    filter-error estimates), measurement sd by output (default from the record's second
+    differences, or ``"oe"``: output error's residual sd, honest where model error dominates
+    the residuals as on real flight data)."""
 
     record: str
     model: StateSpaceSpec | str | None = None
@@ -80,7 +82,7 @@ class ExtendedKalmanConfig(_Strict):
     start: dict[str, float] = Field(default_factory=dict)
     start_from: Literal["ee", "oe", "fem"] | None = None
     start_sd: dict[str, float] = Field(default_factory=dict)
-    measurement_sd: dict[str, float] = Field(default_factory=dict)
+    measurement_sd: dict[str, float] | Literal["oe"] = Field(default_factory=dict)
     process_noise: dict[str, float] | Literal["fem"] = Field(default_factory=dict)
     hold: Literal["linear", "zoh"] = "linear"
     smooth: bool = False

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pandas as pd
@@ -41,7 +41,7 @@ def white_noise_sd(z: FloatArray) -> FloatArray:
     return np.asarray(np.std(d2, axis=-1) / np.sqrt(6.0))
 
 
-class AugmentedStateEKF(ExtendedKalmanFilter):  # type: ignore[misc]
+class AugmentedStateEKF(ExtendedKalmanFilter):
     """filterpy EKF on ``(x, theta_free)`` of a state-space model.
 
     Parameters
@@ -53,6 +53,11 @@ class AugmentedStateEKF(ExtendedKalmanFilter):  # type: ignore[misc]
     theta : ndarray
         All model parameters (start values).
     """
+
+    x: FloatArray
+    P: FloatArray
+    Q: FloatArray
+    R: FloatArray
 
     def __init__(self, model: StateSpaceModel, free: Sequence[int], theta: FloatArray) -> None:
         n, k = len(model.states), len(free)
@@ -101,7 +106,7 @@ class AugmentedStateEKF(ExtendedKalmanFilter):  # type: ignore[misc]
     def predict(self, u: object = None) -> None:
         """Propagate from one sample to the next; ``u = (w0, w1, dt)`` (inputs with the
         constant at both ends of the interval, and its length)."""
-        w0, w1, dt = u  # type: ignore[misc]
+        w0, w1, dt = cast(tuple[FloatArray, FloatArray, float], u)
         Ceq, _ = self._matrices_at(self.x)
         A, B, Cp = self._split(Ceq)
         x = self.x[:self.n, 0]
@@ -128,15 +133,18 @@ class AugmentedStateEKF(ExtendedKalmanFilter):  # type: ignore[misc]
         self.P = 0.5 * (P + P.T)
         self.x_prior, self.P_prior = self.x, self.P  # new arrays every step: no copies needed
 
-    def update(self, z: FloatArray, HJacobian: Any, Hx: Any, R: Any = None,  # noqa: N803
+    def update(self, z: FloatArray, HJacobian: Any, Hx: Any, R: Any = None,
                args: tuple[Any, ...] = (), hx_args: tuple[Any, ...] = (),
                residual: Any = np.subtract) -> None:
         """filterpy's ``update`` (same signature, same equations, Joseph form), without its
         per-call deep copies and with numpy's (not scipy's checked) inverse. The covariance
         is symmetrised every step; Joseph form keeps it positive semi-definite up to rounding,
-        and every 10th step (or at once if a variance is not positive) eigenvalues are floored. ``tests/test_ekf.py`` checks it against the base
-        class."""
-        R = self.R if R is None else (np.eye(self.dim_z) * R if np.isscalar(R) else R)
+        and every 10th step (or at once if a variance is not positive) eigenvalues are
+        floored. ``tests/test_ekf.py`` checks it against the base class."""
+        if R is None:
+            R = self.R
+        elif np.isscalar(R):
+            R = np.eye(self.dim_z) * float(cast(float, R))
         H = HJacobian(self.x, *args)
         PHT = self.P @ H.T
         self.S = H @ PHT + R
@@ -203,6 +211,9 @@ class ExtendedKalmanEstimator:
         Prior sd of each free parameter (default 50 % of |start|, at least 0.1).
     measurement_sd : mapping
         Output -> noise sd (default: from second differences of the record).
+    state_sd : mapping
+        Prior sd of the initial states that are not measured (default 1 in the state's
+        unit); a measured state starts at its first sample with the measurement's sd.
     process_noise : mapping
         State -> process-noise density q (turbulence; covariance ``q^2 dt``); default 0.
     parameter_noise : float
@@ -219,6 +230,7 @@ class ExtendedKalmanEstimator:
     start_sd: Mapping[str, float] = field(default_factory=dict)
     measurement_sd: Mapping[str, float] = field(default_factory=dict)
     process_noise: Mapping[str, float] = field(default_factory=dict)
+    state_sd: Mapping[str, float] = field(default_factory=dict)
     parameter_noise: float = 0.0
     smooth: bool = False
     hold: str = "linear"
@@ -242,25 +254,9 @@ class ExtendedKalmanEstimator:
         t, w, z = model.data(record, "record")
         theta = np.array([self.start.get(p, model.start.get(p, 0.0)) for p in model.parameters])
         free = [model.parameters.index(n) for n in names]
-        ekf = AugmentedStateEKF(model, free, theta)
-        self._initialise(ekf, model, names, theta, free, z)
-        N, n = len(t), len(model.states)
-        xs, Ps, xp, Pp, Phis = [], [], [], [], []
-        innovations = np.zeros((len(model.outputs), N))
-        for k in tqdm(range(N), desc="ekf", unit="sample", leave=False,
-                      disable=not self.progress):
-            if k > 0:
-                ekf.predict((w[:, k - 1], w[:, k - 1] if self.hold == "zoh" else w[:, k],
-                             t[k] - t[k - 1]))
-            if self.smooth:
-                xp.append(ekf.x)
-                Pp.append(ekf.P)
-                Phis.append(ekf.Phi)
-            ekf.update(z[:, k:k + 1], ekf.h_jacobian, ekf.hx, args=(w[:, k],),
-                       hx_args=(w[:, k],))
-            innovations[:, k] = ekf.y[:, 0]
-            xs.append(ekf.x)
-            Ps.append(ekf.P)
+        ekf, xs, Ps, xp, Pp, Phis, innovations = self._filter(model, names, theta, free, t,
+                                                              w, z)
+        n = len(model.states)
         if not np.all(np.isfinite(ekf.x)):
             raise ParameterError("ekf: the filter diverged; give better start values or "
                                  "smaller start_sd")
@@ -277,6 +273,31 @@ class ExtendedKalmanEstimator:
         self.innovations_, self.outputs_, self.z_ = innovations, model.outputs, z
         return self
 
+    def _filter(self, model: StateSpaceModel, names: list[str], theta: FloatArray,
+                free: list[int], t: FloatArray, w: FloatArray, z: FloatArray
+                ) -> tuple[Any, ...]:
+        """One pass of the filter over the record (stored for the smoother)."""
+        ekf = AugmentedStateEKF(model, free, theta)
+        self._initialise(ekf, model, names, theta, free, z)
+        N = len(t)
+        xs, Ps, xp, Pp, Phis = [], [], [], [], []
+        innovations = np.zeros((len(model.outputs), N))
+        for k in tqdm(range(N), desc="ekf", unit="sample", leave=False,
+                      disable=not self.progress):
+            if k > 0:
+                ekf.predict((w[:, k - 1], w[:, k - 1] if self.hold == "zoh" else w[:, k],
+                             t[k] - t[k - 1]))
+            if self.smooth:
+                xp.append(ekf.x)
+                Pp.append(ekf.P)
+                Phis.append(ekf.Phi)
+            ekf.update(z[:, k:k + 1], ekf.h_jacobian, ekf.hx, args=(w[:, k],),
+                       hx_args=(w[:, k],))
+            innovations[:, k] = ekf.y[:, 0]
+            xs.append(ekf.x)
+            Ps.append(ekf.P)
+        return ekf, xs, Ps, xp, Pp, Phis, innovations
+
     def _initialise(self, ekf: AugmentedStateEKF, model: StateSpaceModel, names: list[str],
                     theta: FloatArray, free: list[int], z: FloatArray) -> None:
         n = len(model.states)
@@ -287,7 +308,7 @@ class ExtendedKalmanEstimator:
             raise ParameterError("ekf: a measurement has zero noise; give measurement_sd")
         ekf.R = np.diag(sd_meas**2)
         x0 = np.zeros(n)
-        p0 = np.ones(n) * 1e-4
+        p0 = np.array([self.state_sd.get(s, 1.0) ** 2 for s in model.states])
         for i, s in enumerate(model.states):
             if s in model.outputs:
                 j = model.outputs.index(s)
@@ -321,7 +342,9 @@ def _rts(xs: list[FloatArray], Ps: list[FloatArray], xp: list[FloatArray],
     """Rauch-Tung-Striebel smoother on the stored filter pass."""
     xs_s, Ps_s = list(xs), list(Ps)
     for k in range(len(xs) - 2, -1, -1):
-        G = Ps[k] @ Phis[k + 1].T @ np.linalg.inv(Pp[k + 1])
+        # G = P_k Phi^T Pp^-1, by least squares: Pp grows ill-conditioned as the parameters
+        # become known and correlated.
+        G = np.linalg.lstsq(Pp[k + 1], Phis[k + 1] @ Ps[k], rcond=1e-13)[0].T
         xs_s[k] = xs[k] + G @ (xs_s[k + 1] - xp[k + 1])
         Ps_s[k] = _spd(Ps[k] + G @ (Ps_s[k + 1] - Pp[k + 1]) @ G.T)
     return xs_s, Ps_s

@@ -94,6 +94,7 @@ def _check(node: ast.expr, text: str, where: str, names: set[str]) -> None:
 def _evaluate(node: ast.expr, values: Mapping[str, Any],
               record: Mapping[str, np.ndarray] | None, text: str) -> Any:
     if isinstance(node, ast.Constant):
+        assert isinstance(node.value, int | float)
         return float(node.value)
     if isinstance(node, ast.Name):
         if node.id not in values:

@@ -27,8 +27,7 @@ from scipy.linalg import LinAlgError, expm, solve_discrete_are
 from hp115id.errors import ParameterError
 from hp115id.estimation.ekf import white_noise_sd
 from hp115id.estimation.ml import MLFit, Problem, maximum_likelihood
-from hp115id.estimation.output_error import fit_statistics
-from hp115id.estimation.result import EstimationResult
+from hp115id.estimation.result import EstimationResult, fit_statistics
 from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
 
 FloatArray = NDArray[np.float64]

@@ -14,8 +14,17 @@ from hp115id.aircraft import FlightCondition
 from hp115id.estimation.state_space import StateSpaceSpec
 
 
-def hp115_spec(fc: FlightCondition) -> StateSpaceSpec:
-    """States ``beta, p, r, phi, psi``; inputs ``da, dr``; outputs ``beta, p, r, phi, ay``."""
+def hp115_spec(fc: FlightCondition, linear: bool = False,
+               gust_length_m: float | None = None) -> StateSpaceSpec:
+    """States ``beta, p, r, phi, psi``; inputs ``da, dr``; outputs ``beta, p, r, phi, ay``
+    with biases ``bias_<output>`` (start 0).
+
+    ``linear=True`` keeps only the first (linear) sideslip terms. ``gust_length_m`` adds the
+    Dryden side-gust filter (:mod:`hp115id.turbulence`) as two states ``g1, g2`` driven by
+    white noise on ``g2`` (its intensity is then a process-noise parameter, ``q_g2``); the
+    aerodynamic linear sideslip terms see ``beta - v_g / V`` with
+    ``v_g = g1 + sqrt(3) tau g2``, ``tau = L / V`` (the powers of beta stay inertial).
+    """
     K = fc.rho * fc.S * fc.V / fc.m
     ex, ez = -fc.Ixz / fc.Ix, -fc.Ixz / fc.Iz
     constants: dict[str, float | str] = {
@@ -33,21 +42,31 @@ def hp115_spec(fc: FlightCondition) -> StateSpaceSpec:
                                     "da": "roll*l_da", "dr": "roll*l_dr"}
     yaw: dict[str, float | str] = {"p": "yaw*np*rate", "r": "yaw*nr*rate",
                                    "da": "yaw*n_da", "dr": "yaw*n_dr"}
+    states = ["beta", "p", "r", "phi", "psi"]
+    terms: dict[str, dict[str, float | str]] = {"Y": side, "Lraw": roll, "Nraw": yaw}
+    equations: dict[str, dict[str, float | str]] = {}
+    beta_air = "beta"
+    if gust_length_m is not None:
+        constants["tau"] = gust_length_m / fc.V
+        states += ["g1", "g2"]
+        terms["beta_air"] = {"beta": 1.0, "g1": "-1/V", "g2": "-sqrt(3)*tau/V"}
+        equations = {"g1": {"g2": 1.0}, "g2": {"g1": "-1/tau**2", "g2": "-2/tau"}}
+        beta_air = "beta_air"
     for key, coeffs, term, scale in (("y", fc.y, side, ""), ("l", fc.l, roll, "roll*"),
                                      ("n", fc.n, yaw, "yaw*")):
-        for k, value in enumerate(coeffs):
+        for k, value in enumerate(coeffs[:1] if linear else coeffs):
             name = f"{key}{2 * k + 1}"
-            term["beta" if k == 0 else f"beta^{2 * k + 1}"] = f"{scale}{name}"
+            term[beta_air if k == 0 else f"beta^{2 * k + 1}"] = f"{scale}{name}"
             start[name] = float(value)
     for name in ("y_da", "y_dr", "l_da", "l_dr", "n_da", "n_dr"):
         start[name] = float(fc.controls.get(name, 0.0))
     return StateSpaceSpec(
-        states=["beta", "p", "r", "phi", "psi"], inputs=["da", "dr"], constants=constants,
-        terms={"Y": side, "Lraw": roll, "Nraw": yaw},
+        states=states, inputs=["da", "dr"], constants=constants, terms=terms,
         equations={"beta": {"Y": "K", "p": "alpha", "r": -1.0, "phi": "Gphi", "psi": "Gpsi"},
                    "p": {"Lraw": "1/det", "Nraw": "-ex/det"},
                    "r": {"Nraw": "1/det", "Lraw": "-ez/det"},
-                   "phi": {"p": 1.0}, "psi": {"r": 1.0}},
-        outputs={"beta": {"beta": 1.0}, "p": {"p": 1.0}, "r": {"r": 1.0}, "phi": {"phi": 1.0},
-                 "ay": {"Y": "K*V"}},
+                   "phi": {"p": 1.0}, "psi": {"r": 1.0}, **equations},
+        outputs={"beta": {"beta": 1.0, "1": "bias_beta"}, "p": {"p": 1.0, "1": "bias_p"},
+                 "r": {"r": 1.0, "1": "bias_r"}, "phi": {"phi": 1.0, "1": "bias_phi"},
+                 "ay": {"Y": "K*V", "1": "bias_ay"}},
         start=start, perturbation="none")

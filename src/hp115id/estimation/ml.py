@@ -210,7 +210,7 @@ def maximum_likelihood(problems: Sequence[Problem], names: Sequence[str], theta0
     M, _, sens, res = _information(problems, theta, steps, Rinv)
     sims += (len(theta) + 1) * len(problems)
     _check_identifiable(M, names)
-    cov = np.linalg.inv(M)
+    cov = np.asarray(np.linalg.inv(M), dtype=float)
     cov_corrected = cov @ colored_information(sens, res, Rinv) @ cov
     return MLFit(theta, cov, cov_corrected, R, res, iteration, converged, sims, history,
                  updates)
@@ -218,16 +218,17 @@ def maximum_likelihood(problems: Sequence[Problem], names: Sequence[str], theta0
 
 def _rescale(M: FloatArray, g: FloatArray, sens: Sequence[FloatArray],
              res: Sequence[FloatArray], Rinv: FloatArray) -> tuple[FloatArray, FloatArray]:
-    M = sum(np.einsum("iok,o,jok->ij", S, Rinv, S) for S in sens)  # type: ignore[assignment]
-    g = sum(np.einsum("iok,o,ok->i", S, Rinv, v) for S, v in zip(sens, res, strict=True))  # type: ignore[assignment]
+    M = np.sum([np.einsum("iok,o,jok->ij", S, Rinv, S) for S in sens], axis=0)
+    g = np.sum([np.einsum("iok,o,ok->i", S, Rinv, v) for S, v in zip(sens, res, strict=True)],
+               axis=0)
     return M, g
 
 
 def _pinv(M: FloatArray) -> FloatArray:
     try:
-        return np.linalg.inv(M)
+        return np.asarray(np.linalg.inv(M), dtype=float)
     except np.linalg.LinAlgError:
-        return np.linalg.pinv(M)
+        return np.asarray(np.linalg.pinv(M), dtype=float)
 
 
 def _check_identifiable(M: FloatArray, names: Sequence[str]) -> None:
@@ -235,7 +236,7 @@ def _check_identifiable(M: FloatArray, names: Sequence[str]) -> None:
     d = np.sqrt(np.clip(np.diag(M), 1e-300, None))
     scaled = M / np.outer(d, d)
     if np.any(np.diag(M) <= 0) or np.linalg.cond(scaled) > 1e12:
-        values, vectors = np.linalg.eigh(scaled)
+        _, vectors = np.linalg.eigh(scaled)
         weakest = vectors[:, 0]
         order = np.argsort(-np.abs(weakest))
         involved = [names[i] for i in order if abs(weakest[i]) > 0.2][:4]

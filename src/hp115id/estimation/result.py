@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -48,3 +50,18 @@ class EstimationResult:
         sd = np.sqrt(np.diag(self.covariance.to_numpy()))
         corr = self.covariance.to_numpy() / np.outer(sd, sd)
         return pd.DataFrame(corr, index=self.covariance.index, columns=self.covariance.columns)
+
+
+def fit_statistics(outputs: Sequence[str], residuals: Sequence[np.ndarray],
+                   measured: Sequence[np.ndarray] | None) -> dict[str, dict[str, float]]:
+    """RMS residual and coefficient of determination of each output over all records
+    (``residuals`` and ``measured``: one (n_out, N) array per record)."""
+    v = np.concatenate(residuals, axis=1)
+    out = {}
+    for i, o in enumerate(outputs):
+        r2 = math.nan
+        if measured is not None:
+            z = np.concatenate([m[i] for m in measured])
+            r2 = float(1.0 - np.sum(v[i] ** 2) / np.sum((z - z.mean()) ** 2))
+        out[o] = {"rms": float(np.sqrt(np.mean(v[i] ** 2))), "r2": r2}
+    return out

@@ -107,7 +107,10 @@ def _ekf(cfg: PipelineConfig, record: str | None, progress: bool) -> EstimationR
     if process == "fem":
         fem = run_estimate(cfg, "fem")
         process = {k[2:]: p["value"] for k, p in fem.parameters.items() if k.startswith("q_")}
-    est = ExtendedKalmanEstimator(spec, ek.free or None, start, ek.start_sd, ek.measurement_sd,
+    measurement = ek.measurement_sd
+    if measurement == "oe":
+        measurement = run_estimate(cfg, "oe").extra["noise_sd"]
+    est = ExtendedKalmanEstimator(spec, ek.free or None, start, ek.start_sd, measurement,
                                   process, smooth=ek.smooth, hold=ek.hold, progress=progress)
     result = est.fit(frame).result()
     result.extra.update({"record": name, "process_noise": process,

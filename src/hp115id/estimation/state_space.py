@@ -107,7 +107,7 @@ class StateSpaceModel:
               where: str = "model") -> StateSpaceModel:
         """Compile a spec; constants may use ``mean(CHANNEL)``, ``first(CHANNEL)`` of the
         record (raw values, before taking perturbations)."""
-        columns = None if record is None else {c: record[c].to_numpy() for c in record}
+        columns = None if record is None else {str(c): record[c].to_numpy() for c in record}
         constants = evaluate_constants(spec.constants, columns, f"{where}.constants")
         states, inputs = tuple(spec.states), tuple(spec.inputs)
         missing = [s for s in states if s not in spec.equations]
@@ -190,8 +190,12 @@ class StateSpaceModel:
         """Outputs (P, n_out, N) for parameter sets ``theta`` (P, n_parameters).
 
         Linear models on a uniform time base are discretised exactly (matrix exponential,
-        inputs linear between samples or held); others use RK4 with steps of at most
-        ``max_step_s``.
+        inputs linear between samples or held). Models with powers of states on a uniform
+        time base with held inputs use integrating-factor (Lawson) RK4 with steps of at most
+        ``4 max_step_s``: the linear part is exact, so only the nonlinear terms make errors
+        (on the HP 115 model 1e-7 relative against 1e-4 for plain RK4 at ``max_step_s``;
+        a strongly nonlinear model needs a smaller ``max_step_s``: see
+        ``tests/test_state_space.py``). Others use RK4 with steps of at most ``max_step_s``.
         """
         theta = np.atleast_2d(theta)
         P, n = theta.shape[0], len(self.states)
@@ -202,6 +206,9 @@ class StateSpaceModel:
         with np.errstate(over="ignore", invalid="ignore"):
             if self.is_linear and uniform:
                 X = _discrete(Ceq, w, x0, float(dt[0]), n, hold)
+            elif uniform and hold == "zoh":
+                X = self._lawson(Ceq, w, x0, float(dt[0]), max(1, math.ceil(
+                    float(dt[0]) / (4 * max_step_s) - 1e-9)))
             else:
                 X = self._rk4(Ceq, t, w, x0, hold, max_step_s)
             S = self.signal_values(X, np.moveaxis(w, 0, -1)[None])  # (P, N, n_sig)
@@ -211,29 +218,79 @@ class StateSpaceModel:
                                  "model): try other start values or bounds")
         return np.asarray(y)
 
+    def _lawson(self, Ceq: FloatArray, w: FloatArray, x0: FloatArray, dt: float,
+                substeps: int) -> FloatArray:
+        """Integrating-factor RK4 for ``x' = A x + N(x)``, ``N = B w + Cp s_powers(x)``,
+        inputs held over each sample; ``substeps`` steps per sample."""
+        P, n, N = Ceq.shape[0], len(self.states), w.shape[1]
+        m_in = w.shape[0]
+        A = Ceq[:, :, :n]
+        Cp = Ceq[:, :, n + m_in:]
+        h = dt / substeps
+        E = expm(A * (h / 2))
+        E2 = np.matmul(E, E)
+        ps = np.array([i for i, _ in self.powers], dtype=int)
+        pe = np.array([k for _, k in self.powers], dtype=float)
+        Bw = np.einsum("pim,mk->kpi", Ceq[:, :, n:n + m_in], w)  # (N, P, n)
+
+        def mv(M: FloatArray, v: FloatArray) -> FloatArray:
+            return np.matmul(M, v[:, :, None])[:, :, 0]
+
+        def nonlinear(xx: FloatArray, bw: FloatArray) -> FloatArray:
+            return mv(Cp, xx[:, ps] ** pe) + bw
+
+        X = np.empty((P, N, n))
+        x = x0.copy()
+        X[:, 0] = x
+        for k in range(N - 1):
+            bw = Bw[k]
+            for _ in range(substeps):
+                Ex = mv(E, x)
+                k1 = nonlinear(x, bw)
+                k2 = nonlinear(Ex + 0.5 * h * mv(E, k1), bw)
+                k3 = nonlinear(Ex + 0.5 * h * k2, bw)
+                k4 = nonlinear(mv(E2, x) + h * mv(E, k3), bw)
+                x = mv(E2, x) + h / 6 * (mv(E2, k1) + 2 * mv(E, k2 + k3) + k4)
+            X[:, k + 1] = x
+        return X
+
     def _rk4(self, Ceq: FloatArray, t: FloatArray, w: FloatArray, x0: FloatArray, hold: str,
              max_step_s: float) -> FloatArray:
+        """RK4 on the record's samples, each interval split into steps of at most
+        ``max_step_s``; the input terms ``B w`` at every stage are computed up front."""
         P, n, N = Ceq.shape[0], len(self.states), len(t)
+        m_in = w.shape[0]
+        A = Ceq[:, :, :n]
+        B = Ceq[:, :, n:n + m_in]
+        Cp = Ceq[:, :, n + m_in:]
+        ps = np.array([i for i, _ in self.powers], dtype=int)
+        pe = np.array([k for _, k in self.powers], dtype=float)
+        intervals = np.diff(t)
+        substeps = np.maximum(1, np.ceil(intervals / max_step_s - 1e-9)).astype(int)
+        Bw = np.einsum("pim,mk->kpi", B, w)  # (N, P, n): B w at the samples
+        Bw_end = Bw[:-1] if hold == "zoh" else Bw[1:]
         X = np.empty((P, N, n))
         x = x0.copy()
         X[:, 0] = x
 
-        def f(xx: FloatArray, ww: FloatArray) -> FloatArray:
-            return np.einsum("pis,ps->pi", Ceq, self.signal_values(xx, ww[None]))
+        def f(xx: FloatArray, bw: FloatArray) -> FloatArray:
+            out = np.matmul(A, xx[:, :, None])[:, :, 0] + bw
+            if len(ps):
+                out += np.matmul(Cp, (xx[:, ps] ** pe)[:, :, None])[:, :, 0]
+            return out
 
         for k in range(N - 1):
-            interval = t[k + 1] - t[k]
-            m = max(1, math.ceil(interval / max_step_s - 1e-9))
-            h = interval / m
-            wa = w[:, k]
-            wb = wa if hold == "zoh" else w[:, k + 1]
+            m = int(substeps[k])
+            h = intervals[k] / m
+            ba, bb = Bw[k], Bw_end[k]
             for j in range(m):
-                w0, w1 = wa + (wb - wa) * (j / m), wa + (wb - wa) * ((j + 1) / m)
-                wm = 0.5 * (w0 + w1)
-                k1 = f(x, w0)
-                k2 = f(x + 0.5 * h * k1, wm)
-                k3 = f(x + 0.5 * h * k2, wm)
-                k4 = f(x + h * k3, w1)
+                b0 = ba + (bb - ba) * (j / m)
+                b1 = ba + (bb - ba) * ((j + 1) / m)
+                bm = 0.5 * (b0 + b1)
+                k1 = f(x, b0)
+                k2 = f(x + 0.5 * h * k1, bm)
+                k3 = f(x + 0.5 * h * k2, bm)
+                k4 = f(x + h * k3, b1)
                 x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
             X[:, k + 1] = x
         return X
@@ -288,7 +345,7 @@ def _coefficients(rows: Sequence[list[tuple[str, list[Expression]]]], signals: S
         for signal, exprs in paths:
             product: object = 1.0
             for e in exprs:
-                product = product * e.evaluate(values)  # type: ignore[operator]
+                product = product * e.evaluate(values)
             C[:, i, signals.index(signal)] += np.broadcast_to(
                 np.asarray(product, dtype=float), (P,))
     return C

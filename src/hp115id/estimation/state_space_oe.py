@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 import pandas as pd
@@ -18,8 +19,7 @@ from numpy.typing import NDArray
 
 from hp115id.errors import ParameterError
 from hp115id.estimation.ml import MLFit, Problem, maximum_likelihood
-from hp115id.estimation.output_error import fit_statistics
-from hp115id.estimation.result import EstimationResult
+from hp115id.estimation.result import EstimationResult, fit_statistics
 from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
 
 FloatArray = NDArray[np.float64]
@@ -104,11 +104,10 @@ class StateSpaceOutputError:
             names.extend(f"{n}@{rec}" if several else n for n in self.per_record)
         layouts = [self._layout(models[rec], frame, rec, names, several)
                    for rec, frame in named.items()]
-        theta0 = np.array([self._start_value(n.split("@")[0], first) for n in names])
+        theta0 = np.array([self._initial(n, first, layouts, list(named)) for n in names])
         lo = np.array([self.bounds.get(n.split("@")[0], (-np.inf, np.inf))[0] for n in names])
         hi = np.array([self.bounds.get(n.split("@")[0], (-np.inf, np.inf))[1] for n in names])
-        hold = self.hold
-        problems = [Problem(rec, lay.z, lambda th, lay=lay: lay.predict(th, hold))
+        problems = [Problem(rec, lay.z, partial(lay.predict, hold=self.hold))
                     for rec, lay in zip(named, layouts, strict=True)]
         fit = maximum_likelihood(problems, names, theta0, lo, hi, self.noise_rule,
                                  self.max_iter, self.progress)
@@ -120,6 +119,16 @@ class StateSpaceOutputError:
                                           strict=True))
         self.cov_ = pd.DataFrame(fit.cov, index=names, columns=names)
         return self
+
+    def _initial(self, full: str, model: StateSpaceModel, layouts: list[_Layout],
+                 records: list[str]) -> float:
+        """Start value; an initial state not given starts at its first measured sample."""
+        name, _, owner = full.partition("@")
+        state = name[:-1]
+        if name in self.start or name in model.parameters or state not in model.outputs:
+            return self._start_value(name, model)
+        layout = layouts[records.index(owner)] if owner else layouts[0]
+        return float(layout.z[model.outputs.index(state), 0])
 
     def _start_value(self, name: str, model: StateSpaceModel) -> float:
         if name in self.start:

@@ -1,0 +1,126 @@
+"""Extended Kalman filter and filter error against known truth (bundled HP 115 records)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from filterpy.kalman import ExtendedKalmanFilter
+
+from hp115id.aircraft import Aircraft
+from hp115id.errors import ParameterError
+from hp115id.estimation.ekf import AugmentedStateEKF, ExtendedKalmanEstimator, white_noise_sd
+from hp115id.estimation.filter_error import FilterError
+from hp115id.estimation.hp115_model import hp115_spec
+from hp115id.estimation.state_space import StateSpaceModel
+from hp115id.estimation.state_space_oe import StateSpaceOutputError
+from hp115id.records.ingest import ingest_time_history
+from tests.conftest import ROOT
+
+RAW = ROOT / "data" / "raw" / "hp115"
+LINEAR = ["y1", "l1", "n1", "lp", "lr", "np", "nr"]
+
+
+def truth_of(hp115: Aircraft, alpha_deg: float) -> dict[str, float]:
+    fc = hp115.at(math.radians(alpha_deg), "flight")
+    return {"y1": fc.y[0], "l1": fc.l[0], "n1": fc.n[0], "lp": fc.lp, "lr": fc.lr,
+            "np": fc.np, "nr": fc.nr}
+
+
+def test_update_is_filterpys(hp115: Aircraft) -> None:
+    """The lean update gives what filterpy's own ExtendedKalmanFilter.update gives."""
+    fc = hp115.at(math.radians(15), "flight")
+    record = ingest_time_history(RAW / "dr_flight_a15.csv").frame
+    model = StateSpaceModel.build(hp115_spec(fc), record)
+    theta = np.array([model.start.get(p, 0.0) for p in model.parameters])
+    free = [model.parameters.index(n) for n in LINEAR]
+    ours = AugmentedStateEKF(model, free, theta)
+    rng = np.random.default_rng(3)
+    A = rng.standard_normal((ours.dim_x, ours.dim_x))
+    ours.P = A @ A.T + np.eye(ours.dim_x)
+    ours.x = np.concatenate([rng.standard_normal(5) * 0.05, theta[free]])[:, None]
+    ours.R = np.diag(rng.uniform(0.5, 2.0, 5) * 1e-4)
+    w = np.array([0.01, -0.02, 1.0])
+    z = ours.hx(ours.x, w) + rng.standard_normal((5, 1)) * 0.01
+    reference = ExtendedKalmanFilter(ours.dim_x, ours.dim_z)
+    reference.x, reference.P, reference.R = ours.x.copy(), ours.P.copy(), ours.R.copy()
+    ExtendedKalmanFilter.update(reference, z, ours.h_jacobian, ours.hx, args=(w,),
+                                hx_args=(w,))
+    ours.update(z, ours.h_jacobian, ours.hx, args=(w,), hx_args=(w,))
+    np.testing.assert_allclose(ours.x, reference.x, rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(ours.P, reference.P, rtol=1e-8, atol=1e-14)
+
+
+def test_ekf_recovers_linear_derivatives(hp115: Aircraft) -> None:
+    """Doublet at 15 deg: seven derivatives from start values 20 % off, each within 3 of the
+    filter's own standard deviations; the covariance stays positive definite throughout."""
+    record = ingest_time_history(RAW / "dr_flight_a15.csv").frame
+    truth = truth_of(hp115, 15)
+    ekf = ExtendedKalmanEstimator(hp115_spec(hp115.at(math.radians(15), "flight")), LINEAR,
+                                  start={k: 1.2 * v for k, v in truth.items()},
+                                  hold="zoh").fit(record)
+    for name, value in truth.items():
+        assert abs(ekf.params_[name] - value) < 3 * ekf.stderr_[name], name
+    sd = ekf.history_[[f"{n}_sd" for n in LINEAR]].to_numpy()
+    assert np.all(np.isfinite(sd)) and np.all(sd > 0)
+    assert np.all(sd[-1] < 0.2 * sd[0])  # the record determines them
+    result = ekf.result()  # innovations at the measurement-noise level (0.1 deg on beta)
+    assert result.method == "ekf"
+    assert result.fit["beta"]["rms"] < 1.5 * math.radians(0.1)
+
+
+def test_smoother_never_increases_the_variance(hp115: Aircraft) -> None:
+    record = ingest_time_history(RAW / "dr_flight_a15.csv").frame.iloc[:400]
+    spec = hp115_spec(hp115.at(math.radians(15), "flight"))
+    filtered = ExtendedKalmanEstimator(spec, LINEAR, hold="zoh").fit(record)
+    smoothed = ExtendedKalmanEstimator(spec, LINEAR, hold="zoh", smooth=True).fit(record)
+    f_sd = filtered.history_[[f"{n}_sd" for n in LINEAR]].to_numpy()
+    s_sd = smoothed.history_[[f"{n}_sd" for n in LINEAR]].to_numpy()
+    assert np.all(s_sd <= f_sd * (1 + 1e-6))
+    # A constant parameter smoothed back to the start is the filter's final estimate.
+    for name in LINEAR:
+        assert smoothed.params_[name] == pytest.approx(filtered.params_[name], rel=1e-3)
+
+
+def test_white_noise_level_from_second_differences() -> None:
+    rng = np.random.default_rng(0)
+    t = np.arange(5000) * 0.05
+    z = np.vstack([np.sin(0.5 * t) + 0.01 * rng.standard_normal(len(t)),
+                   np.cos(0.3 * t) + 0.1 * rng.standard_normal(len(t))])
+    assert white_noise_sd(z) == pytest.approx([0.01, 0.1], rel=0.05)
+
+
+@pytest.mark.slow
+def test_turbulence_biases_output_error_and_not_filter_error(hp115: Aircraft) -> None:
+    """The bundled Dryden-gust record (sigma 1 m/s): output error misses the truth by more
+    than 3 of its standard errors; filter error with the gust filter as states (its
+    intensity estimated) and the EKF with that intensity recover every derivative within 3."""
+    record = ingest_time_history(RAW / "turbulence_flight_a15.csv").frame
+    truth = truth_of(hp115, 15)
+    fc = hp115.at(math.radians(15), "flight")
+    start = {k: 1.05 * v for k, v in truth.items()}
+    oe = StateSpaceOutputError(hp115_spec(fc, linear=True), [*LINEAR, "beta0", "p0", "r0",
+                                                            "phi0"],
+                               start=start, hold="zoh").fit(record)
+    oe_misses = max(abs(oe.params_[k] - v) / oe.stderr_[k] for k, v in truth.items())
+    assert oe_misses > 3
+    gusty = hp115_spec(fc, linear=True, gust_length_m=533.0)
+    fem = FilterError(gusty, LINEAR, ["g2"], start=start).fit(record)
+    for name, value in truth.items():
+        assert abs(fem.params_[name] - value) < 3 * fem.stderr_[name], name
+    ekf = ExtendedKalmanEstimator(gusty, LINEAR, start=start, hold="zoh",
+                                  process_noise={"g2": fem.params_["q_g2"]}).fit(record)
+    for name, value in truth.items():
+        assert abs(ekf.params_[name] - value) < 3 * ekf.stderr_[name], name
+
+
+def test_errors_are_clear(hp115: Aircraft) -> None:
+    record = ingest_time_history(RAW / "dr_flight_a15.csv").frame
+    spec = hp115_spec(hp115.at(math.radians(15), "flight"))
+    with pytest.raises(ParameterError, match=r"ekf: unknown parameter\(s\) \['zz'\]"):
+        ExtendedKalmanEstimator(spec, ["zz"]).fit(record)
+    with pytest.raises(ParameterError, match="lacks channel"):
+        ExtendedKalmanEstimator(spec, ["n1"]).fit(record.drop(columns=["p"]))
+    with pytest.raises(ParameterError, match="filter error needs a linear model"):
+        FilterError(spec, ["n1"]).fit(record)

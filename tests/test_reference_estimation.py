@@ -1,0 +1,95 @@
+"""Output error, EKF and filter error on real and published flight data (SIDPAC Twin Otter,
+FVSysID ATTAS and turbulence case). Skipped, with the reason, when the reference data are
+absent (they are never copied into the repository)."""
+
+from __future__ import annotations
+
+
+import pytest
+
+from hp115id.estimation.run import run_estimate
+from hp115id.pipeline_config import PipelineConfig
+from tests.conftest import ROOT, reference_data_dir
+
+REF = reference_data_dir()
+
+
+def needs(folder: str) -> pytest.MarkDecorator:
+    return pytest.mark.skipif(not (REF / folder).is_dir(),
+                              reason=f"reference data {folder} not found under {REF} "
+                                     "(set HP115ID_REFERENCE_DATA)")
+
+
+@pytest.fixture(autouse=True)
+def _reference_env(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("HP115ID_REFERENCE_DATA", str(REF))
+
+
+@needs("sidpac-twin-otter-lateral")
+def test_twin_otter_output_error_from_equation_error_predicts_maneuver_14() -> None:
+    cfg = PipelineConfig.from_toml(ROOT / "pipelines" / "twin_otter.toml")
+    oe = run_estimate(cfg, "oe")
+    ee = run_estimate(cfg, "ee")
+    assert oe.converged and oe.extra["noise_rule"] == "sidpac"
+    assert oe.extra["noise_updates"] >= 2
+    for output, stats in oe.fit.items():
+        assert stats["r2"] > 0.98, output
+    # Output error improves on equation error's starting point: every derivative moves by
+    # less than 10 of equation error's corrected standard errors (no runaway) ...
+    for name, p in oe.parameters.items():
+        if name in ee.parameters and not name.endswith("_0"):
+            assert abs(p["value"] - ee.parameters[name]["value"]) < \
+                10 * ee.parameters[name]["se_corrected"], name
+    # ... and predicts maneuver 14 with only the biases re-estimated, nearly as well as it
+    # fits maneuver 17.
+    prediction = oe.extra["predictions"]["totter_f1_014"]
+    for output, stats in prediction.items():
+        assert stats["rms"] < 1.5 * oe.fit[output]["rms"], output
+        assert stats["r2"] > 0.95, output
+    # SIDPAC's stopping rule against full convergence: estimates move, by a few se at most.
+    moved = oe.extra["noise_rule_comparison"]["difference_in_se"]
+    assert 0.5 < max(abs(v) for v in moved.values()) < 5
+    # Coloured residuals: the corrected bounds are larger, as for equation error (2.5-3.7x).
+    ratios = [p["se_corrected"] / p["se"] for n, p in oe.parameters.items()
+              if n in ee.parameters]
+    assert min(ratios) > 1.5
+
+
+@needs("sidpac-twin-otter-lateral")
+def test_twin_otter_ekf_agrees_with_output_error() -> None:
+    cfg = PipelineConfig.from_toml(ROOT / "pipelines" / "twin_otter.toml")
+    oe = run_estimate(cfg, "oe")
+    ekf = run_estimate(cfg, "ekf")
+    for name in ("CY_beta", "Cl_beta", "Cl_p", "Cl_da", "Cn_beta", "Cn_r", "Cn_dr"):
+        a, b = oe.parameters[name], ekf.parameters[name]
+        assert abs(a["value"] - b["value"]) < 3 * max(a["se_corrected"], b["se"]), name
+
+
+@needs("fvsysid-attas-lateral")
+def test_attas_output_error_converges_and_fits() -> None:
+    cfg = PipelineConfig.from_toml(ROOT / "pipelines" / "attas.toml")
+    oe = run_estimate(cfg, "oe")
+    assert oe.converged and len(oe.parameters) == 22
+    for output, stats in oe.fit.items():
+        assert stats["r2"] > 0.95, output
+    # Signs a flight-dynamics engineer expects: roll damping, aileron power, weathercock.
+    assert oe.parameters["Lp"]["value"] < 0 and oe.parameters["Lda"]["value"] < 0
+    assert oe.parameters["Nbeta"]["value"] > 0 and oe.parameters["Nr"]["value"] < 0
+
+
+@needs("fvsysid-simulated-lateral-turbulence")
+def test_turbulence_case_output_error_against_filter_error_and_ekf() -> None:
+    """The book's showcase: output error is pulled away by the turbulence; filter error and
+    the EKF (with filter error's process noise) agree with each other."""
+    cfg = PipelineConfig.from_toml(ROOT / "pipelines" / "fvsysid_turbulence.toml")
+    oe = run_estimate(cfg, "oe")
+    fem = run_estimate(cfg, "fem")
+    ekf = run_estimate(cfg, "ekf")
+    assert fem.converged
+    primary = ("Lp", "Lda", "Np", "Nr", "Ndr", "Yv")
+    for name in primary:
+        f, e = fem.parameters[name], ekf.parameters[name]
+        assert abs(f["value"] - e["value"]) < 3 * max(f["se"], e["se"]), name
+    far = [n for n in primary if abs(oe.parameters[n]["value"] - fem.parameters[n]["value"])
+           > 3 * max(oe.parameters[n]["se"], fem.parameters[n]["se"])]
+    assert len(far) >= 3, far
