@@ -83,7 +83,7 @@ def test_unidentifiable_regressors_are_named() -> None:
     frame = pd.DataFrame({"x1": np.arange(10.0), "x2": 2 * np.arange(10.0), "y": np.ones(10)})
     with pytest.raises(ParameterError, match="linearly dependent"):
         EquationError({"y": {"a": "x1", "b": "x2"}}).fit(frame)
-    with pytest.raises(ParameterError, match="regressor 'q' of a is not in the record"):
+    with pytest.raises(ParameterError, match="regressor 'q' of a needs channel 'q', not in the record"):
         EquationError({"y": {"a": "q"}}).fit(frame)
 
 
@@ -136,3 +136,77 @@ def test_estimate_cli_contract(tmp_path: Path, capsys: pytest.CaptureFixture[str
     code, _, err = run(["estimate", str(ROOT / "pipelines" / "twin_otter.toml"), "--method",
                         "fem"], capsys)
     assert code == 2 and "no [estimate.fem] section" in err
+
+
+# ------------------------------------------------------------------ structure selection
+def _structure_record(seed: int) -> pd.DataFrame:
+    """y = 0.5 beta - 3 beta^3 + 0.1 da + noise, with decoy candidates."""
+    rng = np.random.default_rng(seed)
+    n = 2000
+    t = np.arange(n) * 0.02
+    beta = 0.3 * np.sin(0.9 * t) + 0.05 * rng.standard_normal(n)
+    da = np.sign(np.sin(0.37 * t)) * 0.1
+    dr = 0.1 * np.sin(1.7 * t + 1)
+    p = np.cos(0.5 * t)
+    y = 0.5 * beta - 3.0 * beta**3 + 0.1 * da + 0.01 * rng.standard_normal(n)
+    return pd.DataFrame({"beta": beta, "da": da, "dr": dr, "p": p, "y": y})
+
+
+CANDIDATES = {"a1": "beta", "a3": "beta^3", "a5": "beta^5", "b": "da", "c": "dr", "d": "p",
+              "e": "beta*p"}
+
+
+@pytest.mark.parametrize("method", ["stepwise", "orthogonal"])
+def test_structure_selection_finds_the_true_terms(method: str) -> None:
+    from hp115id.estimation.structure import select_structure
+
+    for seed in range(3):
+        chosen = select_structure(_structure_record(seed), "y", CANDIDATES, method)
+        assert set(chosen.chosen) == {"a1", "a3", "b"}, (seed, chosen)
+
+
+def test_selection_through_a_pipeline_file(tmp_path: Path) -> None:
+    _structure_record(7).assign(time=lambda f: np.arange(len(f)) * 0.02).to_csv(
+        tmp_path / "rec.csv", index=False,
+        header=["beta[rad]", "da[rad]", "dr[rad]", "p[rad/s]", "y[-]", "time[s]"])
+    (tmp_path / "p.toml").write_text(
+        'name = "sel"\n[records.r]\nsrc = "' + str(tmp_path / "rec.csv") + '"\n'
+        '[estimate.ee]\nrecord = "r"\nselection = "stepwise"\n'
+        '[estimate.ee.candidates.y]\n'
+        + "".join(f'{k} = "{v}"\n' for k, v in CANDIDATES.items()))
+    result = run_estimate(PipelineConfig.from_toml(tmp_path / "p.toml"), "ee")
+    assert set(result.parameters) == {"a1", "a3", "b", "y_0"}
+    assert result.parameters["a3"]["value"] == pytest.approx(-3.0, rel=0.05)
+    assert result.extra["selection"]["outputs"]["y"]["chosen"][0] in {"a1", "a3"}
+
+
+def test_regressor_errors_name_the_regressor() -> None:
+    frame = _structure_record(0)
+    with pytest.raises(ParameterError, match="regressor 'q\\^3' of k needs channel 'q'"):
+        EquationError({"y": {"k": "q^3"}}).fit(frame)
+    with pytest.raises(ParameterError, match="power must be a whole number"):
+        EquationError({"y": {"k": "beta^x"}}).fit(frame)
+
+
+# ------------------------------------------------------------------ the paper's model
+def test_paper_model_equation_error_recovers_the_truth() -> None:
+    """Bundled doublets at 10, 15 and 17 deg: the seven linear derivatives within 3 of the
+    corrected standard errors (state derivatives by smoothed differentiation)."""
+    import math
+
+    from hp115id.aircraft import Aircraft
+    from hp115id.estimation.paper_equation_error import paper_equation_error
+    from hp115id.records.ingest import ingest_time_history
+
+    aircraft = Aircraft.from_toml(ROOT / "data" / "raw" / "hp115" / "aircraft.toml")
+    for alpha in (10, 15, 17):
+        fc = aircraft.at(math.radians(alpha), "flight")
+        frame = ingest_time_history(ROOT / "data" / "raw" / "hp115"
+                                    / f"dr_flight_a{alpha}.csv").frame
+        result = paper_equation_error(frame, fc)
+        truth = {"y1": fc.y[0], "l1": fc.l[0], "n1": fc.n[0], "lp": fc.lp, "lr": fc.lr,
+                 "np": fc.np, "nr": fc.nr}
+        for name, value in truth.items():
+            p = result.parameters[name]
+            assert abs(p["value"] - value) < 3 * p["se_corrected"], (alpha, name)
+        assert "l_da" not in result.parameters  # the aileron did not move

@@ -39,10 +39,19 @@ class RecordConfig(_Strict):
 
 
 class EquationErrorConfig(_Strict):
-    """Equation error: which record, and per output the parameter -> regressor map."""
+    """Equation error: which record, and per output the parameter -> regressor map
+    (``models``), or ``model = "paper"`` for the HP 115 records (state derivatives by
+    smoothed differentiation, the paper's derivative names). ``selection`` chooses the
+    regressors of each output among ``candidates`` (stepwise or orthogonal functions)."""
 
     record: str
-    models: dict[str, dict[str, str]]
+    model: Literal["coefficients", "paper"] = "coefficients"
+    models: dict[str, dict[str, str]] = Field(default_factory=dict)
+    derivative_window_s: float = Field(1.0, gt=0)
+    selection: Literal["stepwise", "orthogonal"] | None = None
+    candidates: dict[str, dict[str, str]] = Field(default_factory=dict)
+    f_in: float = Field(4.0, gt=0)
+    f_out: float = Field(4.0, gt=0)
 
 
 class OutputErrorConfig(_Strict):
@@ -70,7 +79,8 @@ class OutputErrorConfig(_Strict):
 
 class ExtendedKalmanConfig(_Strict):
     """EKF: a state-space ``model`` (a spec or the name of one under ``[models]``; without
-    it, the paper's model at the record's alpha), parameters started from another method's
+    it, the paper's model at the record's alpha, ``linear`` or not, with the Dryden gust
+    states when ``gust_length_m`` is given), parameters started from another method's
     estimates or ``start``, process noise by state (a density, or ``"fem"`` for the
     filter-error estimates), measurement sd by output (default from the record's second
     differences, or ``"oe"``: output error's residual sd, honest where model error dominates
@@ -78,6 +88,8 @@ class ExtendedKalmanConfig(_Strict):
 
     record: str
     model: StateSpaceSpec | str | None = None
+    linear: bool = False
+    gust_length_m: float | None = Field(None, gt=0)
     free: list[str] = Field(default_factory=list)
     start: dict[str, float] = Field(default_factory=dict)
     start_from: Literal["ee", "oe", "fem"] | None = None
@@ -89,13 +101,18 @@ class ExtendedKalmanConfig(_Strict):
 
 
 class FilterErrorConfig(_Strict):
-    """Filter error: a linear state-space model, the states with process noise."""
+    """Filter error: a linear state-space model (without ``model``: the paper's, linear,
+    optionally with the Dryden gust states of ``gust_length_m``), the states with process
+    noise."""
 
     record: str
-    model: StateSpaceSpec | str
+    model: StateSpaceSpec | str | None = None
+    linear: bool = True
+    gust_length_m: float | None = Field(None, gt=0)
     free: list[str] = Field(default_factory=list)
     process_noise: list[str] = Field(default_factory=list)
     start: dict[str, float] = Field(default_factory=dict)
+    start_from: Literal["ee", "oe"] | None = None
     bounds: dict[str, tuple[float, float]] = Field(default_factory=dict)
     measurement_sd: dict[str, float] = Field(default_factory=dict)
 

@@ -1,13 +1,15 @@
 """Equation error: ordinary least squares of force and moment coefficients on named regressors
 (statsmodels), with conventional and coloured-residual-corrected standard errors.
 
-The regressors are record channels (SI, radians) or ``1`` for the bias; each model maps
-parameter names to regressors, e.g. ``Cl = Cl_beta beta + Cl_p phat + ... + Cl_0``.
+The regressors are record channels (SI, radians), powers and products of them (``beta^3``,
+``beta*da``) or ``1`` for the bias; each model maps parameter names to regressors, e.g.
+``Cl = Cl_beta beta + Cl_p phat + ... + Cl_0``. Which candidates belong in a model can be
+chosen from the data (:mod:`hp115id.estimation.structure`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,6 +18,24 @@ import pandas as pd
 from hp115id.errors import ParameterError
 from hp115id.estimation.colored import colored_covariance
 from hp115id.estimation.result import EstimationResult
+
+
+def regressor_column(record: pd.DataFrame, regressor: str, name: str) -> np.ndarray:
+    """A regressor: ``1``, a channel, a power ``beta^3`` or a product ``beta*da`` of them."""
+    if regressor.strip() == "1":
+        return np.ones(len(record))
+    column = np.ones(len(record))
+    for factor in regressor.split("*"):
+        channel, _, power = factor.strip().partition("^")
+        if channel not in record:
+            raise ParameterError(f"equation error: regressor {regressor!r} of {name} needs "
+                                 f"channel {channel!r}, not in the record (channels: "
+                                 f"{list(record.columns)})")
+        if power and not power.isdigit():
+            raise ParameterError(f"equation error: regressor {regressor!r} of {name}: the "
+                                 "power must be a whole number (beta^3)")
+        column = column * record[channel].to_numpy(dtype=float) ** (int(power) if power else 1)
+    return column
 
 
 @dataclass
@@ -34,12 +54,13 @@ class EquationError:
     stderr_corrected_: dict[str, float] = field(default_factory=dict, init=False)
     fit_: dict[str, dict[str, float]] = field(default_factory=dict, init=False)
     cov_: pd.DataFrame = field(default_factory=pd.DataFrame, init=False)
+    cov_corrected_: pd.DataFrame = field(default_factory=pd.DataFrame, init=False)
 
     def fit(self, record: pd.DataFrame) -> EquationError:
         """Estimate every model on one record (a frame of channels); returns ``self``."""
         import statsmodels.api as sm
 
-        blocks = []
+        blocks, corrected_blocks = [], []
         for output, terms in self.models.items():
             X, names = self._regressors(record, terms)
             if output not in record:
@@ -52,7 +73,8 @@ class EquationError:
                                      "regressor): unidentifiable")
             result = sm.OLS(y, X).fit()
             residuals = np.asarray(result.resid, dtype=float)
-            corrected = np.sqrt(np.diag(colored_covariance(X, residuals)))
+            corrected_cov = colored_covariance(X, residuals)
+            corrected = np.sqrt(np.diag(corrected_cov))
             for i, name in enumerate(names):
                 self.params_[name] = float(result.params[i])
                 self.stderr_[name] = float(result.bse[i])
@@ -61,24 +83,18 @@ class EquationError:
                                  "r2": float(result.rsquared)}
             blocks.append(pd.DataFrame(np.asarray(result.cov_params()), index=names,
                                        columns=names))
-        self.cov_ = pd.concat(blocks).fillna(0.0).reindex(columns=list(self.params_))
-        self.cov_ = self.cov_.fillna(0.0)
+            corrected_blocks.append(pd.DataFrame(corrected_cov, index=names, columns=names))
+        self.cov_ = pd.concat(blocks).reindex(columns=list(self.params_)).fillna(0.0)
+        self.cov_corrected_ = pd.concat(corrected_blocks).reindex(
+            columns=list(self.params_)).fillna(0.0)
         return self
 
     @staticmethod
     def _regressors(record: pd.DataFrame, terms: Mapping[str, str]
                     ) -> tuple[np.ndarray, list[str]]:
-        columns: list[np.ndarray] = []
-        names: Sequence[str] = list(terms)
-        for name, regressor in terms.items():
-            if regressor == "1":
-                columns.append(np.ones(len(record)))
-            elif regressor in record:
-                columns.append(record[regressor].to_numpy(dtype=float))
-            else:
-                raise ParameterError(f"equation error: regressor {regressor!r} of {name} is not "
-                                     f"in the record (channels: {list(record.columns)})")
-        return np.column_stack(columns), list(names)
+        columns = [regressor_column(record, regressor, name)
+                   for name, regressor in terms.items()]
+        return np.column_stack(columns), list(terms)
 
     def result(self) -> EstimationResult:
         """The fitted values as an :class:`EstimationResult`."""

@@ -15,9 +15,11 @@ from hp115id.estimation.equation_error import EquationError
 from hp115id.estimation.filter_error import FilterError
 from hp115id.estimation.hp115_model import hp115_spec
 from hp115id.estimation.output_error import OutputError
+from hp115id.estimation.paper_equation_error import paper_equation_error
 from hp115id.estimation.result import EstimationResult
 from hp115id.estimation.state_space import StateSpaceSpec
 from hp115id.estimation.state_space_oe import StateSpaceOutputError
+from hp115id.estimation.structure import select_structure
 from hp115id.estimation.time_vector import describing_function_fit, time_vector
 from hp115id.pipeline_config import PipelineConfig, expand
 from hp115id.records.ingest import IngestOptions, ingest_time_history
@@ -64,12 +66,7 @@ def run_estimate(cfg: PipelineConfig, method: str, record: str | None = None,
                  progress: bool = False) -> EstimationResult:
     """The configured method on the configured (or named) record."""
     if method == "ee":
-        if cfg.estimate.ee is None:
-            raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.ee] section")
-        th = load_record(cfg, record or cfg.estimate.ee.record)
-        result = EquationError(cfg.estimate.ee.models).fit(th.frame).result()
-        result.extra["record"] = th.provenance["source"]
-        return result
+        return _equation_error(cfg, record)
     if method == "oe":
         return _output_error(cfg, record, progress)
     if method == "timevector":
@@ -97,12 +94,8 @@ def _ekf(cfg: PipelineConfig, record: str | None, progress: bool) -> EstimationR
         raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.ekf] section")
     name = record or ek.record
     frame = load_record(cfg, name).frame
-    spec = hp115_spec(_condition(cfg, name)) if ek.model is None else \
-        cfg.model_spec(ek.model, "estimate.ekf.model")
-    start = dict(ek.start)
-    if ek.start_from is not None:
-        earlier = run_estimate(cfg, ek.start_from)
-        start = {**{k: p["value"] for k, p in earlier.parameters.items()}, **start}
+    spec = _spec(cfg, ek, name, "estimate.ekf.model")
+    start = _start(cfg, ek.start_from, ek.free, ek.start)
     process = ek.process_noise
     if process == "fem":
         fem = run_estimate(cfg, "fem")
@@ -118,17 +111,66 @@ def _ekf(cfg: PipelineConfig, record: str | None, progress: bool) -> EstimationR
     return result
 
 
+def _start(cfg: PipelineConfig, method: str | None, free: list[str],
+           given: dict[str, float]) -> dict[str, float]:
+    """Start values: another method's estimates of the free parameters (of all its
+    parameters when every one is free), then those given in the file."""
+    start: dict[str, float] = {}
+    if method is not None:
+        earlier = run_estimate(cfg, method).parameters
+        start = {k: p["value"] for k, p in earlier.items() if not free or k in free}
+    return {**start, **given}
+
+
+def _spec(cfg: PipelineConfig, section: Any, record: str, where: str) -> StateSpaceSpec:
+    """The section's model, or the paper's at the record's alpha."""
+    if section.model is None:
+        return hp115_spec(_condition(cfg, record), section.linear, section.gust_length_m)
+    return cfg.model_spec(section.model, where)
+
+
 def _filter_error(cfg: PipelineConfig, record: str | None, progress: bool
                   ) -> EstimationResult:
     fe = cfg.estimate.fem
     if fe is None:
         raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.fem] section")
     name = record or fe.record
-    spec = cfg.model_spec(fe.model, "estimate.fem.model")
-    est = FilterError(spec, fe.free or None, fe.process_noise, fe.start, fe.bounds,
+    spec = _spec(cfg, fe, name, "estimate.fem.model")
+    start = _start(cfg, fe.start_from, fe.free, fe.start)
+    est = FilterError(spec, fe.free or None, fe.process_noise, start, fe.bounds,
                       fe.measurement_sd, progress=progress)
     result = est.fit(load_record(cfg, name).frame).result()
     result.extra["record"] = name
+    return result
+
+
+def _equation_error(cfg: PipelineConfig, record: str | None) -> EstimationResult:
+    ee = cfg.estimate.ee
+    if ee is None:
+        raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.ee] section")
+    name = record or ee.record
+    th = load_record(cfg, name)
+    if ee.model == "paper":
+        result = paper_equation_error(th.frame, _condition(cfg, name), ee.derivative_window_s)
+        result.extra["record"] = th.provenance["source"]
+        return result
+    models = {out: dict(terms) for out, terms in ee.models.items()}
+    selections = {}
+    if ee.selection is not None:
+        if not ee.candidates:
+            raise ParameterError("estimate.ee.candidates: selection needs candidate "
+                                 "regressors per output")
+        for output, terms in ee.candidates.items():
+            chosen = select_structure(th.frame, output, terms, ee.selection, ee.f_in, ee.f_out)
+            models[output] = {n: terms[n] for n in chosen.chosen} | {f"{output}_0": "1"}
+            selections[output] = {"chosen": list(chosen.chosen),
+                                  "trail": [list(step) for step in chosen.trail]}
+    if not models:
+        raise ParameterError("estimate.ee.models: give the regressors of at least one output")
+    result = EquationError(models).fit(th.frame).result()
+    result.extra["record"] = th.provenance["source"]
+    if selections:
+        result.extra["selection"] = {"method": ee.selection, "outputs": selections}
     return result
 
 
@@ -139,10 +181,7 @@ def _output_error(cfg: PipelineConfig, record: str | None, progress: bool
         raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.oe] section")
     names = [record] if record else [oe_cfg.record, *oe_cfg.records]
     frames = {n: _window(load_record(cfg, n), oe_cfg.t_start, oe_cfg.t_end) for n in names}
-    start = dict(oe_cfg.start)
-    if oe_cfg.start_from == "ee":
-        ee = run_estimate(cfg, "ee")
-        start = {**{k: p["value"] for k, p in ee.parameters.items()}, **start}
+    start = _start(cfg, oe_cfg.start_from, oe_cfg.free, oe_cfg.start)
     if oe_cfg.model is None:
         if len(frames) > 1:
             raise ParameterError("estimate.oe.records: several records need a state-space "
