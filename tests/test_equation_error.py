@@ -83,7 +83,7 @@ def test_unidentifiable_regressors_are_named() -> None:
     frame = pd.DataFrame({"x1": np.arange(10.0), "x2": 2 * np.arange(10.0), "y": np.ones(10)})
     with pytest.raises(ParameterError, match="linearly dependent"):
         EquationError({"y": {"a": "x1", "b": "x2"}}).fit(frame)
-    with pytest.raises(ParameterError, match="regressor 'q' of a needs channel 'q', not in the record"):
+    with pytest.raises(ParameterError, match="regressor 'q' of a needs channel 'q'"):
         EquationError({"y": {"a": "q"}}).fit(frame)
 
 

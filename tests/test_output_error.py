@@ -49,7 +49,7 @@ def test_cubic_yawing_moment_from_a_growth_record(hp115: Aircraft) -> None:
 def test_errors(hp115: Aircraft) -> None:
     record = ingest_time_history(RAW / "dr_flight_a15.csv").frame
     fc = hp115.at(math.radians(15), "flight")
-    with pytest.raises(ParameterError, match="unknown parameter.*q9"):
+    with pytest.raises(ParameterError, match=r"unknown parameter.*q9"):
         OutputError(fc, ["q9"]).fit(record)
     with pytest.raises(ParameterError, match="lacks channel"):
         OutputError(fc, ["n1"]).fit(record.drop(columns=["ay"]))

@@ -4,7 +4,6 @@ absent (they are never copied into the repository)."""
 
 from __future__ import annotations
 
-
 import pytest
 
 from hp115id.estimation.run import run_estimate

@@ -67,7 +67,7 @@ def test_expressions_are_safe_and_say_what_is_wrong() -> None:
 
 def test_spec_errors_name_the_place() -> None:
     bad = dict(TOY, terms={"F": {"x1": "k*c"}})
-    with pytest.raises(ParameterError, match="equations: the coefficient of 'x1'.*not affine"):
+    with pytest.raises(ParameterError, match=r"equations: the coefficient of 'x1'.*not affine"):
         StateSpaceModel.build(StateSpaceSpec(**bad))
     with pytest.raises(ParameterError, match="refers to itself"):
         StateSpaceModel.build(StateSpaceSpec(**dict(TOY, terms={"F": {"F": 1}})))
@@ -182,10 +182,10 @@ def test_sidpac_rule_and_full_convergence_are_both_offered() -> None:
 
 def test_unidentifiable_parameters_and_no_excitation_are_named() -> None:
     twin = dict(TOY, terms={"F": {"x1": "-k", "x2": "-c", "u": "g + g2", "1": "b"}})
-    with pytest.raises(ParameterError, match="not identifiable.*(g, g2|g2, g)"):
+    with pytest.raises(ParameterError, match=r"not identifiable.*(g, g2|g2, g)"):
         StateSpaceOutputError(StateSpaceSpec(**twin), hold="zoh").fit(toy_record(6))
     quiet = toy_record(7).assign(u=0.0)
-    with pytest.raises(ParameterError, match="not identifiable.*g"):
+    with pytest.raises(ParameterError, match=r"not identifiable.*g"):
         StateSpaceOutputError(StateSpaceSpec(**TOY), free=["g", "k"], hold="zoh").fit(quiet)
     with pytest.raises(ParameterError, match=r"unknown parameter\(s\) \['q'\]"):
         StateSpaceOutputError(StateSpaceSpec(**TOY), free=["q"]).fit(toy_record(0))

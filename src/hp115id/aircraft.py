@@ -166,6 +166,35 @@ class Aircraft(_Strict):
 
         return validate(cls, read_toml(path, "aircraft"), path)
 
+    def scaled(self, factors: dict[str, float]) -> Aircraft:
+        """The same aircraft with derivatives multiplied by factors at every alpha.
+
+        Names: sideslip coefficients ``y1, y3, l1, l3, n1, n3, n5, ...`` (``yv, lv, nv`` are
+        accepted for ``y1, l1, n1``) and the rotary derivatives ``yp, yr, lp, lr, np, nr``.
+        Used by the uncertainty propagation and the parameter sweeps (a relative change
+        carried over the whole alpha range).
+        """
+        aliases = {"yv": "y1", "lv": "l1", "nv": "n1", "y_v": "y1", "l_v": "l1", "n_v": "n1"}
+        rotary = {k: list(v) for k, v in self.rotary.items()}
+        side = {k: [list(c) for c in getattr(self.sideslip, k)] for k in ("y", "l", "n")}
+        for raw, factor in factors.items():
+            name = aliases.get(raw, raw)
+            if name in rotary:
+                rotary[name] = [factor * c for c in rotary[name]]
+                continue
+            key, power = name[:1], name[1:]
+            if key in side and power.isdigit() and int(power) % 2 == 1:
+                k = (int(power) - 1) // 2
+                if k >= len(side[key]):
+                    raise ParameterError(f"{raw}: the model's {key}(beta) has no beta^{power} "
+                                         f"term (it has {2 * len(side[key]) - 1} as highest)")
+                side[key][k] = [factor * c for c in side[key][k]]
+                continue
+            raise ParameterError(f"unknown derivative {raw!r} (sideslip y1, l1, n1, n3, ...; "
+                                 f"rotary {', '.join(ROTARY_NAMES)})")
+        return self.model_copy(update={"rotary": rotary,
+                                       "sideslip": SideslipPolynomials(**side)})
+
     def check_alpha(self, alpha_rad: float) -> None:
         """Raise :class:`ModelError` if ``alpha_rad`` is outside the model's range."""
         alpha_deg = math.degrees(alpha_rad)

@@ -365,6 +365,13 @@ def oscillator(
                    f", peak {c['peak']:.6f}, omega {c['omega']:.6f}")
 
 
+JobsOpt = Annotated[int | None, typer.Option(
+    "--jobs", help="Local worker processes (joblib); with --scheduler local, its workers.")]
+SchedulerOpt = Annotated[str | None, typer.Option(
+    "--scheduler", help="dask.distributed scheduler: tcp://HOST:PORT, or 'local' for a "
+    "LocalCluster on 127.0.0.1 (needs the 'distributed' extra).")]
+
+
 @app.command()
 def sweep(
     out: Annotated[Path, typer.Option("--out", help="Output CSV, one row per alpha and cycle.")],
@@ -374,17 +381,28 @@ def sweep(
     alpha_deg_to: Annotated[float, typer.Option(help="Last alpha (deg).")] = 30.0,
     points: Annotated[int, typer.Option(help="Number of alpha values.")] = 41,
     method: Annotated[Method, typer.Option(help="approx or exact.")] = Method.approx,
+    grid: Annotated[list[str] | None, typer.Option(
+        "--grid", help="PARAM=FROM:TO:N, repeatable: alpha_deg in degrees, any derivative "
+        "(n3, yv, lp, ...) as factors on the model's value at every alpha. Makes an "
+        "amplitude map (one row per grid point), resumable.")] = None,
+    jobs: JobsOpt = None,
+    scheduler: SchedulerOpt = None,
     plot: Annotated[Path | None, typer.Option(help="Also write a figure (PNG and SVG) at "
                                               "this path without extension.")] = None,
     quiet: QuietOpt = False,
 ) -> None:
-    """Limit-cycle amplitude and frequency against alpha (paper Figs. 10 and 13)."""
+    """Limit-cycle amplitude and frequency against alpha (paper Figs. 10 and 13), or over a
+    grid of alpha and model derivatives (--grid)."""
     from hp115id.limitcycle.sweep import alpha_sweep
 
     if points < 2:
         raise ParameterError(f"--points must be >= 2, got {points}")
     ac = _load(aircraft)
     alphas = np.linspace(alpha_deg_from, alpha_deg_to, points) * DEG
+    if grid:
+        _grid_sweep(ac, aircraft, variant, method.value, alphas, grid, out, jobs, scheduler,
+                    quiet)
+        return
     for a in (alphas[0], alphas[-1]):
         ac.check_alpha(float(a))
     result = alpha_sweep(ac, variant, alphas, method.value, progress=not quiet)
@@ -396,6 +414,85 @@ def sweep(
         save_figure(amplitude_figure({f"{variant}, {method.value}": out}), plot)
     if not quiet:
         typer.echo(f"wrote {out} ({len(result.frame)} rows)")
+
+
+def _grid_sweep(ac: Any, aircraft: Path, variant: str, method: str, alphas: np.ndarray,
+                grid: list[str], out: Path, jobs: int | None, scheduler: str | None,
+                quiet: bool) -> None:
+    from contextlib import nullcontext
+
+    from hp115id.limitcycle.grid import grid_tasks, parse_grid, run_grid
+    from hp115id.parallel import backend_for
+
+    axes = [parse_grid(g) for g in grid]
+    alpha_axes = [v for n, v in axes if n == "alpha_deg"]
+    alphas_deg = alpha_axes[0] if alpha_axes else np.degrees(alphas).tolist()
+    for a in (min(alphas_deg), max(alphas_deg)):
+        ac.check_alpha(a * DEG)
+    axes = [(n, v) for n, v in axes if n != "alpha_deg"]
+    ac.scaled({n: 1.0 for n, _ in axes})  # unknown names fail here, before any work
+    tasks = grid_tasks(aircraft, variant, method, alphas_deg, axes)
+    backend = backend_for(jobs, scheduler)
+    with backend if hasattr(backend, "__enter__") else nullcontext(backend):
+        result = run_grid(tasks, out, backend, progress=not quiet)
+    for failure in result.failures:
+        typer.echo(f"hp115id: task {failure.index} {failure.task['factors']} failed: "
+                   f"{failure.error}", err=True)
+    if not quiet:
+        typer.echo(f"wrote {out}: {len(tasks) - len(result.failures)} of {len(tasks)} grid "
+                   f"points x {len(alphas_deg)} alphas ({result.reused} reused)")
+    if result.failures:
+        raise typer.Exit(1)
+
+
+@app.command()
+def uncertainty(
+    config: Annotated[Path, typer.Argument(help="Pipeline TOML with an [uncertainty] section.")],
+    out: Annotated[Path, typer.Option("--out", help="Output folder.")],
+    draws: Annotated[int | None, typer.Option(help="Monte Carlo draws (default: the "
+                                              "config's).")] = None,
+    method: Annotated[Method, typer.Option(help="approx (averaging) or exact orbits.")]
+    = Method.approx,
+    jobs: JobsOpt = None,
+    scheduler: SchedulerOpt = None,
+    seed: Annotated[int | None, typer.Option(help="Root seed (default: the config's).")]
+    = None,
+    quiet: QuietOpt = False,
+) -> None:
+    """Carry the estimated derivatives' uncertainty to the limit cycle: sigma_s, omega_s and
+    the divergence angle with 95 % intervals, the probability that a cycle exists, Monte
+    Carlo beside the delta method. Draws stream to OUT/draws_<method>.jsonl: an interrupted
+    run resumes."""
+    from contextlib import nullcontext
+
+    from hp115id.parallel import backend_for
+    from hp115id.pipeline_config import PipelineConfig, expand
+    from hp115id.uncertainty import UncertaintyStudy, distribution_from
+
+    cfg = PipelineConfig.from_toml(config)
+    if cfg.uncertainty is None or cfg.aircraft is None:
+        raise ParameterError(f"{config}: needs 'aircraft' and an [uncertainty] section")
+    unc = cfg.uncertainty
+    dist = distribution_from([s.model_dump() for s in unc.sources])
+    exact = method == Method.exact
+    alphas = unc.exact_alpha_deg if exact else np.linspace(
+        unc.alpha_deg_from, unc.alpha_deg_to, unc.points).tolist()
+    study = UncertaintyStudy(expand(cfg.aircraft), unc.variant, dist, alphas, method.value,
+                             unc.seed if seed is None else seed)
+    n = draws or (unc.exact_draws if exact else unc.draws)
+    backend = backend_for(jobs, scheduler)
+    with backend if hasattr(backend, "__enter__") else nullcontext(backend):
+        study.run(n, backend, store=out / f"draws_{method.value}.jsonl", progress=not quiet)
+    summary = study.write(out)
+    assert study.result_ is not None
+    for failure in study.result_.failures:
+        typer.echo(f"hp115id: draw {failure.index} failed: {failure.error}", err=True)
+    if not quiet:
+        d = summary["divergence"]
+        typer.echo(f"wrote {out}/summary_{method.value}.csv, .json: {n} draws "
+                   f"({study.result_.reused} reused); divergence {d['nominal_deg']:.2f} deg, "
+                   f"95 % {d['q025_deg']:.2f}-{d['q975_deg']:.2f} "
+                   f"(delta sd {d['delta_sd_deg']:.3f})")
 
 
 @app.command()

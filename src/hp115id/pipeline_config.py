@@ -148,6 +148,31 @@ class EstimateConfig(_Strict):
     fem: FilterErrorConfig | None = None
 
 
+class UncertaintySource(_Strict):
+    """One block of the joint covariance: an ``estimate`` result or a ``fit`` file (the fit
+    nearest ``alpha_deg``), and which of its parameters are uncertain."""
+
+    estimate: str | None = None
+    fit: str | None = None
+    parameters: list[str] = Field(min_length=1)
+    use: Literal["corrected", "conventional"] = "corrected"
+    alpha_deg: float | None = None
+
+
+class UncertaintyConfig(_Strict):
+    """Uncertainty propagation to the limit cycle (see :mod:`hp115id.uncertainty`)."""
+
+    variant: str = "flight"
+    alpha_deg_from: float = 18.0
+    alpha_deg_to: float = 32.0
+    points: int = Field(57, ge=2)
+    exact_alpha_deg: list[float] = Field(default_factory=lambda: [21.0, 25.0])
+    seed: int = 0
+    draws: int = Field(2000, ge=2)
+    exact_draws: int = Field(200, ge=2)
+    sources: list[UncertaintySource] = Field(min_length=1)
+
+
 class PipelineConfig(_Strict):
     """A whole pipeline file."""
 
@@ -157,6 +182,7 @@ class PipelineConfig(_Strict):
     models: dict[str, StateSpaceSpec] = Field(default_factory=dict)
     estimate: EstimateConfig = Field(default_factory=EstimateConfig)
     reference: dict[str, str] = Field(default_factory=dict)
+    uncertainty: UncertaintyConfig | None = None
 
     @classmethod
     def from_toml(cls, path: str | Path) -> PipelineConfig:

@@ -150,6 +150,7 @@ class OddPolynomialFit:
     coef_: dict[str, float] = field(default_factory=dict, init=False)
     stderr_: dict[str, float] = field(default_factory=dict, init=False)
     ols_stderr_: dict[str, float] = field(default_factory=dict, init=False)
+    covariance_: dict[str, dict[str, float]] = field(default_factory=dict, init=False)
     active_constraints_: list[str] = field(default_factory=list, init=False)
     aic_: float = field(default=math.nan, init=False)
     bic_: float = field(default=math.nan, init=False)
@@ -246,7 +247,11 @@ class OddPolynomialFit:
                 draws.append(solve(X[idx], y[idx], w[idx], names, cons, self.degree_).coef)
             except ParameterError:
                 continue
-        sd = np.std(np.asarray(draws), axis=0, ddof=1)
+        draws_array = np.asarray(draws)
+        sd = np.std(draws_array, axis=0, ddof=1)
+        cov = np.atleast_2d(np.cov(draws_array.T, ddof=1))
+        self.covariance_ = {a: {b: float(cov[i, j]) for j, b in enumerate(names)}
+                            for i, a in enumerate(names)}
         return dict(zip(names, sd.tolist(), strict=True))
 
     def predict(self, beta_rad: FloatArray) -> FloatArray:
@@ -257,6 +262,7 @@ class OddPolynomialFit:
     def to_dict(self) -> dict[str, Any]:
         return {"coefficient": self.coefficient, "coefficients": self.coef_,
                 "stderr": self.stderr_, "ols_stderr": self.ols_stderr_,
+                "covariance": self.covariance_,
                 "active_constraints": self.active_constraints_, "aic": self.aic_,
                 "bic": self.bic_, "cv_rmse": self.cv_rmse_, "degree": self.degree_,
                 "degree_reason": self.degree_reason_, "candidates": self.candidates_}

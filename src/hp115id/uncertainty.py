@@ -1,0 +1,365 @@
+"""How sure a predicted limit cycle is: the estimated derivatives' uncertainty carried to
+sigma_s, omega_s, the divergence angle and the probability that a cycle exists.
+
+Parameters and their joint covariance come from estimation results (``hp115id estimate``'s
+JSON: values, covariance, conventional and corrected standard errors) and from the
+odd-polynomial fits (``fit-static``'s JSON: coefficients with their bootstrap covariance), one
+block per source, correlations within a source kept.
+
+Convention: the uncertainty is *relative*. An estimate ``v +- C`` at its record's alpha
+gives the relative covariance ``C_ij / (v_i v_j)``; a draw ``eps ~ N(0, Sigma_rel)`` scales
+the model's derivative by ``1 + eps`` at every alpha (:meth:`Aircraft.scaled`), so a 2 %
+uncertainty of n3 at 21 deg is a 2 % uncertainty of n3 over the whole alpha range.
+With ``use = "corrected"`` (default) the covariance is rescaled to the standard errors
+corrected for coloured residuals (correlations unchanged).
+
+Monte Carlo: each draw is one task with its own spawned seed (:mod:`hp115id.parallel`), through
+the averaging predictor (vectorised over alpha: thousands of draws) or exact periodic orbits
+at a few alphas (fewer draws, the check). The delta method linearises the same predictors
+(central differences in ``eps``) and gives ``sd = sqrt(J Sigma_rel J^T)``; the summary flags
+the alphas where the two disagree by more than 25 % or a cycle does not always exist (near the
+onset the amplitude goes as ``sqrt(alpha - alpha_div)``: the linearisation fails there).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from hp115id.aircraft import Aircraft
+from hp115id.dynamics import LateralDynamics
+from hp115id.errors import InputFileError, ParameterError
+from hp115id.io import atomic_write, write_json_atomic
+from hp115id.limitcycle.batch import average_many, quartic_over_alpha
+from hp115id.linear_sweep import divergence_alpha_fast
+from hp115id.parallel import MapResult, rng_from, run_tasks, spawn_seeds
+
+FloatArray = NDArray[np.float64]
+DISAGREE = 0.25
+
+
+# ---------------------------------------------------------------- the parameter distribution
+@dataclass(frozen=True)
+class RelativeCovariance:
+    """Names and the relative covariance of their draws (block diagonal over sources)."""
+
+    names: tuple[str, ...]
+    cov: FloatArray
+    sources: tuple[str, ...] = ()
+
+    @property
+    def relative_sd(self) -> dict[str, float]:
+        return dict(zip(self.names, np.sqrt(np.diag(self.cov)).tolist(), strict=True))
+
+    def cholesky(self) -> FloatArray:
+        """A square root (eigenvalues floored at 0: a bootstrap covariance may be singular)."""
+        values, vectors = np.linalg.eigh(0.5 * (self.cov + self.cov.T))
+        return np.asarray(vectors * np.sqrt(np.clip(values, 0.0, None)))
+
+    @classmethod
+    def combine(cls, blocks: Sequence[tuple[list[str], FloatArray, str]]) -> RelativeCovariance:
+        names: list[str] = []
+        for block_names, _, where in blocks:
+            clash = sorted(set(names) & set(block_names))
+            if clash:
+                raise ParameterError(f"{where}: {clash} already come from another source")
+            names.extend(block_names)
+        cov = np.zeros((len(names), len(names)))
+        k = 0
+        for block_names, block, _ in blocks:
+            n = len(block_names)
+            cov[k:k + n, k:k + n] = block
+            k += n
+        return cls(tuple(names), cov, tuple(w for *_, w in blocks))
+
+
+def _relative(values: FloatArray, cov: FloatArray, names: list[str], where: str) -> FloatArray:
+    small = [n for n, v in zip(names, values, strict=True) if abs(v) < 1e-12]
+    if small:
+        raise ParameterError(f"{where}: {small} are zero: a relative uncertainty needs a "
+                             "non-zero estimate")
+    return np.asarray(cov / np.outer(values, values))
+
+
+def from_estimate(path: Path, names: Sequence[str], use: str = "corrected"
+                  ) -> tuple[list[str], FloatArray, str]:
+    """A block from an ``estimate`` result JSON."""
+    data = _read_json(path)
+    params = data.get("parameters", {})
+    missing = [n for n in names if n not in params]
+    if missing:
+        raise ParameterError(f"{path}: no estimate of {missing} (it has {sorted(params)})")
+    cov_table = data.get("covariance", {})
+    names = list(names)
+    try:
+        cov = np.array([[float(cov_table[b][a]) for b in names] for a in names])
+    except KeyError:
+        cov = np.diag([float(params[n]["se"]) ** 2 for n in names])
+    if use == "corrected":
+        scale = np.array([params[n]["se_corrected"] / params[n]["se"] for n in names])
+        cov = cov * np.outer(scale, scale)
+    values = np.array([float(params[n]["value"]) for n in names])
+    return names, _relative(values, cov, names, str(path)), str(path)
+
+
+def from_fit(path: Path, names: Sequence[str], alpha_deg: float
+             ) -> tuple[list[str], FloatArray, str]:
+    """A block from a ``fit-static`` JSON: the fit at the alpha nearest ``alpha_deg``."""
+    data = _read_json(path)
+    fits = data.get("fits", [])
+    if not fits:
+        raise InputFileError(f"{path}: no fits in this file")
+    fit = min(fits, key=lambda f: abs(float(f["alpha_deg"]) - alpha_deg))
+    coef = fit["coefficients"]
+    missing = [n for n in names if n not in coef]
+    if missing:
+        raise ParameterError(f"{path}: the fit at {fit['alpha_deg']:.1f} deg has no {missing}")
+    names = list(names)
+    table = fit.get("covariance") or {}
+    if table:
+        cov = np.array([[float(table[a][b]) for b in names] for a in names])
+    else:
+        cov = np.diag([float(fit["stderr"][n]) ** 2 for n in names])
+    values = np.array([float(coef[n]) for n in names])
+    where = f"{path} (alpha {fit['alpha_deg']:.1f} deg)"
+    return names, _relative(values, cov, names, where), where
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    try:
+        return dict(json.loads(Path(path).read_text(encoding="utf-8")))
+    except FileNotFoundError:
+        raise InputFileError(f"{path}: not found (run the stage that writes it first, e.g. "
+                             "make all or hp115id estimate ... --out)") from None
+    except json.JSONDecodeError as exc:
+        raise InputFileError(f"{path}, line {exc.lineno}: not JSON ({exc.msg})") from None
+
+
+# ---------------------------------------------------------------- one draw (a task)
+@lru_cache(maxsize=8)
+def _aircraft(path: str) -> Aircraft:
+    return Aircraft.from_toml(path)
+
+
+def predict_cycles(aircraft: Aircraft, variant: str, alphas_deg: Sequence[float],
+                   method: str) -> dict[str, list[Any]]:
+    """Stable-cycle sigma_s (rad), omega_s (rad/s) and existence at each alpha."""
+    alphas = np.radians(np.asarray(alphas_deg, dtype=float))
+    if method == "approx":
+        batch = average_many(quartic_over_alpha(aircraft, variant, alphas), alphas)
+        found = np.isfinite(batch.sigma_s) & batch.stable
+        return {"sigma_s_rad": np.where(found, batch.sigma_s, np.nan).tolist(),
+                "omega_s": np.where(found, batch.omega_s, np.nan).tolist(),
+                "exists": found.tolist()}
+    from hp115id.limitcycle.lateral import predict_exact
+
+    sigma, omega, exists = [], [], []
+    for alpha in alphas:
+        cycles = predict_exact(LateralDynamics.from_condition(
+            aircraft.at(float(alpha), variant))).to_dict()["cycles"]
+        stable = [c for c in cycles if c.get("stable")]
+        exists.append(bool(stable))
+        sigma.append(stable[0]["sigma_s_rad"] if stable else math.nan)
+        omega.append(stable[0]["omega_s"] if stable else math.nan)
+    return {"sigma_s_rad": sigma, "omega_s": omega, "exists": exists}
+
+
+def limit_cycle_draw(task: dict[str, Any]) -> dict[str, Any]:
+    """One Monte Carlo draw: relative factors from the task's own seed, then the cycles
+    (``sigma_s_rad``, ``omega_s``, ``exists`` per alpha, ``divergence_alpha_deg``, ``eps``)."""
+    names = task["names"]
+    if task.get("nominal"):
+        eps = np.zeros(len(names))
+    else:
+        L = np.asarray(task["sqrt_cov"], dtype=float)
+        eps = L @ rng_from(task["seed"]).standard_normal(L.shape[1])
+    aircraft = _aircraft(task["aircraft"]).scaled(dict(zip(names, (1 + eps).tolist(),
+                                                           strict=True)))
+    out: dict[str, Any] = dict(predict_cycles(aircraft, task["variant"], task["alphas_deg"],
+                                              task["method"]))
+    divergence = divergence_alpha_fast(aircraft, task["variant"])
+    out["divergence_alpha_deg"] = math.nan if divergence is None else math.degrees(divergence)
+    out["eps"] = eps.tolist()
+    return out
+
+
+# ---------------------------------------------------------------- the study
+@dataclass
+class UncertaintyStudy:
+    """Monte Carlo and delta-method propagation for one aircraft and variant.
+
+    Parameters
+    ----------
+    aircraft_path : Path
+        The nominal model.
+    variant : str
+        Model variant.
+    distribution : RelativeCovariance
+        What is uncertain, and how much.
+    alphas_deg : sequence of float
+        Where sigma_s is predicted.
+    method : {"approx", "exact"}
+        Averaging or exact periodic orbits.
+    seed : int
+        Root of the spawned per-draw seeds.
+    """
+
+    aircraft_path: Path
+    variant: str
+    distribution: RelativeCovariance
+    alphas_deg: Sequence[float]
+    method: str = "approx"
+    seed: int = 0
+    result_: MapResult | None = field(default=None, init=False)
+
+    def tasks(self, draws: int) -> list[dict[str, Any]]:
+        """Task 0 is the nominal model; tasks 1..draws are the draws."""
+        if self.method not in ("approx", "exact"):
+            raise ParameterError(f"--method must be approx or exact, not {self.method!r}")
+        if draws < 2:
+            raise ParameterError(f"--draws must be at least 2, got {draws}")
+        base = {"aircraft": str(self.aircraft_path), "variant": self.variant,
+                "alphas_deg": [float(a) for a in self.alphas_deg], "method": self.method,
+                "names": list(self.distribution.names),
+                "sqrt_cov": self.distribution.cholesky().tolist()}
+        seeds = spawn_seeds(self.seed, draws)
+        return [{**base, "nominal": True, "seed": [self.seed]},
+                *({**base, "seed": s} for s in seeds)]
+
+    def run(self, draws: int, backend: Any = None, store: Path | None = None,
+            progress: bool = False, chunk_size: int | None = None) -> UncertaintyStudy:
+        """Run the draws (resuming from ``store`` if it holds some); returns ``self``."""
+        tasks = self.tasks(draws)
+        size = chunk_size or (50 if self.method == "approx" else 4)
+        self.result_ = run_tasks(limit_cycle_draw, tasks, backend, size, store, progress,
+                                 desc=f"uncertainty ({self.method})",
+                                 name=f"uncertainty-{self.method}")
+        return self
+
+    # ------------------------------------------------------------ delta method
+    def delta_method(self, step: float = 1e-4) -> dict[str, FloatArray]:
+        """Linearised sd of sigma_s, omega_s (per alpha) and the divergence angle."""
+        names = list(self.distribution.names)
+        base = _aircraft(str(self.aircraft_path))
+
+        def evaluate(eps: FloatArray) -> tuple[FloatArray, FloatArray, float]:
+            ac = base.scaled(dict(zip(names, (1 + eps).tolist(), strict=True)))
+            out = predict_cycles(ac, self.variant, self.alphas_deg, self.method)
+            div = divergence_alpha_fast(ac, self.variant)
+            return (np.asarray(out["sigma_s_rad"]), np.asarray(out["omega_s"]),
+                    math.nan if div is None else math.degrees(div))
+
+        k = len(names)
+        J_sigma = np.zeros((len(self.alphas_deg), k))
+        J_omega = np.zeros_like(J_sigma)
+        J_div = np.zeros(k)
+        for i in range(k):
+            e = np.zeros(k)
+            e[i] = step
+            sp, op, dp = evaluate(e)
+            sm, om, dm = evaluate(-e)
+            J_sigma[:, i] = (sp - sm) / (2 * step)
+            J_omega[:, i] = (op - om) / (2 * step)
+            J_div[i] = (dp - dm) / (2 * step)
+        C = self.distribution.cov
+        return {"sigma_s_rad": np.sqrt(np.einsum("ai,ij,aj->a", J_sigma, C, J_sigma)),
+                "omega_s": np.sqrt(np.einsum("ai,ij,aj->a", J_omega, C, J_omega)),
+                "divergence_alpha_deg": np.array(math.sqrt(J_div @ C @ J_div))}
+
+    # ------------------------------------------------------------ summary
+    def summary(self) -> pd.DataFrame:
+        """One row per alpha: nominal, Monte Carlo mean/sd/95 % interval, existence
+        probability, delta-method sd and band, and whether the two disagree."""
+        if self.result_ is None:
+            raise ParameterError("run the study before summarising it")
+        results = self.result_.results
+        nominal = results[0]
+        if nominal is None:
+            raise ParameterError("the nominal model failed: "
+                                 f"{self.result_.failures[0].error}")
+        draws = [r for r in results[1:] if r is not None]
+        sigma = np.array([r["sigma_s_rad"] for r in draws], dtype=float)
+        omega = np.array([r["omega_s"] for r in draws], dtype=float)
+        exists = np.array([r["exists"] for r in draws], dtype=bool)
+        delta = self.delta_method()
+        rows = []
+        for j, alpha in enumerate(self.alphas_deg):
+            s = sigma[exists[:, j], j]
+            o = omega[exists[:, j], j]
+            nominal_sigma = float(nominal["sigma_s_rad"][j])
+            row = {"alpha_deg": float(alpha), "sigma_s_nominal_rad": nominal_sigma,
+                   "p_exists": float(exists[:, j].mean()), "draws": len(draws)}
+            if len(s) >= 2:
+                row.update({"sigma_s_mean_rad": float(s.mean()),
+                            "sigma_s_sd_rad": float(s.std(ddof=1)),
+                            "sigma_s_q025_rad": float(np.quantile(s, 0.025)),
+                            "sigma_s_q975_rad": float(np.quantile(s, 0.975)),
+                            "omega_s_mean": float(o.mean()), "omega_s_sd": float(o.std(ddof=1))})
+            d = float(delta["sigma_s_rad"][j])
+            row.update({"sigma_s_delta_sd_rad": d,
+                        "sigma_s_delta_lo_rad": nominal_sigma - 1.96 * d,
+                        "sigma_s_delta_hi_rad": nominal_sigma + 1.96 * d,
+                        "omega_s_delta_sd": float(delta["omega_s"][j])})
+            mc = row.get("sigma_s_sd_rad", math.nan)
+            row["disagree"] = bool(row["p_exists"] < 0.99 or not math.isfinite(d)
+                                   or not math.isfinite(mc) or abs(d / mc - 1) > DISAGREE)
+            rows.append(row)
+        return pd.DataFrame(rows)
+
+    def divergence(self) -> dict[str, float]:
+        """Divergence angle: nominal, Monte Carlo mean/sd/interval, delta-method sd."""
+        assert self.result_ is not None
+        values = np.array([r["divergence_alpha_deg"] for r in self.result_.results[1:]
+                           if r is not None], dtype=float)
+        values = values[np.isfinite(values)]
+        nominal = self.result_.results[0]
+        return {"nominal_deg": float(nominal["divergence_alpha_deg"]) if nominal else math.nan,
+                "mean_deg": float(values.mean()), "sd_deg": float(values.std(ddof=1)),
+                "q025_deg": float(np.quantile(values, 0.025)),
+                "q975_deg": float(np.quantile(values, 0.975)),
+                "delta_sd_deg": float(self.delta_method()["divergence_alpha_deg"])}
+
+    def write(self, out: Path) -> dict[str, Any]:
+        """``summary_<method>.csv`` and ``.json`` in ``out`` (atomically); returns the JSON."""
+        assert self.result_ is not None
+        frame = self.summary()
+        with atomic_write(out / f"summary_{self.method}.csv") as handle:
+            frame.to_csv(handle, index=False, float_format="%.8g", lineterminator="\n")
+        summary = {
+            "method": self.method, "variant": self.variant, "seed": self.seed,
+            "aircraft": str(self.aircraft_path), "draws": len(self.result_.results) - 1,
+            "parameters": self.distribution.relative_sd, "sources": list(
+                self.distribution.sources),
+            "divergence": self.divergence(),
+            "failures": [{"index": f.index, "error": f.error} for f in self.result_.failures],
+            "alphas": frame.replace({np.nan: None}).to_dict(orient="records"),
+        }
+        write_json_atomic(out / f"summary_{self.method}.json", summary)
+        return summary
+
+
+def distribution_from(sources: Sequence[Mapping[str, Any]], root: Path = Path(".")
+                      ) -> RelativeCovariance:
+    """Combine ``[[uncertainty.sources]]`` entries (``estimate`` or ``fit`` files)."""
+    blocks = []
+    for i, src in enumerate(sources):
+        names = list(src["parameters"])
+        if src.get("estimate"):
+            blocks.append(from_estimate(root / src["estimate"], names,
+                                        src.get("use", "corrected")))
+        elif src.get("fit"):
+            blocks.append(from_fit(root / src["fit"], names, float(src.get("alpha_deg", 0))))
+        else:
+            raise ParameterError(f"uncertainty.sources[{i}]: give 'estimate' or 'fit'")
+    if not blocks:
+        raise ParameterError("uncertainty.sources: at least one source is needed")
+    return RelativeCovariance.combine(blocks)

@@ -1,0 +1,104 @@
+"""One sweep on every backend: identical results, failures reported, interruptions resumed."""
+
+from __future__ import annotations
+
+import builtins
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from hp115id.errors import InputFileError, ParameterError
+from hp115id.parallel import (
+    DaskBackend,
+    JoblibBackend,
+    SerialBackend,
+    backend_for,
+    rng_from,
+    run_tasks,
+    spawn_seeds,
+)
+
+
+def noisy_square(task: dict[str, Any]) -> dict[str, Any]:
+    """A task with randomness from its own seed; raises where asked."""
+    if task.get("fail"):
+        raise ValueError(f"bad x={task['x']}")
+    if task.get("log"):
+        with open(task["log"], "a", encoding="utf-8") as handle:
+            handle.write(f"{task['x']}\n")
+    rng = rng_from(task["seed"])
+    return {"y": task["x"] ** 2 + float(rng.standard_normal()), "draws": rng.random(3).tolist()}
+
+
+def tasks(n: int = 24, **extra: Any) -> list[dict[str, Any]]:
+    return [{"x": i, "seed": s, **extra} for i, s in enumerate(spawn_seeds(2026, n))]
+
+
+def test_seeds_are_independent_and_reproducible() -> None:
+    assert spawn_seeds(1, 3) == spawn_seeds(1, 3)
+    values = [rng_from(s).random() for s in spawn_seeds(1, 100)]
+    assert len(set(values)) == 100
+    assert rng_from(spawn_seeds(1, 3)[2]).random() != rng_from(spawn_seeds(2, 3)[2]).random()
+
+
+def test_serial_joblib_and_dask_agree_bit_for_bit() -> None:
+    work = tasks()
+    serial = run_tasks(noisy_square, work, SerialBackend(), chunk_size=5)
+    joblib = run_tasks(noisy_square, work, JoblibBackend(2), chunk_size=3)
+    with DaskBackend("local", n_workers=2) as dask:
+        distributed = run_tasks(noisy_square, work, dask, chunk_size=4)
+    assert json.dumps(serial.results) == json.dumps(joblib.results)
+    assert json.dumps(serial.results) == json.dumps(distributed.results)
+    assert not serial.failures and len(serial.completed) == len(work)
+
+
+def test_a_failing_task_is_reported_and_the_rest_complete() -> None:
+    work = tasks(10)
+    work[3]["fail"] = True
+    for backend in (SerialBackend(), JoblibBackend(2)):
+        result = run_tasks(noisy_square, work, backend, chunk_size=4)
+        assert [f.index for f in result.failures] == [3]
+        assert result.failures[0].task["x"] == 3
+        assert "ValueError: bad x=3" in result.failures[0].error
+        assert result.results[3] is None
+        assert sum(r is not None for r in result.results) == 9
+
+
+def test_an_interrupted_sweep_resumes_without_recomputing(tmp_path: Path) -> None:
+    log = tmp_path / "calls.txt"
+    store = tmp_path / "store.jsonl"
+    work = tasks(12, log=str(log))
+    full = run_tasks(noisy_square, work, chunk_size=1, store=store)
+    lines = store.read_text().splitlines()
+    # Killed after 5 tasks, in the middle of writing the sixth line:
+    store.write_text("\n".join(lines[:6]) + "\n" + lines[6][:17])
+    log.write_text("")
+    resumed = run_tasks(noisy_square, work, chunk_size=1, store=store)
+    assert resumed.reused == 5
+    assert len(log.read_text().split()) == 7  # only the 7 missing tasks ran again
+    assert json.dumps(resumed.results) == json.dumps(full.results)
+    with pytest.raises(InputFileError, match="holds results of a different sweep"):
+        run_tasks(noisy_square, tasks(3), store=store)
+
+
+def test_backend_options_and_a_missing_dask(monkeypatch: pytest.MonkeyPatch) -> None:
+    assert isinstance(backend_for(None, None), SerialBackend)
+    assert isinstance(backend_for(2, None), JoblibBackend)
+    assert isinstance(backend_for(2, "local"), DaskBackend)
+    with pytest.raises(ParameterError, match="--jobs must be at least 1"):
+        backend_for(0, None)
+    with pytest.raises(ParameterError, match="give tcp://HOST:PORT"), DaskBackend("nowhere"):
+        pass
+    real_import = builtins.__import__
+
+    def no_dask(name: str, *args: Any, **kwargs: Any) -> Any:
+        if name.startswith("dask"):
+            raise ImportError("no dask here")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_dask)
+    with pytest.raises(ParameterError, match=r"pip install 'hp115id\[distributed\]'"), \
+            DaskBackend("local"):
+        pass

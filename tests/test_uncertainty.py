@@ -1,0 +1,118 @@
+"""Uncertainty carried to the limit cycle: Monte Carlo against the delta method, averaging
+against exact orbits draw by draw, existence against the divergence angle."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hp115id.aircraft import Aircraft
+from hp115id.errors import ParameterError
+from hp115id.linear_sweep import divergence_alpha_fast, divergence_alpha_rad
+from hp115id.parallel import JoblibBackend
+from hp115id.uncertainty import (
+    RelativeCovariance,
+    UncertaintyStudy,
+    from_estimate,
+    limit_cycle_draw,
+    predict_cycles,
+)
+from tests.conftest import HP115_TOML
+
+NAMES = ("n1", "n3", "nr", "lp")
+
+
+def small() -> RelativeCovariance:
+    """Relative sd 1 % (n1), 2 % (n3), 0.5 % (nr, lp), n1 and n3 correlated (rho 0.5). The
+    damping derivatives are kept small: the Dutch-roll damping crosses zero slowly, so the
+    divergence angle moves about 1 deg per 1 % of lp (a 3 % sd on nr and lp would put it
+    anywhere between 17 and 25 deg)."""
+    sd = np.array([0.01, 0.02, 0.005, 0.005])
+    corr = np.eye(4)
+    corr[0, 1] = corr[1, 0] = 0.5
+    return RelativeCovariance(NAMES, corr * np.outer(sd, sd))
+
+
+def test_relative_covariance_from_an_estimate(tmp_path: Path) -> None:
+    path = tmp_path / "est.json"
+    path.write_text(json.dumps({
+        "parameters": {"a": {"value": 2.0, "se": 0.1, "se_corrected": 0.2},
+                       "b": {"value": -4.0, "se": 0.4, "se_corrected": 0.4}},
+        "covariance": {"a": {"a": 0.01, "b": 0.02}, "b": {"a": 0.02, "b": 0.16}}}))
+    names, cov, _ = from_estimate(path, ["a", "b"], "conventional")
+    assert names == ["a", "b"]
+    np.testing.assert_allclose(cov, [[0.0025, -0.0025], [-0.0025, 0.01]])
+    _, corrected, _ = from_estimate(path, ["a", "b"])
+    np.testing.assert_allclose(np.sqrt(np.diag(corrected)), [0.1, 0.1])
+    with pytest.raises(ParameterError, match=r"no estimate of \['c'\]"):
+        from_estimate(path, ["c"])
+    with pytest.raises(ParameterError, match="already come from another source"):
+        RelativeCovariance.combine([(["a"], np.eye(1), "x"), (["a"], np.eye(1), "y")])
+
+
+def test_fast_divergence_angle_is_brents(hp115: Aircraft) -> None:
+    for variant in ("flight", "simulator"):
+        fast = divergence_alpha_fast(hp115, variant)
+        brent = divergence_alpha_rad(hp115, variant)
+        assert fast is not None and brent is not None
+        assert math.degrees(abs(fast - brent)) < 1e-3
+
+
+def test_monte_carlo_matches_the_delta_method_away_from_onset() -> None:
+    """Small uncertainties, alphas above divergence (19.0 deg, sd 0.5 deg here): the
+    linearisation holds, so the Monte Carlo sd of sigma_s and the delta-method sd agree
+    within 10 % (2000 draws: the sampling error of an sd is 1.6 %). At 19.2 deg sigma_s goes
+    as sqrt(alpha - alpha_div) and a cycle does not always exist: flagged."""
+    study = UncertaintyStudy(HP115_TOML, "flight", small(), [19.2, 21.0, 24.0, 28.0],
+                             seed=7).run(2000, JoblibBackend(2))
+    frame = study.summary()
+    well_above = frame[frame.alpha_deg >= 21]
+    ratio = well_above.sigma_s_delta_sd_rad / well_above.sigma_s_sd_rad
+    assert np.all(np.abs(ratio - 1) < 0.10), ratio.tolist()
+    assert not well_above.disagree.any()
+    assert bool(frame.loc[frame.alpha_deg == 19.2, "disagree"].iloc[0])
+    # A stable cycle exists exactly where alpha is above the draw's divergence angle.
+    assert study.result_ is not None
+    draws = [r for r in study.result_.results[1:] if r is not None]
+    div = np.array([r["divergence_alpha_deg"] for r in draws])
+    p_above = float(np.mean(div < 19.2))
+    assert frame.p_exists.iloc[0] == pytest.approx(p_above, abs=0.01)
+    d = study.divergence()
+    assert d["delta_sd_deg"] == pytest.approx(d["sd_deg"], rel=0.1)
+
+
+def test_same_draws_give_the_same_answer_whatever_the_backend() -> None:
+    study = UncertaintyStudy(HP115_TOML, "flight", small(), [22.0], seed=3)
+    a = study.run(60).result_
+    b = study.run(60, JoblibBackend(2), chunk_size=7).result_
+    assert a is not None and b is not None
+    assert json.dumps(a.results) == json.dumps(b.results)
+
+
+@pytest.mark.slow
+def test_exact_orbits_follow_the_averaging_draw_by_draw() -> None:
+    """The same 12 draws through exact periodic orbits and through averaging: per draw the
+    amplitudes agree within 0.5 % (the averaging's own error on this model is <= 0.22 %)."""
+    exact = UncertaintyStudy(HP115_TOML, "flight", small(), [23.0], "exact", seed=11)
+    approx = UncertaintyStudy(HP115_TOML, "flight", small(), [23.0], "approx", seed=11)
+    ex = exact.run(12).result_
+    ap = approx.run(12).result_
+    assert ex is not None and ap is not None
+    for e, a in zip(ex.results, ap.results, strict=True):
+        assert e is not None and a is not None
+        assert e["eps"] == a["eps"]
+        assert e["sigma_s_rad"][0] == pytest.approx(a["sigma_s_rad"][0], rel=5e-3)
+
+
+def test_nominal_draw_is_the_nominal_prediction(hp115: Aircraft) -> None:
+    study = UncertaintyStudy(HP115_TOML, "flight", small(), [21.0, 25.0])
+    nominal = limit_cycle_draw(study.tasks(2)[0])
+    direct = predict_cycles(hp115, "flight", [21.0, 25.0], "approx")
+    assert nominal["sigma_s_rad"] == direct["sigma_s_rad"]
+    assert nominal["eps"] == [0.0] * 4
+    with pytest.raises(ParameterError, match="--draws must be at least 2"):
+        study.tasks(1)
