@@ -116,3 +116,62 @@ def test_nominal_draw_is_the_nominal_prediction(hp115: Aircraft) -> None:
     assert nominal["eps"] == [0.0] * 4
     with pytest.raises(ParameterError, match="--draws must be at least 2"):
         study.tasks(1)
+
+
+# ---------------------------------------------------------------- command line
+def _config(tmp_path: Path) -> Path:
+    estimate = tmp_path / "est.json"
+    estimate.write_text(json.dumps({
+        "parameters": {"lp": {"value": -0.11, "se": 0.0005, "se_corrected": 0.0006},
+                       "n3": {"value": 0.44, "se": 0.009, "se_corrected": 0.01}},
+        "covariance": {"lp": {"lp": 2.5e-7, "n3": 0.0}, "n3": {"lp": 0.0, "n3": 8.1e-5}}}))
+    config = tmp_path / "p.toml"
+    config.write_text(f'name = "u"\naircraft = "{HP115_TOML}"\n[uncertainty]\n'
+                      'alpha_deg_from = 20\nalpha_deg_to = 26\npoints = 4\nseed = 5\n'
+                      f'[[uncertainty.sources]]\nestimate = "{estimate}"\n'
+                      'parameters = ["lp", "n3"]\n')
+    return config
+
+
+def test_uncertainty_command_writes_and_resumes(tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    from tests.test_cli import run
+
+    config, out = _config(tmp_path), tmp_path / "out"
+    code, stdout, _ = run(["uncertainty", str(config), "--draws", "40", "--out", str(out)],
+                          capsys)
+    assert code == 0 and "(0 reused)" in stdout
+    summary = json.loads((out / "summary_approx.json").read_text())
+    assert summary["draws"] == 40 and len(summary["alphas"]) == 4
+    assert set(summary["parameters"]) == {"lp", "n3"}
+    first = (out / "summary_approx.csv").read_text()
+    code, stdout, _ = run(["uncertainty", str(config), "--draws", "40", "--out", str(out),
+                           "--jobs", "2"], capsys)
+    assert code == 0 and "(41 reused)" in stdout
+    assert (out / "summary_approx.csv").read_text() == first
+    code, _, err = run(["uncertainty", str(config), "--draws", "40", "--out", str(out),
+                        "--seed", "6"], capsys)
+    assert code == 2 and "holds results of a different sweep" in err
+
+
+def test_grid_sweep_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import pandas as pd
+
+    from tests.test_cli import run
+
+    out = tmp_path / "map.csv"
+    code, stdout, _ = run(["sweep", "--aircraft", str(HP115_TOML), "--grid",
+                           "alpha_deg=20:26:4", "--grid", "n3=0.5:2:3", "--grid", "yv=1:1.2:2",
+                           "--jobs", "2", "--out", str(out)], capsys)
+    assert code == 0 and "6 of 6 grid points x 4 alphas" in stdout
+    frame = pd.read_csv(out)
+    assert len(frame) == 24 and {"n3_factor", "yv_factor", "alpha_deg"} <= set(frame)
+    # sigma_s^2 n3 is invariant when n3 is scaled (the averaging's exact property).
+    at = frame[(frame.yv_factor == 1.0) & (frame.alpha_deg == 24.0)]
+    product = at.sigma_s_rad**2 * at.n3_factor
+    assert np.ptp(product) < 1e-9 * product.mean()
+    assert not out.with_name(out.name + ".partial.jsonl").exists()
+    for bad, message in (("n3=1:2", "expected PARAM=FROM:TO:N"),
+                         ("q7=1:2:3", "unknown derivative 'q7'")):
+        code, _, err = run(["sweep", "--grid", bad, "--out", str(out)], capsys)
+        assert code == 2 and message in err, err
