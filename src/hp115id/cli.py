@@ -69,15 +69,32 @@ def model_summary(aircraft: Aircraft, alpha_rad: float, variant: str) -> dict[st
     return out
 
 
+JsonOutOpt = Annotated[Path | None, typer.Option(
+    "--out", help="Write the JSON object to this file (atomically) instead of printing.")]
+
+
+def _wrote_json(obj: Any, out: Path | None) -> bool:
+    """Write ``obj`` as JSON to ``out`` if given; whether it did."""
+    if out is None:
+        return False
+    from hp115id.io import write_json_atomic
+
+    write_json_atomic(out, obj)
+    return True
+
+
 @app.command()
 def model(
     aircraft: AircraftOpt = DEFAULT_AIRCRAFT,
     alpha_deg: AlphaOpt = 19.0,
     variant: VariantOpt = "flight",
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    out: JsonOutOpt = None,
 ) -> None:
     """The model at one alpha: numbers of Eqs. (1a)-(1e), the quartic of Eq. (2), the modes."""
     summary = model_summary(_load(aircraft), alpha_deg * DEG, variant)
+    if _wrote_json(summary, out):
+        return
     if as_json:
         typer.echo(json.dumps(summary, indent=2))
         return
@@ -316,9 +333,12 @@ def limit_cycle(
     method: Annotated[Method, typer.Option(help="approx: averaging (Eqs. 9-12); exact: "
                                            "periodic orbits by shooting.")] = Method.approx,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    out: JsonOutOpt = None,
 ) -> None:
     """Dutch-roll limit cycles at one alpha: amplitude, frequency, stability, Table 2."""
     summary = limit_cycle_summary(_load(aircraft), alpha_deg * DEG, variant, method)
+    if _wrote_json(summary, out):
+        return
     if as_json:
         typer.echo(json.dumps(summary, indent=2))
         return
@@ -457,6 +477,9 @@ def uncertainty(
     scheduler: SchedulerOpt = None,
     seed: Annotated[int | None, typer.Option(help="Root seed (default: the config's).")]
     = None,
+    restart: Annotated[bool, typer.Option(
+        help="Discard draws stored by an earlier run with other settings (otherwise such a "
+        "store is refused).")] = False,
     quiet: QuietOpt = False,
 ) -> None:
     """Carry the estimated derivatives' uncertainty to the limit cycle: sigma_s, omega_s and
@@ -480,9 +503,12 @@ def uncertainty(
     study = UncertaintyStudy(expand(cfg.aircraft), unc.variant, dist, alphas, method.value,
                              unc.seed if seed is None else seed)
     n = draws or (unc.exact_draws if exact else unc.draws)
+    store = out / f"draws_{method.value}.jsonl"
+    if restart and store.exists() and not study.matches(store, n):
+        store.unlink()
     backend = backend_for(jobs, scheduler)
     with backend if hasattr(backend, "__enter__") else nullcontext(backend):
-        study.run(n, backend, store=out / f"draws_{method.value}.jsonl", progress=not quiet)
+        study.run(n, backend, store=store, progress=not quiet)
     summary = study.write(out)
     assert study.result_ is not None
     for failure in study.result_.failures:
@@ -532,6 +558,11 @@ class FigureKind(StrEnum):
     table2 = "table2"
     extrapolation_table = "extrapolation-table"
     n3_comparison = "n3-comparison"
+    derivatives = "derivatives"
+    responses = "responses"
+    uncertainty = "uncertainty"
+    residuals = "residuals"
+    estimates_table = "estimates-table"
 
 
 @app.command()
@@ -565,17 +596,30 @@ def figure(
     estimate_files: Annotated[list[str] | None, typer.Option(
         "--estimate", help="LABEL=JSON of `hp115id estimate` with n1, n3 (n3-comparison).")]
     = None,
+    record_files: Annotated[list[str] | None, typer.Option(
+        "--records", help="LABEL=CSV of a record (responses).")] = None,
+    reference: Annotated[Path | None, typer.Option(
+        help="Published estimates CSV (estimates-table).")] = None,
     aircraft: AircraftOpt = DEFAULT_AIRCRAFT,
     alpha_deg: Annotated[float, typer.Option(help="Alpha of the comparison (deg).")] = 21.0,
     variant: VariantOpt = "flight",
 ) -> None:
-    """Draw a figure of the limit-cycle analysis from result files (reports/figures)."""
+    """Draw a figure or table from result files (reports/figures): the limit-cycle analysis
+    (amplitude, branch, envelope, table2, extrapolation-table, n3-comparison), derivatives
+    against alpha (--approx: the derivatives CSV), responses (--records), uncertainty
+    (--approx/--exact: uncertainty summaries), residuals (--estimate: an output-error
+    result), estimates-table (--estimate LABEL=JSON ..., --reference CSV)."""
     from hp115id.io import write_text_atomic
     from hp115id.report import limitcycle_figures as lf
     from hp115id.report.figures import save_figure
 
     sweeps = _labelled(sweep_files or [])
     branches = _labelled(branch_files or [])
+    if kind in (FigureKind.derivatives, FigureKind.responses, FigureKind.uncertainty,
+                FigureKind.residuals, FigureKind.estimates_table):
+        _study_figure(kind, out, aircraft, variant, approx_file, exact_file, record_files,
+                      estimate_files, reference)
+        return
     if kind is FigureKind.amplitude:
         fig = lf.amplitude_figure(sweeps, branches, extrapolation_files or [], title,
                                   _labelled(prediction_files or []))
@@ -610,6 +654,90 @@ def figure(
         typer.echo(f"wrote {written}")
 
 
+def _study_figure(kind: FigureKind, out: Path, aircraft: Path, variant: str,
+                  approx_file: Path | None, exact_file: Path | None,
+                  record_files: list[str] | None, estimate_files: list[str] | None,
+                  reference: Path | None) -> None:
+    from hp115id.io import write_text_atomic
+    from hp115id.report import study_figures as sf
+    from hp115id.report.figures import save_figure
+
+    if kind is FigureKind.estimates_table:
+        from hp115id.report.comparison import estimates_table
+
+        table = estimates_table(_labelled(estimate_files or []), reference)
+        write_text_atomic(out.with_suffix(".csv"), table.to_csv(index=False))
+        write_text_atomic(out.with_suffix(".md"), _markdown(table))
+        return
+    if kind is FigureKind.derivatives:
+        if approx_file is None:
+            raise ParameterError("figure derivatives needs --approx DERIVATIVES.csv")
+        fig = sf.derivatives_figure(approx_file, _load(aircraft), variant)
+    elif kind is FigureKind.responses:
+        if not record_files:
+            raise ParameterError("figure responses needs --records LABEL=CSV ...")
+        fig = sf.responses_figure(_labelled(record_files))
+    elif kind is FigureKind.uncertainty:
+        if approx_file is None:
+            raise ParameterError("figure uncertainty needs --approx summary_approx.csv")
+        fig = sf.uncertainty_figure(approx_file, exact_file)
+    else:
+        estimates = list(_labelled(estimate_files or []).values())
+        if not estimates:
+            raise ParameterError("figure residuals needs --estimate LABEL=JSON")
+        fig = sf.residuals_figure(estimates[0])
+    save_figure(fig, out)
+
+
+@app.command()
+def derivatives(
+    config: Annotated[Path, typer.Argument(help="Pipeline TOML with a [derivatives] section.")],
+    out: Annotated[Path, typer.Option("--out", help="Output CSV.")],
+    quiet: QuietOpt = False,
+) -> None:
+    """Derivatives against alpha from every method on the pipeline's Dutch-roll records,
+    beside the model's truth (one row per record, method and parameter)."""
+    from hp115id.estimation.alpha_sweep import estimates_over_alpha
+    from hp115id.io import atomic_write
+    from hp115id.pipeline_config import PipelineConfig
+
+    frame = estimates_over_alpha(PipelineConfig.from_toml(config), progress=not quiet)
+    with atomic_write(out) as handle:
+        frame.to_csv(handle, index=False, float_format="%.8g", lineterminator="\n")
+    if not quiet:
+        failed = frame[frame["error"].fillna("") != ""]
+        typer.echo(f"wrote {out}: {len(frame) - len(failed)} estimates"
+                   + (f", {len(failed)} method failures" if len(failed) else ""))
+
+
+@app.command()
+def report(
+    config: Annotated[Path, typer.Argument(help="Pipeline TOML with a [report] section.")],
+    headline: Annotated[Path | None, typer.Option(
+        help="Also write the headline table as Markdown here.")] = None,
+    quiet: QuietOpt = False,
+) -> None:
+    """Write the pipeline's HTML report (self-contained, figures as SVG) and PDF report from
+    the files its stages wrote."""
+    from hp115id.pipeline import Pipeline
+    from hp115id.report.content import gather, headline_markdown
+    from hp115id.report.render import render_html, render_pdf
+
+    pipe = Pipeline.load(config)
+    content = gather(pipe)
+    assert pipe.config.report is not None
+    html, pdf = Path(pipe.config.report.html), Path(pipe.config.report.pdf)
+    render_html(content, html)
+    pages = render_pdf(content, pdf)
+    if headline is not None:
+        from hp115id.io import write_text_atomic
+
+        write_text_atomic(headline, headline_markdown(content))
+    if not quiet:
+        typer.echo(f"wrote {html} ({len(content.figures)} figures, {len(content.tables)} "
+                   f"tables) and {pdf} ({pages} pages)")
+
+
 def _labelled(items: list[str]) -> dict[str, Path]:
     files: dict[str, Path] = {}
     for item in items:
@@ -637,6 +765,7 @@ def extrapolate(
         help="Zero-phase low-pass before peak picking (Hz); default 3x the record's dominant "
         "frequency.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    out_file: JsonOutOpt = None,
 ) -> None:
     """Terminal amplitude of a growing oscillation: sqrt(3) x inflection, and a refined fit."""
     from hp115id.limitcycle.record import extrapolate_record
@@ -644,6 +773,8 @@ def extrapolate(
     out = extrapolate_record(record, channel, lowpass_hz)
     if out.get("alpha_deg") is None:
         out.pop("alpha_deg", None)
+    if _wrote_json(out, out_file):
+        return
     if as_json:
         typer.echo(json.dumps(out, indent=2))
         return
@@ -766,6 +897,7 @@ def predict_from_fits_cmd(
     variant: VariantOpt = "flight",
     method: Annotated[Method, typer.Option(help="approx or exact.")] = Method.approx,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    out: JsonOutOpt = None,
 ) -> None:
     """Limit cycles predicted from fitted polynomials over the fitted alpha range."""
     from hp115id.nonlinear.predict import predict_from_fits
@@ -773,6 +905,8 @@ def predict_from_fits_cmd(
 
     rows = predict_from_fits(_load(aircraft), variant, [read_fits(f) for f in fits],
                              method.value)
+    if _wrote_json({"predictions": rows}, out):
+        return
     if as_json:
         typer.echo(json.dumps({"predictions": rows}, indent=2))
         return
@@ -823,6 +957,8 @@ def estimate(
     if as_json:
         typer.echo(json.dumps(result.to_dict(), indent=2))
         return
+    if quiet:
+        return
     for name, p in result.parameters.items():
         typer.echo(f"{name:>10} = {p['value']: .5f}  se {p['se']:.5f}  "
                    f"corrected {p['se_corrected']:.5f}")
@@ -848,12 +984,83 @@ def bundle_data(
 def verify_data(
     folder: Annotated[Path, typer.Argument(help="Folder with a MANIFEST.sha256.")]
     = Path("data/raw/hp115"),
+    out: Annotated[Path | None, typer.Option(
+        "--out", help="Also write the result line to this file.")] = None,
 ) -> None:
     """Check the bundled raw data against their manifest (raw data are never modified)."""
     from hp115id.datasets import verify_manifest
 
     count = verify_manifest(folder)
-    typer.echo(f"{folder}: {count} files match {folder / 'MANIFEST.sha256'}")
+    line = f"{folder}: {count} files match {folder / 'MANIFEST.sha256'}"
+    if out is not None:
+        from hp115id.io import write_text_atomic
+
+        write_text_atomic(out, line + "\n")
+    typer.echo(line)
+
+
+def command_options(name: str) -> set[str]:
+    """The flags a command takes (empty for an unknown command)."""
+    group = typer.main.get_command(app)
+    command = getattr(group, "commands", {}).get(name)
+    if command is None:
+        return set()
+    return {opt for p in command.params for opt in getattr(p, "opts", [])}
+
+
+def invoke(argv: list[str]) -> None:
+    """Run one command in this process (the pipeline's stages); user errors are raised as
+    :class:`HP115Error`, a bad flag as :class:`ParameterError`."""
+    try:
+        result = app(args=argv, standalone_mode=False)
+    except TyperException as exc:
+        raise ParameterError(f"hp115id {' '.join(argv[:1])}: {exc.format_message()}") from None
+    except Exit as exc:
+        if exc.exit_code:
+            raise ParameterError(f"hp115id {' '.join(argv[:1])} exited with code "
+                                 f"{exc.exit_code}") from None
+        return
+    if isinstance(result, int) and result:
+        raise ParameterError(f"hp115id {' '.join(argv[:1])} exited with code {result}")
+
+
+@app.command()
+def run(
+    config: Annotated[Path, typer.Argument(help="Pipeline TOML (pipelines/*.toml).")],
+    stage: Annotated[list[str] | None, typer.Option(
+        "--stage", help="Run only this stage (repeatable).")] = None,
+    force: Annotated[bool, typer.Option(help="Run even if up to date.")] = False,
+    makefile: Annotated[bool, typer.Option(
+        "--makefile", help="Print the stages as Make rules instead of running them.")] = False,
+    list_stages: Annotated[bool, typer.Option("--list", help="List the stages.")] = False,
+    summary: Annotated[bool, typer.Option(
+        "--summary", help="Print each stage's last run (what, how long, where) and stop.")]
+    = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Run every out-of-date stage of a pipeline (what `make all` does), then print one line
+    per stage: what ran, how long, where the output is."""
+    from hp115id.pipeline import Pipeline, summary_lines
+
+    pipe = Pipeline.load(config)
+    if makefile:
+        typer.echo(pipe.makefile())
+        return
+    if list_stages:
+        for s in pipe.stages.values():
+            typer.echo(f"{s.name}: {s.out}  <- {s.command}")
+        return
+    if summary:
+        for line in summary_lines(pipe.last_runs()):
+            typer.echo(line)
+        return
+    reports = pipe.run(stage or (), force, quiet)
+    if not quiet or any(r.status == "failed" for r in reports):
+        for line in summary_lines(reports):
+            typer.echo(line, err=any(r.status == "failed" for r in reports))
+    failed = [r for r in reports if r.status == "failed"]
+    if failed:
+        raise ParameterError(f"stage {failed[0].name}: {failed[0].message}")
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -173,6 +173,74 @@ class UncertaintyConfig(_Strict):
     sources: list[UncertaintySource] = Field(min_length=1)
 
 
+DerivativeMethod = Literal["ee", "oe", "ekf", "timevector"]
+DERIVATIVE_METHODS: tuple[DerivativeMethod, ...] = ("ee", "oe", "ekf", "timevector")
+
+
+class DerivativesConfig(_Strict):
+    """Derivatives against alpha from every method (:mod:`hp115id.estimation.alpha_sweep`)."""
+
+    records: list[str] = Field(min_length=1)
+    methods: list[DerivativeMethod] = Field(
+        default_factory=lambda: list(DERIVATIVE_METHODS))
+    t_start: float = 8.0
+
+
+class StageConfig(_Strict):
+    """One stage (:mod:`hp115id.pipeline`): the hp115id command, its output, the files it
+    reads, the package parts its result depends on."""
+
+    run: str
+    out: str
+    needs: list[str] = Field(default_factory=list)
+    code: list[str] = Field(default_factory=list)
+    needs_reference_data: bool = False
+
+
+class ReportFigure(_Strict):
+    """A figure of the report: a stage whose output has an SVG beside it."""
+
+    stage: str
+    caption: str
+    paper: str = "not in the paper"
+    section: str = ""
+
+
+class ReportTable(_Strict):
+    """A table of the report: a stage's Markdown output."""
+
+    stage: str
+    caption: str
+    paper: str = "not in the paper"
+    section: str = ""
+
+
+class ReportNumber(_Strict):
+    """A headline number: a value read from a stage's JSON output (its ``out``, or the
+    JSON beside it) at ``key`` (dots for nesting, integers index lists), times ``scale``,
+    formatted with ``format``."""
+
+    label: str
+    stage: str
+    key: str
+    format: str = "{:.3g}"
+    scale: float = 1.0
+    unit: str = ""
+
+
+class ReportConfig(_Strict):
+    """The report: title, output files, prose sections, figures, tables, headline numbers."""
+
+    title: str
+    html: str
+    pdf: str
+    intro: str = ""
+    sections: dict[str, str] = Field(default_factory=dict)
+    figures: list[ReportFigure] = Field(default_factory=list)
+    tables: list[ReportTable] = Field(default_factory=list)
+    headline: list[ReportNumber] = Field(default_factory=list)
+
+
 class PipelineConfig(_Strict):
     """A whole pipeline file."""
 
@@ -183,6 +251,9 @@ class PipelineConfig(_Strict):
     estimate: EstimateConfig = Field(default_factory=EstimateConfig)
     reference: dict[str, str] = Field(default_factory=dict)
     uncertainty: UncertaintyConfig | None = None
+    derivatives: DerivativesConfig | None = None
+    stages: dict[str, StageConfig] = Field(default_factory=dict)
+    report: ReportConfig | None = None
 
     @classmethod
     def from_toml(cls, path: str | Path) -> PipelineConfig:

@@ -235,6 +235,17 @@ class UncertaintyStudy:
         return [{**base, "nominal": True, "seed": [self.seed]},
                 *({**base, "seed": s} for s in seeds)]
 
+    def matches(self, store: Path, draws: int) -> bool:
+        """Whether ``store`` holds draws of this very study (same settings and seed)."""
+        from hp115id.parallel import fingerprint
+
+        try:
+            header = json.loads(store.read_text(encoding="utf-8").splitlines()[0])
+        except (OSError, IndexError, json.JSONDecodeError):
+            return False
+        return bool(header.get("fingerprint") == fingerprint(
+            f"uncertainty-{self.method}", self.tasks(draws)))
+
     def run(self, draws: int, backend: Any = None, store: Path | None = None,
             progress: bool = False, chunk_size: int | None = None) -> UncertaintyStudy:
         """Run the draws (resuming from ``store`` if it holds some); returns ``self``."""

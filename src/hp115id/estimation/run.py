@@ -95,14 +95,21 @@ def _ekf(cfg: PipelineConfig, record: str | None, progress: bool) -> EstimationR
     name = record or ek.record
     frame = load_record(cfg, name).frame
     spec = _spec(cfg, ek, name, "estimate.ekf.model")
-    start = _start(cfg, ek.start_from, ek.free, ek.start)
+    earlier: dict[str, EstimationResult] = {}
+
+    def estimate(method: str) -> EstimationResult:  # each earlier method runs once
+        if method not in earlier:
+            earlier[method] = run_estimate(cfg, method)
+        return earlier[method]
+
+    start = _start(cfg, ek.start_from, ek.free, ek.start, estimate)
     process = ek.process_noise
     if process == "fem":
-        fem = run_estimate(cfg, "fem")
+        fem = estimate("fem")
         process = {k[2:]: p["value"] for k, p in fem.parameters.items() if k.startswith("q_")}
     measurement = ek.measurement_sd
     if measurement == "oe":
-        measurement = run_estimate(cfg, "oe").extra["noise_sd"]
+        measurement = estimate("oe").extra["noise_sd"]
     est = ExtendedKalmanEstimator(spec, ek.free or None, start, ek.start_sd, measurement,
                                   process, smooth=ek.smooth, hold=ek.hold, progress=progress)
     result = est.fit(frame).result()
@@ -112,12 +119,13 @@ def _ekf(cfg: PipelineConfig, record: str | None, progress: bool) -> EstimationR
 
 
 def _start(cfg: PipelineConfig, method: str | None, free: list[str],
-           given: dict[str, float]) -> dict[str, float]:
+           given: dict[str, float], estimate: Any = None) -> dict[str, float]:
     """Start values: another method's estimates of the free parameters (of all its
     parameters when every one is free), then those given in the file."""
     start: dict[str, float] = {}
     if method is not None:
-        earlier = run_estimate(cfg, method).parameters
+        run = estimate or (lambda m: run_estimate(cfg, m))
+        earlier = run(method).parameters
         start = {k: p["value"] for k, p in earlier.items() if not free or k in free}
     return {**start, **given}
 
@@ -195,19 +203,19 @@ def _output_error(cfg: PipelineConfig, record: str | None, progress: bool
         result.extra["record"] = names[0]
         return result
     spec = cfg.model_spec(oe_cfg.model, "estimate.oe.model")
-    fitted = _state_space_oe(oe_cfg, spec, start, oe_cfg.noise_rule, progress).fit(
-        frames if len(frames) > 1 else frames[names[0]])
+    fitted = _state_space_oe(oe_cfg, spec, start, oe_cfg.noise_rule, progress).fit(frames)
     result = fitted.result()
     result.extra["records"] = names
     predictions = {}
     for name in ([] if record else oe_cfg.predict):
         frame = _window(load_record(cfg, name), oe_cfg.t_start, oe_cfg.t_end)
-        predictions[name] = fitted.predict(frame, name).fit
+        prediction = fitted.predict(frame, name)
+        predictions[name] = prediction.fit
+        result.extra["histories"].update(prediction.extra["histories"])
     result.extra["predictions"] = predictions
     if oe_cfg.compare_noise_rules:
         other = "full" if oe_cfg.noise_rule == "sidpac" else "sidpac"
-        alt = _state_space_oe(oe_cfg, spec, start, other, False).fit(
-            frames if len(frames) > 1 else frames[names[0]]).result()
+        alt = _state_space_oe(oe_cfg, spec, start, other, False).fit(frames).result()
         result.extra["noise_rule_comparison"] = {
             "other_rule": other, "other_iterations": alt.iterations,
             "difference_in_se": {

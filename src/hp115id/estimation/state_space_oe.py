@@ -23,6 +23,8 @@ from hp115id.estimation.result import EstimationResult, fit_statistics
 from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
 
 FloatArray = NDArray[np.float64]
+UNITS = {"beta": "rad", "p": "rad/s", "r": "rad/s", "phi": "rad", "psi": "rad", "ay": "m/s²",
+         "pdot": "rad/s²", "rdot": "rad/s²", "v": "m/s"}
 
 
 @dataclass
@@ -85,6 +87,7 @@ class StateSpaceOutputError:
     fit_: MLFit | None = field(default=None, init=False)
     outputs_: tuple[str, ...] = field(default=(), init=False)
     measured_: list[FloatArray] = field(default_factory=list, init=False)
+    times_: dict[str, FloatArray] = field(default_factory=dict, init=False)
 
     def fit(self, records: pd.DataFrame | Mapping[str, pd.DataFrame]) -> StateSpaceOutputError:
         """Fit one record (a frame) or several (name -> frame) at once; returns ``self``."""
@@ -113,6 +116,7 @@ class StateSpaceOutputError:
                                  self.max_iter, self.progress)
         self.fit_, self.outputs_ = fit, first.outputs
         self.measured_ = [lay.z for lay in layouts]
+        self.times_ = {rec: lay.t for rec, lay in zip(named, layouts, strict=True)}
         self.params_ = dict(zip(names, fit.theta.tolist(), strict=True))
         self.stderr_ = dict(zip(names, np.sqrt(np.diag(fit.cov)).tolist(), strict=True))
         self.stderr_corrected_ = dict(zip(names, np.sqrt(np.diag(fit.cov_corrected)).tolist(),
@@ -165,15 +169,31 @@ class StateSpaceOutputError:
         pred = StateSpaceOutputError(self.spec, list(self.per_record), self.per_record,
                                      start, self.bounds, self.noise_rule, self.hold,
                                      self.max_iter).fit(record)
-        result = pred.result()
+        result = pred.result(kind="prediction", names=[name])
         result.extra.update({"record": name, "fixed": fixed})
         return EstimationResult("oe-prediction", result.parameters, result.fit,
                                 result.covariance, result.converged, result.iterations,
                                 result.extra)
 
-    def result(self) -> EstimationResult:
+    def histories(self, kind: str = "fit", names: list[str] | None = None
+                  ) -> dict[str, dict[str, object]]:
+        """Measured and model outputs over time per record (perturbations if the model
+        uses them), for the residual figures."""
+        assert self.fit_ is not None
+        out: dict[str, dict[str, object]] = {}
+        records = names or list(self.times_)
+        for rec, t, z, v in zip(records, self.times_.values(), self.measured_,
+                                self.fit_.residuals, strict=True):
+            out[rec] = {"kind": kind, "time": t.tolist(),
+                        "measured": {o: z[i].tolist() for i, o in enumerate(self.outputs_)},
+                        "model": {o: (z[i] - v[i]).tolist()
+                                  for i, o in enumerate(self.outputs_)},
+                        "units": {o: UNITS.get(o, "") for o in self.outputs_}}
+        return out
+
+    def result(self, kind: str = "fit", names: list[str] | None = None) -> EstimationResult:
         """As an :class:`EstimationResult` (se: Cramer-Rao bound, se_corrected: corrected for
-        coloured residuals)."""
+        coloured residuals); ``extra["histories"]`` holds the time histories."""
         assert self.fit_ is not None
         params = {n: {"value": self.params_[n], "se": self.stderr_[n],
                       "se_corrected": self.stderr_corrected_[n]} for n in self.params_}
@@ -183,4 +203,5 @@ class StateSpaceOutputError:
             {"simulations": self.fit_.simulations, "noise_rule": self.noise_rule,
              "noise_updates": self.fit_.noise_updates,
              "noise_sd": dict(zip(self.outputs_, np.sqrt(self.fit_.noise_cov).tolist(),
-                                  strict=True))})
+                                  strict=True)),
+             "histories": self.histories(kind, names)})

@@ -55,3 +55,27 @@ def n3_comparison(aircraft: Aircraft, alpha_deg: float, variant: str, joint_fit:
     truth = frame["amplitude_deg"].iloc[0]
     frame["amplitude_error_pct"] = 100 * (frame["amplitude_deg"] / truth - 1)
     return frame
+
+
+def estimates_table(estimates: dict[str, Path], reference: Path | None = None
+                    ) -> pd.DataFrame:
+    """Our estimates (label -> estimate JSON) beside published ones (a CSV with
+    ``parameter`` and value/se columns, e.g. SIDPAC's example 5.1), one row per parameter."""
+    rows: dict[str, dict[str, object]] = {}
+    for label, path in estimates.items():
+        params = _read(path).get("parameters", {})
+        for name, p in params.items():
+            row = rows.setdefault(name, {"parameter": name})
+            row[f"{label}"] = f"{p['value']:.5f}"
+            row[f"{label} se (corrected)"] = f"{p['se']:.5f} ({p['se_corrected']:.5f})"
+    if reference is not None:
+        if not Path(reference).is_file():
+            raise InputFileError(f"{reference}: not found (reference data: set "
+                                 "HP115ID_REFERENCE_DATA)")
+        ref = pd.read_csv(reference)
+        value_col, se_col, corr_col = ref.columns[1], ref.columns[2], ref.columns[3]
+        for _, r in ref.iterrows():
+            row = rows.setdefault(str(r["parameter"]), {"parameter": r["parameter"]})
+            row["published"] = f"{r[value_col]:.5f}"
+            row["published se (corrected)"] = f"{r[se_col]:.5f} ({r[corr_col]:.5f})"
+    return pd.DataFrame(list(rows.values())).fillna("")

@@ -1,0 +1,86 @@
+"""Derivatives against alpha from every method on a pipeline's Dutch-roll records, beside the
+truth of the model that made them (the report's counterpart of the paper's Figs. 3-5).
+
+For each record of ``[derivatives]``: equation error on the paper's model, output error
+(seven linear derivatives and the initial state, started from equation error), the EKF (the
+same derivatives, started from equation error) and the time-vector method on the free
+oscillation from ``t_start``. A method that fails on a record is reported in the table's
+``error`` column, not fatal.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import pandas as pd
+
+from hp115id.errors import HP115Error
+from hp115id.estimation.ekf import ExtendedKalmanEstimator
+from hp115id.estimation.hp115_model import hp115_spec
+from hp115id.estimation.paper_equation_error import paper_equation_error
+from hp115id.estimation.result import EstimationResult
+from hp115id.estimation.state_space_oe import StateSpaceOutputError
+from hp115id.estimation.time_vector import time_vector
+from hp115id.pipeline_config import PipelineConfig
+
+LINEAR = ("y1", "l1", "n1", "lp", "lr", "np", "nr")
+METHODS = ("ee", "oe", "ekf", "timevector")
+
+
+def _truth(fc: Any) -> dict[str, float]:
+    return {"y1": fc.y[0], "l1": fc.l[0], "n1": fc.n[0], "lp": fc.lp, "lr": fc.lr,
+            "np": fc.np, "nr": fc.nr}
+
+
+def estimates_over_alpha(cfg: PipelineConfig, progress: bool = False) -> pd.DataFrame:
+    """One row per (record, method, parameter): value, se, se_corrected, truth."""
+    from tqdm import tqdm
+
+    from hp115id.estimation.run import _condition, load_record
+
+    section = cfg.derivatives
+    if section is None:
+        raise HP115Error(f"pipeline {cfg.name!r} has no [derivatives] section")
+    rows: list[dict[str, Any]] = []
+    for name in tqdm(section.records, desc="derivatives over alpha", leave=False,
+                     disable=not progress):
+        frame = load_record(cfg, name).frame
+        fc = _condition(cfg, name)
+        truth = _truth(fc)
+        base = {"record": name, "alpha_deg": math.degrees(fc.alpha_rad)}
+        results: dict[str, EstimationResult | str] = {}
+        for method in section.methods:
+            try:
+                results[method] = _estimate(method, frame, fc, results, section.t_start)
+            except (HP115Error, ValueError, FloatingPointError) as exc:
+                results[method] = f"{type(exc).__name__}: {exc}"
+        for method_name, res in results.items():
+            if isinstance(res, str):
+                rows.append({**base, "method": method_name, "error": res})
+                continue
+            for p in LINEAR:
+                if p in res.parameters:
+                    rows.append({**base, "method": method_name, "parameter": p,
+                                 **res.parameters[p], "truth": truth[p], "error": ""})
+    return pd.DataFrame(rows)
+
+
+def _estimate(method: str, frame: pd.DataFrame, fc: Any,
+              earlier: dict[str, EstimationResult | str], t_start: float
+              ) -> EstimationResult:
+    ee = earlier.get("ee")
+    start = ({p: ee.parameters[p]["value"] for p in LINEAR if p in ee.parameters}
+             if isinstance(ee, EstimationResult) else {})
+    if method == "ee":
+        return paper_equation_error(frame, fc)
+    if method == "oe":
+        spec = hp115_spec(fc)
+        return StateSpaceOutputError(spec, [*LINEAR, "beta0", "p0", "r0", "phi0"],
+                                     start=start, hold="zoh").fit(frame).result()
+    if method == "ekf":
+        return ExtendedKalmanEstimator(hp115_spec(fc), list(LINEAR), start=start,
+                                       hold="zoh").fit(frame).result()
+    if method == "timevector":
+        return time_vector(frame[frame["time"] >= t_start].reset_index(drop=True), fc)
+    raise HP115Error(f"derivatives: unknown method {method!r} (use {', '.join(METHODS)})")

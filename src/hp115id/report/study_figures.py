@@ -1,0 +1,158 @@
+"""Figures of the estimation and uncertainty stages, from the files those stages wrote:
+derivatives against alpha (cf. paper Figs. 3-5), simulated responses below, at and above
+divergence and a recovery (cf. Figs. 7-9), the sigma_s uncertainty band, and output-error
+residuals on a flight maneuver."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from hp115id.aircraft import Aircraft
+from hp115id.errors import InputFileError
+
+PANELS = (("n1", "n_v = n1 (yawing moment / sideslip)"), ("nr", "n_r (yaw damping)"),
+          ("l1", "l_v = l1 (rolling moment / sideslip)"), ("lp", "l_p (roll damping)"),
+          ("np", "n_p"), ("y1", "y_v = y1 (side force / sideslip)"))
+MARKERS = {"ee": "s", "oe": "o", "ekf": "^", "timevector": "D"}
+LABELS = {"ee": "equation error", "oe": "output error", "ekf": "EKF",
+          "timevector": "time vector"}
+
+
+def _csv(path: Path) -> pd.DataFrame:
+    if not Path(path).is_file():
+        raise InputFileError(f"{path}: not found (run the stage that writes it first)")
+    return pd.read_csv(path)
+
+
+def derivatives_figure(estimates: Path, aircraft: Aircraft, variant: str = "flight"
+                       ) -> Figure:
+    """Estimates (±2 se, corrected) by method against the model's truth over alpha."""
+    frame = _csv(estimates)
+    frame = frame[frame["error"].fillna("") == ""]
+    alphas = np.linspace(frame.alpha_deg.min() - 2, frame.alpha_deg.max() + 2, 100)
+    truth = {p: [] for p, _ in PANELS}  # type: dict[str, list[float]]
+    for a in alphas:
+        fc = aircraft.at(math.radians(a), variant)
+        values = {"n1": fc.n[0], "nr": fc.nr, "l1": fc.l[0], "lp": fc.lp, "np": fc.np,
+                  "y1": fc.y[0]}
+        for p in truth:
+            truth[p].append(values[p])
+    fig, axes = plt.subplots(3, 2, figsize=(9, 9), sharex=True)
+    methods = [m for m in MARKERS if m in set(frame.method)]
+    for ax, (param, title) in zip(axes.flat, PANELS, strict=True):
+        ax.plot(alphas, truth[param], "k-", lw=1.2, label="model (truth)")
+        for k, method in enumerate(methods):
+            sub = frame[(frame.method == method) & (frame.parameter == param)]
+            if sub.empty:
+                continue
+            offset = (k - (len(methods) - 1) / 2) * 0.15
+            ax.errorbar(sub.alpha_deg + offset, sub.value, yerr=2 * sub.se_corrected,
+                        fmt=MARKERS[method], ms=4, capsize=2, label=LABELS[method])
+        ax.set_title(title, fontsize=9)
+        ax.set_ylabel("derivative [per rad]")
+        ax.grid(True, alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("trimmed angle of attack [deg]")
+    axes[0, 0].legend(fontsize=7, loc="best")
+    fig.suptitle("Derivatives from each method against the model that made the records, "
+                 "±2 corrected standard errors (cf. paper Figs. 3-5)", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def responses_figure(records: dict[str, Path]) -> Figure:
+    """Sideslip and bank angle of records below, at and above divergence, and a recovery."""
+    fig, axes = plt.subplots(len(records), 1, figsize=(8, 2.2 * len(records)), sharex=False)
+    axes = np.atleast_1d(axes)
+    for ax, (label, path) in zip(axes, records.items(), strict=True):
+        frame = _csv(path)
+        frame.columns = [c.split("[")[0] for c in frame.columns]
+        ax.plot(frame.time, np.degrees(frame.beta), lw=0.8, label="sideslip β")
+        ax.plot(frame.time, np.degrees(frame.phi), lw=0.8, label="bank φ")
+        ax.set_title(label, fontsize=9)
+        ax.set_ylabel("angle [deg]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle("Simulated responses below, at and above divergence, and a recovery "
+                 "(cf. paper Figs. 7-9)", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def uncertainty_figure(approx: Path, exact: Path | None = None) -> Figure:
+    """sigma_s with its 95 % band against alpha: Monte Carlo and delta method; existence."""
+    f = _csv(approx)
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(7.5, 6.5), sharex=True,
+                                 gridspec_kw={"height_ratios": [3, 1]})
+    deg = np.degrees
+    ax.plot(f.alpha_deg, deg(f.sigma_s_nominal_rad), "k-", lw=1.2, label="nominal (averaging)")
+    ax.fill_between(f.alpha_deg, deg(f.sigma_s_q025_rad), deg(f.sigma_s_q975_rad),
+                    alpha=0.3, label="Monte Carlo 95 % interval")
+    ax.plot(f.alpha_deg, deg(f.sigma_s_delta_lo_rad), "C1--", lw=1,
+            label="delta method ±1.96 sd")
+    ax.plot(f.alpha_deg, deg(f.sigma_s_delta_hi_rad), "C1--", lw=1)
+    flagged = f[f.disagree.astype(bool) & f.sigma_s_nominal_rad.notna()]
+    if not flagged.empty:
+        ax.plot(flagged.alpha_deg, deg(flagged.sigma_s_nominal_rad), "rx", ms=5,
+                label="delta method and Monte Carlo disagree")
+    if exact is not None and Path(exact).is_file():
+        e = _csv(exact)
+        ax.errorbar(e.alpha_deg, deg(e.sigma_s_mean_rad),
+                    yerr=[deg(e.sigma_s_mean_rad - e.sigma_s_q025_rad),
+                          deg(e.sigma_s_q975_rad - e.sigma_s_mean_rad)],
+                    fmt="ks", ms=5, capsize=3, label="exact orbits, Monte Carlo 95 %")
+    ax.set_ylabel("sideslip amplitude σ_s [deg]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    bx.plot(f.alpha_deg, f.p_exists, "C2-")
+    bx.set_ylabel("P(stable cycle)")
+    bx.set_xlabel("trimmed angle of attack [deg]")
+    bx.set_ylim(-0.05, 1.05)
+    bx.grid(True, alpha=0.3)
+    fig.suptitle("Limit-cycle amplitude with the estimated derivatives' uncertainty "
+                 "(not in the paper; cf. Fig. 13)", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def residuals_figure(estimate: Path) -> Figure:
+    """Measured against output-error model outputs, and the residuals, per output."""
+    if not Path(estimate).is_file():
+        raise InputFileError(f"{estimate}: not found (run the stage that writes it first)")
+    data: dict[str, Any] = json.loads(Path(estimate).read_text(encoding="utf-8"))
+    histories = data.get("extra", {}).get("histories")
+    if not histories:
+        raise InputFileError(f"{estimate}: no time histories (an output-error result of "
+                             "a state-space model has them)")
+    blocks = list(histories.items())
+    outputs = list(blocks[0][1]["measured"])
+    fig, axes = plt.subplots(len(outputs), len(blocks), figsize=(5 * len(blocks),
+                                                                 1.8 * len(outputs)),
+                             sharex="col", squeeze=False)
+    for col, (record, h) in enumerate(blocks):
+        t = np.asarray(h["time"]) - h["time"][0]
+        for row, o in enumerate(outputs):
+            ax = axes[row, col]
+            ax.plot(t, h["measured"][o], "k-", lw=0.8, label="measured")
+            ax.plot(t, h["model"][o], "C3--", lw=0.8, label="model")
+            ax.set_ylabel(f"{o} [{h['units'].get(o, '')}]", fontsize=8)
+            ax.grid(True, alpha=0.3)
+        axes[0, col].set_title(f"{record} ({h['kind']})", fontsize=9)
+        axes[-1, col].set_xlabel("time from start [s]")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("Output error: measured and model outputs on the fitted maneuver and the "
+                 "predicted one (only biases re-estimated)", fontsize=10)
+    fig.tight_layout()
+    return fig
