@@ -563,6 +563,7 @@ class FigureKind(StrEnum):
     uncertainty = "uncertainty"
     residuals = "residuals"
     estimates_table = "estimates-table"
+    model_table = "model-table"
 
 
 @app.command()
@@ -615,6 +616,14 @@ def figure(
 
     sweeps = _labelled(sweep_files or [])
     branches = _labelled(branch_files or [])
+    if kind is FigureKind.model_table:
+        from hp115id.io import write_text_atomic
+        from hp115id.report.comparison import model_table
+
+        table = model_table(_load(aircraft), alpha_deg, variant)
+        write_text_atomic(out.with_suffix(".csv"), table.to_csv(index=False))
+        write_text_atomic(out.with_suffix(".md"), _markdown(table))
+        return
     if kind in (FigureKind.derivatives, FigureKind.responses, FigureKind.uncertainty,
                 FigureKind.residuals, FigureKind.estimates_table):
         _study_figure(kind, out, aircraft, variant, approx_file, exact_file, record_files,

@@ -79,3 +79,37 @@ def estimates_table(estimates: dict[str, Path], reference: Path | None = None
             row["published"] = f"{r[value_col]:.5f}"
             row["published se (corrected)"] = f"{r[se_col]:.5f} ({r[corr_col]:.5f})"
     return pd.DataFrame(list(rows.values())).fillna("")
+
+
+#: Which sections of the aircraft file are the paper's (its Table 1) and which are ours (the
+#: header of data/raw/hp115/aircraft.toml says why).
+PAPER_SECTIONS = ("inertia", "geometry", "rotary")
+
+
+def model_table(aircraft: Aircraft, alpha_deg: float, variant: str = "flight") -> pd.DataFrame:
+    """Every number of the model at one alpha, with where it comes from."""
+    fc = aircraft.at(math.radians(alpha_deg), variant)
+    rows: list[dict[str, object]] = []
+
+    def add(section: str, name: str, value: float, unit: str) -> None:
+        source = "paper, Table 1" if section in PAPER_SECTIONS else "ours (fitted to the " \
+            "paper's stated facts)" if section == "sideslip" else "ours"
+        rows.append({"quantity": name, "value": f"{value:.4g}", "unit": unit,
+                     "file section": section, "source": source})
+
+    add("inertia", "mass", fc.m, "kg")
+    add("inertia", "Ix", fc.Ix, "kg m^2")
+    add("inertia", "Iz", fc.Iz, "kg m^2")
+    add("inertia", "Ixz", fc.Ixz, "kg m^2")
+    add("geometry", "S", fc.S, "m^2")
+    add("geometry", "semispan s", fc.s, "m")
+    add("lift", "trim speed V", fc.V, "m/s")
+    add("atmosphere", "rho", fc.rho, "kg/m^3")
+    for name in ("yp", "yr", "lp", "lr", "np", "nr"):
+        add("rotary", name, float(getattr(fc, name)), "per rad")
+    for key in ("y", "l", "n"):
+        for k, value in enumerate(getattr(fc, key)):
+            add("sideslip", f"{key}{2 * k + 1}", float(value), f"per rad^{2 * k + 1}")
+    for name, value in fc.controls.items():
+        add("controls", name, float(value), "per rad")
+    return pd.DataFrame(rows)

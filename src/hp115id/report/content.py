@@ -162,5 +162,5 @@ def headline_markdown(content: ReportContent) -> str:
     """The headline table as Markdown (the README shows it)."""
     lines = ["| quantity | value | reproduce with |", "| --- | --- | --- |"]
     for h in content.headline:
-        lines.append(f"| {h.label} | {h.value} {h.unit} | `{h.command}` |")
+        lines.append(f"| {h.label} | {f'{h.value} {h.unit}'.strip()} | `{h.command}` |")
     return "\n".join(lines) + "\n"

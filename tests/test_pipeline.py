@@ -1,0 +1,139 @@
+"""Pipeline stages and the Make rules generated from them."""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import pytest
+
+from hp115id.errors import InputFileError, ParameterError
+from hp115id.pipeline import Pipeline
+from tests.conftest import HP115_TOML, ROOT
+
+
+def write_pipeline(tmp_path: Path, stages: str) -> Path:
+    path = tmp_path / "p.toml"
+    path.write_text(f'name = "t"\naircraft = "{HP115_TOML}"\n' + stages)
+    return path
+
+
+TWO_STAGES = '''
+[stages.model]
+run = "model --aircraft {aircraft} --alpha-deg 21 --out {out}"
+out = "{proc}/model.json"
+needs = ["{aircraft}"]
+code = ["modes"]
+
+[stages.cycle]
+run = "limit-cycle --aircraft {aircraft} --alpha-deg 21 --out {out}"
+out = "{proc}/cycle.json"
+needs = ["{stage.model}"]
+code = ["limitcycle"]
+'''
+
+
+@pytest.fixture()
+def in_tmp(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def test_stages_run_once_and_again_only_when_something_changed(in_tmp: Path) -> None:
+    pipe = Pipeline.load(write_pipeline(in_tmp, TWO_STAGES))
+    assert list(pipe.stages) == ["model", "cycle"]
+    assert pipe.stages["cycle"].after == ("model",)
+    first = pipe.run(quiet=True)
+    assert [r.status for r in first] == ["ran", "ran"]
+    assert (in_tmp / "data/processed/t/stages/cycle.json").is_file()
+    assert [r.status for r in pipe.run(quiet=True)] == ["up to date", "up to date"]
+    # The first stage's output changes: only the second is out of date.
+    model = in_tmp / "data/processed/t/model.json"
+    later = time.time() + 5
+    os.utime(model, (later, later))
+    assert [r.status for r in pipe.run(quiet=True)] == ["up to date", "ran"]
+    # A changed command re-runs that stage.
+    changed = Pipeline.load(write_pipeline(in_tmp, TWO_STAGES.replace(
+        "--alpha-deg 21 --out {out}\"\nout = \"{proc}/cycle.json",
+        "--alpha-deg 22 --out {out}\"\nout = \"{proc}/cycle.json")))
+    assert [r.status for r in changed.run(quiet=True)] == ["up to date", "ran"]
+
+
+def test_makefile_rules_have_real_prerequisites(in_tmp: Path) -> None:
+    pipe = Pipeline.load(write_pipeline(in_tmp, TWO_STAGES))
+    text = pipe.makefile()
+    rule = next(line for line in text.splitlines() if line.startswith(
+        "data/processed/t/cycle.json:"))
+    assert "data/processed/t/model.json" in rule  # the other stage's output
+    assert "src/hp115id/limitcycle/exact.py" in rule  # the code it depends on
+    assert "src/hp115id/cli.py" in rule  # the core
+    assert "data/processed/t/stages/cycle.cmd" in rule  # its command
+    assert "modes.py" not in rule.split("model.json")[1]
+    assert "run " in text and "--stage cycle --force --quiet" in text
+    assert "pipeline-t: data/processed/t/model.json data/processed/t/cycle.json" in text
+
+
+@pytest.mark.parametrize(("stages", "message"), [
+    ('[stages.a]\nrun = "model --out {out}"\nout = "{nowhere}/a.json"\n',
+     "stages.a.out: unknown placeholder {nowhere}"),
+    ('[stages.a]\nrun = "model {stage.b}"\nout = "a.json"\n',
+     "stages.a.run: {stage.b}: no stage 'b'"),
+    ('[stages.a]\nrun = "x {stage.b}"\nout = "a"\n[stages.b]\nrun = "y {stage.a}"\nout = "b"\n',
+     "stages: a cycle a -> b -> a"),
+    ('[stages.a]\nrun = "model"\nout = "a"\ncode = ["nothing_here"]\n',
+     "stages.a.code: 'nothing_here' is neither a module"),
+    ('[stages.a]\nrun = "model"\n', "stages.a.out: Field required"),
+])
+def test_stage_mistakes_name_the_key(in_tmp: Path, stages: str, message: str) -> None:
+    with pytest.raises((ParameterError, InputFileError), match=message.replace("{", r"\{")
+                       .replace("}", r"\}").replace("(", r"\(").replace(")", r"\)")):
+        Pipeline.load(write_pipeline(in_tmp, stages))
+
+
+def test_a_failing_stage_stops_the_run_and_says_why(in_tmp: Path) -> None:
+    bad = TWO_STAGES.replace("--alpha-deg 21 --out {out}\"\nout = \"{proc}/model.json",
+                             "--alpha-deg 99 --out {out}\"\nout = \"{proc}/model.json")
+    reports = Pipeline.load(write_pipeline(in_tmp, bad)).run(quiet=True)
+    assert [r.status for r in reports] == ["failed"]
+    assert "alpha" in reports[0].message
+
+
+def test_run_command_summary_and_unknown_stage(in_tmp: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    from tests.test_cli import run
+
+    config = write_pipeline(in_tmp, TWO_STAGES)
+    code, out, _ = run(["run", str(config)], capsys)
+    assert code == 0
+    assert "model" in out and "ran" in out and "data/processed/t/cycle.json" in out
+    code, out, _ = run(["run", str(config), "--summary"], capsys)
+    assert code == 0 and out.count("done") == 2
+    code, _, err = run(["run", str(config), "--stage", "zz"], capsys)
+    assert code == 2 and "no stage ['zz']" in err
+
+
+def test_the_bundled_pipelines_resolve() -> None:
+    """Every stage of the shipped pipeline files resolves (placeholders, dependencies,
+    code paths) and the HP 115 one ends with its report."""
+    cwd = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        hp = Pipeline.load(ROOT / "pipelines" / "hp115.toml")
+        assert list(hp.stages)[-1] == "report"
+        assert "uncertainty_approx" in hp.stages["fig_uncertainty"].after
+        twin = Pipeline.load(ROOT / "pipelines" / "twin_otter.toml")
+        assert all(s.reference for s in twin.stages.values())
+    finally:
+        os.chdir(cwd)
+
+
+def test_config_mistakes_are_reported_with_the_key_path(in_tmp: Path) -> None:
+    from hp115id.errors import InputFileError as FileError
+    from hp115id.pipeline_config import PipelineConfig
+
+    path = in_tmp / "bad.toml"
+    path.write_text('name = "b"\n[records.r]\nsrc = "x.csv"\n[estimate.oe]\nrecord = "r"\n'
+                    'bounds = { Cn_beta = [1, 2, 3] }\n')
+    with pytest.raises((ParameterError, FileError), match=r"estimate\.oe\.bounds\.Cn_beta"):
+        PipelineConfig.from_toml(path)

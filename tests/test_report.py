@@ -1,0 +1,212 @@
+"""Reports: built only from saved stage outputs, valid and self-contained HTML that renders in
+headless Chromium, a PDF with the expected pages."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+from html.parser import HTMLParser
+from pathlib import Path
+
+import pytest
+
+from hp115id.errors import InputFileError
+from hp115id.pipeline import Pipeline
+from hp115id.report.content import gather
+from hp115id.report.render import inline_svg
+from tests.conftest import HP115_TOML, ROOT
+
+RAW = ROOT / "data" / "raw" / "hp115"
+VOID = {"meta", "br", "hr", "img", "input", "link", "area", "base", "col", "embed",
+        "source", "track", "wbr"}
+
+PIPELINE = f'''name = "r"
+aircraft = "{HP115_TOML}"
+
+[stages.modes]
+run = """modes --aircraft {{aircraft}} --variant flight --alpha-deg-from 10
+         --alpha-deg-to 30 --points 21 --out {{out}}"""
+out = "{{proc}}/modes.csv"
+code = ["modes"]
+
+[stages.fig12]
+run = "plot-modes flight={{stage.modes}} --out {{reports}}/figures/fig12"
+out = "{{reports}}/figures/fig12.png"
+code = ["report"]
+
+[stages.cycle]
+run = "limit-cycle --aircraft {{aircraft}} --alpha-deg 21 --out {{out}}"
+out = "{{proc}}/cycle.json"
+code = ["limitcycle"]
+
+[stages.extrapolate]
+run = "extrapolate {RAW}/growth_flight_a21.csv --out {{out}}"
+out = "{{proc}}/extrapolate.json"
+code = ["limitcycle"]
+
+[stages.extrapolation_table]
+run = """figure extrapolation-table --extrapolation {{stage.extrapolate}}
+         --out {{reports}}/figures/extrapolation"""
+out = "{{reports}}/figures/extrapolation.md"
+code = ["report"]
+
+[stages.report]
+run = "report {{config}} --headline {{out}}"
+out = "{{reports}}/r_headline.md"
+needs = ["{{stage.fig12}}", "{{stage.extrapolation_table}}", "{{stage.cycle}}"]
+code = ["report"]
+
+[report]
+title = "Test report"
+html = "reports/r.html"
+pdf = "reports/r.pdf"
+intro = "A small pipeline."
+[report.sections]
+"Modes" = "Linear roots."
+[[report.figures]]
+stage = "fig12"
+section = "Modes"
+paper = "Fig. 12"
+caption = "Dutch-roll frequency and damping."
+[[report.tables]]
+stage = "extrapolation_table"
+section = "Modes"
+caption = "Extrapolation."
+[[report.headline]]
+label = "Sideslip amplitude at 21 deg"
+stage = "cycle"
+key = "cycles.0.sigma_s_rad"
+format = "{{:.4f}}"
+unit = "rad"
+'''
+
+
+class Checker(HTMLParser):
+    """Balanced tags, and every reference internal."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.stack: list[str] = []
+        self.errors: list[str] = []
+        self.external: list[str] = []
+        self.counts: dict[str, int] = {}
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        self.counts[tag] = self.counts.get(tag, 0) + 1
+        for name, value in attrs:
+            if name in ("src", "href", "xlink:href") and value and not value.startswith("#"):
+                self.external.append(f"{tag} {name}={value}")
+        if tag not in VOID:
+            self.stack.append(tag)
+
+    def handle_startendtag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        self.counts[tag] = self.counts.get(tag, 0) + 1
+        for name, value in attrs:
+            if name in ("src", "href", "xlink:href") and value and not value.startswith("#"):
+                self.external.append(f"{tag} {name}={value}")
+
+    def handle_endtag(self, tag: str) -> None:
+        if not self.stack or self.stack[-1] != tag:
+            self.errors.append(f"</{tag}> closes <{self.stack[-1] if self.stack else None}>")
+            return
+        self.stack.pop()
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Pipeline]:
+    import os
+
+    folder = tmp_path_factory.mktemp("report")
+    (folder / "p.toml").write_text(PIPELINE)
+    cwd = os.getcwd()
+    os.chdir(folder)
+    try:
+        pipe = Pipeline.load(Path("p.toml"))
+        reports = pipe.run(quiet=True)
+        assert all(r.status == "ran" for r in reports), [(r.name, r.message) for r in reports]
+    finally:
+        os.chdir(cwd)
+    return folder, pipe
+
+
+def test_html_is_valid_self_contained_and_from_the_stage_outputs(
+        built: tuple[Path, Pipeline]) -> None:
+    folder, _ = built
+    html = (folder / "reports" / "r.html").read_text(encoding="utf-8")
+    checker = Checker()
+    checker.feed(html)
+    assert not checker.errors, checker.errors[:5]
+    assert checker.stack == []
+    assert checker.external == []  # no network, no files beside it
+    assert "<script" not in html and "<link" not in html
+    assert checker.counts.get("figure") == 1 and checker.counts.get("svg") == 1
+    # The figure is the SVG its stage drew, inlined.
+    assert inline_svg(folder / "reports" / "figures" / "fig12.svg") in html
+    # The headline number is the stage's JSON value, with the stage's command beside it.
+    cycle = json.loads((folder / "data/processed/r/cycle.json").read_text())
+    assert f"{cycle['cycles'][0]['sigma_s_rad']:.4f} rad" in html
+    assert "hp115id limit-cycle --aircraft" in html
+    # Tables come from the stage's Markdown, row by row.
+    md = (folder / "reports/figures/extrapolation.md").read_text()
+    first_row = [c.strip() for c in md.splitlines()[2].strip("|").split("|")]
+    assert all(f"<td>{c}</td>" in html for c in first_row)
+
+
+def test_the_template_types_no_numbers() -> None:
+    template = (ROOT / "src/hp115id/report/templates/report.html.j2").read_text()
+    body = re.sub(r"<style>.*?</style>", "", template, flags=re.S)
+    body = re.sub(r"\{[{%].*?[%}]\}", "", body)  # template expressions
+    for literal in ("h1", "h2", "utf-8", "initial-scale=1", "hp115id"):  # markup, not data
+        body = body.replace(literal, "")
+    assert not re.findall(r"\d", body)
+
+
+def test_pdf_has_a_title_page_and_one_page_per_table_and_figure(
+        built: tuple[Path, Pipeline]) -> None:
+    folder, _ = built
+    data = (folder / "reports" / "r.pdf").read_bytes()
+    assert data.startswith(b"%PDF")
+    pages = len(re.findall(rb"/Type\s*/Page\b", data))
+    assert pages == 1 + 1 + 1
+
+
+def test_missing_stage_output_is_a_clear_error(built: tuple[Path, Pipeline],
+                                               tmp_path: Path) -> None:
+    import os
+
+    (tmp_path / "p.toml").write_text(PIPELINE)
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        with pytest.raises(InputFileError, match="run stage fig12 first"):
+            gather(Pipeline.load(Path("p.toml")))
+    finally:
+        os.chdir(cwd)
+
+
+def test_renders_in_headless_chromium(built: tuple[Path, Pipeline]) -> None:
+    browser = shutil.which("chromium") or shutil.which("chromium-browser")
+    if browser is None:
+        pytest.skip("chromium not installed (Debian: apt-get install chromium; see README)")
+    folder, _ = built
+    page = (folder / "reports" / "r.html").resolve()
+    done = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu",
+                           "--enable-logging=stderr", "--v=0", "--dump-dom",
+                           page.as_uri()], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "<figure" in done.stdout and "Test report" in done.stdout
+    console_errors = [ln for ln in done.stderr.splitlines()
+                      if "CONSOLE" in ln and ("Uncaught" in ln or "Error" in ln)]
+    assert not console_errors, console_errors
+
+
+def test_readme_shows_the_current_headline_table() -> None:
+    generated = ROOT / "reports" / "hp115_headline.md"
+    if not generated.is_file():
+        pytest.skip("reports/hp115_headline.md not built (make all writes it)")
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    for line in generated.read_text(encoding="utf-8").splitlines()[2:]:
+        label, value = [c.strip() for c in line.strip("|").split("|")][:2]
+        assert f"| {label} | {value} |" in readme, line
