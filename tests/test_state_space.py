@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -223,3 +225,27 @@ def test_monte_carlo_scatter_matches_the_cramer_rao_bounds(hp115: Aircraft) -> N
     bias = (np.mean(estimates, axis=0) - theta[0][[model.parameters.index(n)
                                                    for n in names]]) / (crb / math.sqrt(50))
     assert np.all(np.abs(bias) < 4), dict(zip(names, bias.round(1), strict=True))
+
+
+def test_non_convergence_is_reported(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Two Gauss-Newton steps from far away: the CLI writes the result marked unconverged and
+    says so on stderr."""
+    from tests.test_cli import run
+
+    toy_record(8).to_csv(tmp_path / "rec.csv", index=False,
+                         header=["time[s]", "u[rad]", "y1[rad]", "y2[rad/s]", "acc[m/s2]"])
+    spec = "\n".join([
+        'name = "toy"', "[records.r]", f'src = "{tmp_path / "rec.csv"}"',
+        "[estimate.oe]", 'record = "r"', 'model = "toy"', "max_iter = 2",
+        'hold = "zoh"', "[models.toy]", 'states = ["x1", "x2"]', 'inputs = ["u"]',
+        'perturbation = "none"', "[models.toy.terms]",
+        'F = { x1 = "-k", x2 = "-c", u = "g", 1 = "b" }', "[models.toy.equations]",
+        "x1 = { x2 = 1 }", "x2 = { F = 1 }", "[models.toy.outputs]", "y1 = { x1 = 1 }",
+        "y2 = { x2 = 1 }", 'acc = { F = 1, 1 = "bias_acc" }', "[models.toy.start]",
+        "k = 1.0", "c = 1.5", "g = 0.5", "b = 0.0", "bias_acc = 0.0"])
+    (tmp_path / "p.toml").write_text(spec)
+    out = tmp_path / "oe.json"
+    code, _, err = run(["estimate", str(tmp_path / "p.toml"), "--method", "oe", "--out",
+                        str(out), "--quiet"], capsys)
+    assert code == 0 and "did not converge in 2 iterations" in err
+    assert json.loads(out.read_text())["converged"] is False

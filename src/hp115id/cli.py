@@ -963,6 +963,11 @@ def estimate(
     full = {**result.to_dict(), "covariance": result.covariance.to_dict(),
             "extra": result.extra}
     write_json_atomic(target, full)
+    if not result.converged:
+        typer.echo(f"hp115id: warning: {result.method} did not converge in "
+                   f"{result.iterations} iterations (the result is written, marked "
+                   "converged: false); try other start values, bounds or more iterations",
+                   err=True)
     if as_json:
         typer.echo(json.dumps(result.to_dict(), indent=2))
         return
