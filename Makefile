@@ -3,6 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+DEVSTAMP := $(VENV)/.installed-dev
 HP     := $(BIN)/hp115id
 RAW    := data/raw/hp115
 AIRCRAFT := $(RAW)/aircraft.toml
@@ -16,13 +17,17 @@ help: ## Show this help
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | sort | \
 	  awk 'BEGIN {FS = ":.*## "}; {printf "  make %-10s %s\n", $$1, $$2}'
 
+# The pipeline needs hp115id with its distributed extra; the checks add the dev tools.
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev,distributed]'
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[distributed]'
 	@touch $@
 
-setup: $(STAMP) ## Create .venv and install hp115id with its dev extra
+$(DEVSTAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[dev,distributed]'
+	@touch $@
+
+setup: $(DEVSTAMP) ## Create .venv and install hp115id with its dev and distributed extras
 
 all: $(STAMP) pipeline ## Set up, then run the whole pipeline on the bundled data and write the reports
 
@@ -46,18 +51,18 @@ pipeline: $(STAMP)
 	@$(MAKE) --no-print-directory -j2 $(foreach p,$(PIPES),pipeline-$(p))
 	@for p in $(PIPES); do echo "== pipelines/$$p.toml"; $(HP) run pipelines/$$p.toml --summary; done
 
-test: $(STAMP) lint typecheck pytest ## Set up, then ruff, mypy and pytest
+test: $(DEVSTAMP) lint typecheck pytest ## Set up, then ruff, mypy and pytest
 
-lint: $(STAMP)
+lint: $(DEVSTAMP)
 	$(BIN)/ruff check src tests benchmarks
 
-typecheck: $(STAMP)
+typecheck: $(DEVSTAMP)
 	$(BIN)/mypy
 
-pytest: $(STAMP)
+pytest: $(DEVSTAMP)
 	$(BIN)/pytest -q
 
-bench: $(STAMP) ## Run the benchmarks (ratios against baselines run in the same process)
+bench: $(DEVSTAMP) ## Run the benchmarks (ratios against baselines run in the same process)
 	$(BIN)/python benchmarks/run.py
 
 data: $(STAMP) ## Regenerate the bundled synthetic records in data/raw/hp115

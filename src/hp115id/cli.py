@@ -11,16 +11,16 @@ import math
 import sys
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
 import typer
 from typer.exceptions import Abort, Exit, TyperException
 
-from hp115id.aircraft import Aircraft
-from hp115id.dynamics import LateralDynamics
 from hp115id.errors import HP115Error, ParameterError
-from hp115id.modes import lateral_modes
+
+if TYPE_CHECKING:  # imported where used: a stage's start-up is part of every `make all`
+    from hp115id.aircraft import Aircraft
 
 DEFAULT_AIRCRAFT = Path("data/raw/hp115/aircraft.toml")
 DEG = math.pi / 180
@@ -43,11 +43,16 @@ QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars.
 
 
 def _load(path: Path) -> Aircraft:
+    from hp115id.aircraft import Aircraft
+
     return Aircraft.from_toml(path)
 
 
 def model_summary(aircraft: Aircraft, alpha_rad: float, variant: str) -> dict[str, Any]:
     """The JSON object of ``hp115id model --json`` (keys are a contract)."""
+    from hp115id.dynamics import LateralDynamics
+    from hp115id.modes import lateral_modes
+
     fc = aircraft.at(alpha_rad, variant)
     dyn = LateralDynamics.from_condition(fc)
     eig = sorted(dyn.eigenvalues(), key=lambda e: (-abs(e.imag), e.real))
@@ -316,6 +321,7 @@ class Method(StrEnum):
 def limit_cycle_summary(aircraft: Aircraft, alpha_rad: float, variant: str,
                         method: Method) -> dict[str, Any]:
     """The JSON object of ``hp115id limit-cycle --json`` (keys are a contract)."""
+    from hp115id.dynamics import LateralDynamics
     from hp115id.limitcycle.lateral import predict_approx, predict_exact
 
     dyn = LateralDynamics.from_condition(aircraft.at(alpha_rad, variant))

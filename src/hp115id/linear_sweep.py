@@ -108,18 +108,29 @@ def dutch_roll_real_parts(aircraft: Aircraft, variant: str, alphas_rad: NDArray[
 
 def divergence_alpha_fast(aircraft: Aircraft, variant: str, step_deg: float = 0.05
                           ) -> float | None:
-    """:func:`divergence_alpha_rad` by one batched eigenvalue sweep on a ``step_deg`` grid
-    and linear interpolation of the zero crossing (for Monte Carlo: thousands per second;
-    agrees with Brent's method to about 1e-4 deg, tested)."""
+    """:func:`divergence_alpha_rad` from batched eigenvalues: a 1-deg grid brackets the first
+    upward crossing, a ``step_deg`` grid inside the bracket locates it by linear
+    interpolation (for Monte Carlo: hundreds per second; agrees with Brent's method to about
+    1e-4 deg, tested)."""
     lo = math.radians(aircraft.alpha_range.min_deg)
     hi = math.radians(aircraft.alpha_range.max_deg)
-    grid = np.linspace(lo, hi, max(2, int(math.degrees(hi - lo) / step_deg) + 1))
-    real = dutch_roll_real_parts(aircraft, variant, grid)
-    up = np.nonzero((real[:-1] < 0) & (real[1:] >= 0))[0]
-    if not len(up):
+    coarse = np.linspace(lo, hi, max(2, int(math.degrees(hi - lo)) + 1))
+    crossing = _first_upward_crossing(coarse, dutch_roll_real_parts(aircraft, variant, coarse))
+    if crossing is None:
         return None
-    i = int(up[0])
-    return float(grid[i] + (grid[i + 1] - grid[i]) * (-real[i]) / (real[i + 1] - real[i]))
+    fine = np.linspace(coarse[crossing], coarse[crossing + 1],
+                       max(2, int(math.degrees(coarse[1] - coarse[0]) / step_deg) + 1))
+    real = dutch_roll_real_parts(aircraft, variant, fine)
+    i = _first_upward_crossing(fine, real)
+    if i is None:  # the coarse bracket was at a grid node
+        return float(fine[-1] if real[-1] >= 0 else fine[0])
+    return float(fine[i] + (fine[i + 1] - fine[i]) * (-real[i]) / (real[i + 1] - real[i]))
+
+
+def _first_upward_crossing(grid: NDArray[np.float64], values: NDArray[np.float64]
+                           ) -> int | None:
+    up = np.nonzero((values[:-1] < 0) & (values[1:] >= 0))[0]
+    return int(up[0]) if len(up) else None
 
 
 def mode_sweep(aircraft: Aircraft, variant: str, alphas_rad: NDArray[np.float64],
