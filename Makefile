@@ -17,14 +17,20 @@ help: ## Show this help
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | sort | \
 	  awk 'BEGIN {FS = ":.*## "}; {printf "  make %-10s %s\n", $$1, $$2}'
 
-# The pipeline needs hp115id with its distributed extra; the checks add the dev tools.
+# The pipeline needs hp115id alone; the checks add the dev tools and dask (the distributed
+# extra). pip's serial byte-compilation is replaced by compileall on every core.
+PIP     := $(BIN)/python -m pip install --quiet --disable-pip-version-check --no-compile
+COMPILE := $(BIN)/python -m compileall -q -j 0 $(VENV)/lib > /dev/null
+
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[distributed]'
+	$(PIP) -e .
+	@$(COMPILE) || true
 	@touch $@
 
 $(DEVSTAMP): $(STAMP)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[dev,distributed]'
+	$(PIP) -e '.[dev,distributed]'
+	@$(COMPILE) || true
 	@touch $@
 
 setup: $(DEVSTAMP) ## Create .venv and install hp115id with its dev and distributed extras

@@ -956,15 +956,20 @@ def estimate(
         help="Full result JSON (default data/processed/<pipeline>/estimate_<method>.json).")]
     = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
+    use: Annotated[list[str] | None, typer.Option(
+        "--use", help="METHOD=RESULT.json: an earlier result this method starts from (its "
+        "start_from, noise from oe or fem) instead of running that method again.")] = None,
     quiet: QuietOpt = False,
 ) -> None:
     """Estimate aerodynamic derivatives from a pipeline's records."""
+    from hp115id.estimation.result import EstimationResult
     from hp115id.estimation.run import run_estimate
     from hp115id.io import write_json_atomic
     from hp115id.pipeline_config import PipelineConfig
 
     cfg = PipelineConfig.from_toml(config)
-    result = run_estimate(cfg, method.value, record, progress=not quiet)
+    earlier = {m: EstimationResult.read(path) for m, path in _labelled(use or []).items()}
+    result = run_estimate(cfg, method.value, record, progress=not quiet, earlier=earlier)
     target = out or Path("data/processed") / cfg.name / f"estimate_{method.value}.json"
     full = {**result.to_dict(), "covariance": result.covariance.to_dict(),
             "extra": result.extra}

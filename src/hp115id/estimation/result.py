@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -40,6 +41,24 @@ class EstimationResult:
         """The CLI's JSON form (keys are a contract)."""
         return {"method": self.method, "converged": self.converged,
                 "iterations": self.iterations, "parameters": self.parameters, "fit": self.fit}
+
+    @classmethod
+    def read(cls, path: str | Path) -> EstimationResult:
+        """A result written by ``hp115id estimate`` (the full JSON)."""
+        import json
+
+        from hp115id.errors import InputFileError
+
+        try:
+            data = json.loads(Path(path).read_text(encoding="utf-8"))
+            cov = pd.DataFrame(data.get("covariance", {}))
+            return cls(data["method"], data["parameters"], data.get("fit", {}), cov,
+                       bool(data.get("converged", True)), int(data.get("iterations", 1)),
+                       data.get("extra", {}))
+        except FileNotFoundError:
+            raise InputFileError(f"{path}: not found (run the estimate first)") from None
+        except (json.JSONDecodeError, KeyError, TypeError) as exc:
+            raise InputFileError(f"{path}: not an hp115id estimate result ({exc})") from None
 
     def to_frame(self) -> pd.DataFrame:
         """One row per parameter."""

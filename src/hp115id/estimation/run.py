@@ -63,12 +63,16 @@ def _condition(cfg: PipelineConfig, name: str) -> FlightCondition:
 
 
 def run_estimate(cfg: PipelineConfig, method: str, record: str | None = None,
-                 progress: bool = False) -> EstimationResult:
-    """The configured method on the configured (or named) record."""
+                 progress: bool = False,
+                 earlier: dict[str, EstimationResult] | None = None) -> EstimationResult:
+    """The configured method on the configured (or named) record. ``earlier`` holds results
+    of other methods that this one starts from (``start_from``, measurement or process noise
+    from another method); a method not in it is run first (and added)."""
+    earlier = {} if earlier is None else earlier
     if method == "ee":
         return _equation_error(cfg, record)
     if method == "oe":
-        return _output_error(cfg, record, progress)
+        return _output_error(cfg, record, progress, earlier)
     if method == "timevector":
         tv = cfg.estimate.timevector
         df = cfg.estimate.describing_function
@@ -82,25 +86,29 @@ def run_estimate(cfg: PipelineConfig, method: str, record: str | None = None,
             return _describing_function(cfg, df, record or df.record)
         raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.timevector] section")
     if method == "ekf":
-        return _ekf(cfg, record, progress)
+        return _ekf(cfg, record, progress, earlier)
     if method == "fem":
-        return _filter_error(cfg, record, progress)
+        return _filter_error(cfg, record, progress, earlier)
     raise ParameterError(f"unknown method {method!r} (ee, oe, timevector, ekf, fem)")
 
 
-def _ekf(cfg: PipelineConfig, record: str | None, progress: bool) -> EstimationResult:
+def _earlier(cfg: PipelineConfig, method: str, earlier: dict[str, EstimationResult]
+             ) -> EstimationResult:
+    if method not in earlier:
+        earlier[method] = run_estimate(cfg, method, earlier=earlier)
+    return earlier[method]
+
+
+def _ekf(cfg: PipelineConfig, record: str | None, progress: bool,
+         earlier: dict[str, EstimationResult]) -> EstimationResult:
     ek = cfg.estimate.ekf
     if ek is None:
         raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.ekf] section")
     name = record or ek.record
     frame = load_record(cfg, name).frame
     spec = _spec(cfg, ek, name, "estimate.ekf.model")
-    earlier: dict[str, EstimationResult] = {}
-
     def estimate(method: str) -> EstimationResult:  # each earlier method runs once
-        if method not in earlier:
-            earlier[method] = run_estimate(cfg, method)
-        return earlier[method]
+        return _earlier(cfg, method, earlier)
 
     start = _start(cfg, ek.start_from, ek.free, ek.start, estimate)
     process = ek.process_noise
@@ -119,13 +127,12 @@ def _ekf(cfg: PipelineConfig, record: str | None, progress: bool) -> EstimationR
 
 
 def _start(cfg: PipelineConfig, method: str | None, free: list[str],
-           given: dict[str, float], estimate: Any = None) -> dict[str, float]:
+           given: dict[str, float], estimate: Any) -> dict[str, float]:
     """Start values: another method's estimates of the free parameters (of all its
     parameters when every one is free), then those given in the file."""
     start: dict[str, float] = {}
     if method is not None:
-        run = estimate or (lambda m: run_estimate(cfg, m))
-        earlier = run(method).parameters
+        earlier = estimate(method).parameters
         start = {k: p["value"] for k, p in earlier.items() if not free or k in free}
     return {**start, **given}
 
@@ -137,14 +144,15 @@ def _spec(cfg: PipelineConfig, section: Any, record: str, where: str) -> StateSp
     return cfg.model_spec(section.model, where)
 
 
-def _filter_error(cfg: PipelineConfig, record: str | None, progress: bool
-                  ) -> EstimationResult:
+def _filter_error(cfg: PipelineConfig, record: str | None, progress: bool,
+                  earlier: dict[str, EstimationResult]) -> EstimationResult:
     fe = cfg.estimate.fem
     if fe is None:
         raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.fem] section")
     name = record or fe.record
     spec = _spec(cfg, fe, name, "estimate.fem.model")
-    start = _start(cfg, fe.start_from, fe.free, fe.start)
+    start = _start(cfg, fe.start_from, fe.free, fe.start,
+                   lambda m: _earlier(cfg, m, earlier))
     est = FilterError(spec, fe.free or None, fe.process_noise, start, fe.bounds,
                       fe.measurement_sd, progress=progress)
     result = est.fit(load_record(cfg, name).frame).result()
@@ -182,14 +190,15 @@ def _equation_error(cfg: PipelineConfig, record: str | None) -> EstimationResult
     return result
 
 
-def _output_error(cfg: PipelineConfig, record: str | None, progress: bool
-                  ) -> EstimationResult:
+def _output_error(cfg: PipelineConfig, record: str | None, progress: bool,
+                  earlier: dict[str, EstimationResult]) -> EstimationResult:
     oe_cfg = cfg.estimate.oe
     if oe_cfg is None:
         raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.oe] section")
     names = [record] if record else [oe_cfg.record, *oe_cfg.records]
     frames = {n: _window(load_record(cfg, n), oe_cfg.t_start, oe_cfg.t_end) for n in names}
-    start = _start(cfg, oe_cfg.start_from, oe_cfg.free, oe_cfg.start)
+    start = _start(cfg, oe_cfg.start_from, oe_cfg.free, oe_cfg.start,
+                   lambda m: _earlier(cfg, m, earlier))
     if oe_cfg.model is None:
         if len(frames) > 1:
             raise ParameterError("estimate.oe.records: several records need a state-space "
