@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from hp115id.config_files import read_toml, validate
 from hp115id.errors import ParameterError
-from hp115id.estimation.state_space import StateSpaceSpec
+from hp115id.estimation.model_spec import StateSpaceSpec
 
 DEFAULT_REFERENCE = "../shared/reference-data"
 

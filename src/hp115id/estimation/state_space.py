@@ -34,35 +34,18 @@ import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field
 from scipy.linalg import expm
 
 from hp115id.errors import ParameterError
 from hp115id.estimation.expressions import Expression, evaluate_constants
+from hp115id.estimation.model_spec import Combination, StateSpaceSpec
 
 FloatArray = NDArray[np.float64]
 _POWER = re.compile(r"^([A-Za-z_]\w*)\^(\d+)$")
-Combination = dict[str, float | str]
-
-
-class StateSpaceSpec(BaseModel):
-    """The model section of a pipeline file (see the module docstring)."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    states: list[str]
-    inputs: list[str] = Field(default_factory=list)
-    constants: dict[str, float | str] = Field(default_factory=dict)
-    terms: dict[str, Combination] = Field(default_factory=dict)
-    equations: dict[str, Combination]
-    outputs: dict[str, Combination]
-    start: dict[str, float] = Field(default_factory=dict)
-    perturbation: Literal["first", "none"] = "first"
 
 
 @dataclass(frozen=True)
