@@ -92,6 +92,14 @@ def run_estimate(cfg: PipelineConfig, method: str, record: str | None = None,
     raise ParameterError(f"unknown method {method!r} (ee, oe, timevector, ekf, fem)")
 
 
+def _section(cfg: PipelineConfig, method: str) -> Any:
+    """The pipeline's ``[estimate.METHOD]`` section, or a clear error."""
+    section = getattr(cfg.estimate, method)
+    if section is None:
+        raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.{method}] section")
+    return section
+
+
 def _earlier(cfg: PipelineConfig, method: str, earlier: dict[str, EstimationResult]
              ) -> EstimationResult:
     if method not in earlier:
@@ -101,9 +109,7 @@ def _earlier(cfg: PipelineConfig, method: str, earlier: dict[str, EstimationResu
 
 def _ekf(cfg: PipelineConfig, record: str | None, progress: bool,
          earlier: dict[str, EstimationResult]) -> EstimationResult:
-    ek = cfg.estimate.ekf
-    if ek is None:
-        raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.ekf] section")
+    ek = _section(cfg, "ekf")
     name = record or ek.record
     frame = load_record(cfg, name).frame
     spec = _spec(cfg, ek, name, "estimate.ekf.model")
@@ -146,9 +152,7 @@ def _spec(cfg: PipelineConfig, section: Any, record: str, where: str) -> StateSp
 
 def _filter_error(cfg: PipelineConfig, record: str | None, progress: bool,
                   earlier: dict[str, EstimationResult]) -> EstimationResult:
-    fe = cfg.estimate.fem
-    if fe is None:
-        raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.fem] section")
+    fe = _section(cfg, "fem")
     name = record or fe.record
     spec = _spec(cfg, fe, name, "estimate.fem.model")
     start = _start(cfg, fe.start_from, fe.free, fe.start,
@@ -161,9 +165,7 @@ def _filter_error(cfg: PipelineConfig, record: str | None, progress: bool,
 
 
 def _equation_error(cfg: PipelineConfig, record: str | None) -> EstimationResult:
-    ee = cfg.estimate.ee
-    if ee is None:
-        raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.ee] section")
+    ee = _section(cfg, "ee")
     name = record or ee.record
     th = load_record(cfg, name)
     if ee.model == "paper":
@@ -192,9 +194,7 @@ def _equation_error(cfg: PipelineConfig, record: str | None) -> EstimationResult
 
 def _output_error(cfg: PipelineConfig, record: str | None, progress: bool,
                   earlier: dict[str, EstimationResult]) -> EstimationResult:
-    oe_cfg = cfg.estimate.oe
-    if oe_cfg is None:
-        raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.oe] section")
+    oe_cfg = _section(cfg, "oe")
     names = [record] if record else [oe_cfg.record, *oe_cfg.records]
     frames = {n: _window(load_record(cfg, n), oe_cfg.t_start, oe_cfg.t_end) for n in names}
     start = _start(cfg, oe_cfg.start_from, oe_cfg.free, oe_cfg.start,
