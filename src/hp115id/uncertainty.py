@@ -220,6 +220,7 @@ class UncertaintyStudy:
     method: str = "approx"
     seed: int = 0
     result_: MapResult | None = field(default=None, init=False)
+    delta_: dict[str, FloatArray] | None = field(default=None, init=False)
 
     def tasks(self, draws: int) -> list[dict[str, Any]]:
         """Task 0 is the nominal model; tasks 1..draws are the draws."""
@@ -258,7 +259,13 @@ class UncertaintyStudy:
 
     # ------------------------------------------------------------ delta method
     def delta_method(self, step: float = 1e-4) -> dict[str, FloatArray]:
-        """Linearised sd of sigma_s, omega_s (per alpha) and the divergence angle."""
+        """Linearised sd of sigma_s, omega_s (per alpha) and the divergence angle (computed
+        once, then kept in ``delta_``)."""
+        if self.delta_ is None:
+            self.delta_ = self._delta(step)
+        return self.delta_
+
+    def _delta(self, step: float) -> dict[str, FloatArray]:
         names = list(self.distribution.names)
         base = _aircraft(str(self.aircraft_path))
 
