@@ -7,6 +7,8 @@ simulation of the same record in the same process, so the ratios count simulatio
 from __future__ import annotations
 
 import math
+from functools import partial
+from typing import Any
 
 import numpy as np
 
@@ -34,20 +36,26 @@ def _twin_otter() -> None:
     start = {k: p["value"] for k, p in ee.parameters.items()}
     oe_cfg = cfg.estimate.oe
     assert oe_cfg is not None
-    spec = cfg.model_spec(oe_cfg.model, "estimate.oe.model")  # type: ignore[arg-type]
+    assert oe_cfg.model is not None
+    spec = cfg.model_spec(oe_cfg.model, "estimate.oe.model")
     model = StateSpaceModel.build(spec, frame)
     t, w, _ = model.data(frame)
     theta = np.array([[start.get(p, 0.0) for p in model.parameters]])
     one_s, _ = best_of(lambda: model.simulate(theta, t, w), repeat=5)
     for rule in ("sidpac", "full"):
-        oe_s, oe = best_of(lambda rule=rule: StateSpaceOutputError(
-            spec, None, oe_cfg.per_record, start, noise_rule=rule).fit(frame), repeat=3)
+        oe_s, oe = best_of(partial(_fit_twin_otter, spec, oe_cfg.per_record, start, rule,
+                                   frame), repeat=3)
         assert oe.fit_ is not None
         print(f"   Twin Otter 17 ({len(t)} samples, {len(oe.params_)} parameters, {rule} "
               f"rule): {oe_s:6.3f} s, {oe.fit_.iterations} iterations, "
               f"{oe.fit_.simulations} simulations  (target < 0.6 s; SIDPAC in Octave ~60 s, "
               f"~1850 simulations)")
     print(f"   one Twin Otter simulation: {one_s * 1e3:6.2f} ms; ratio {oe_s / one_s:6.1f}x")
+
+
+def _fit_twin_otter(spec: Any, per_record: list[str], start: dict[str, float], rule: str,
+                    frame: Any) -> StateSpaceOutputError:
+    return StateSpaceOutputError(spec, None, per_record, start, noise_rule=rule).fit(frame)
 
 
 def _hp115_nonlinear(aircraft: Aircraft) -> None:
@@ -71,18 +79,29 @@ def _hp115_nonlinear(aircraft: Aircraft) -> None:
 def _ekf(aircraft: Aircraft) -> None:
     record = ingest_time_history("data/raw/hp115/dr_flight_a15.csv").frame
     fc = aircraft.at(math.radians(15.0), "flight")
-    spec = hp115_spec(fc)
     free = ["y1", "l1", "n1", "lp", "lr", "np", "nr"]
-    model = StateSpaceModel.build(spec, record)
-    t, w, _ = model.data(record)
-    theta = np.array([[model.start.get(p, 0.0) for p in model.parameters]])
-    one_s, _ = best_of(lambda: model.simulate(theta, t, w, hold="zoh"), repeat=3)
-    ekf_s, _ = best_of(lambda: ExtendedKalmanEstimator(spec, free, hold="zoh").fit(record),
-                       repeat=3)
-    per = ekf_s / len(record) * 1e6
-    print(f"   EKF on {len(record)} samples, {len(model.states)} states + {len(free)} "
-          f"parameters: {per:6.1f} us per sample, one model propagation per sample  "
-          f"(target < 100 us); ratio to one simulation: {ekf_s / one_s:6.1f}x")
+    for label, spec in (("cubic n(beta), RK4 steps", hp115_spec(fc)),
+                        ("linear model, closed-form RK4 step", hp115_spec(fc, linear=True))):
+        model = StateSpaceModel.build(spec, record)
+        t, w, _ = model.data(record)
+        theta = np.array([[model.start.get(p, 0.0) for p in model.parameters]])
+        one_s, _ = best_of(partial(model.simulate, theta, t, w, hold="zoh"), repeat=3)
+        ekf_s, _ = best_of(partial(ExtendedKalmanEstimator(spec, free, hold="zoh").fit,
+                                   record), repeat=3)
+        print(f"   EKF, HP 115 doublet ({label}): {len(record)} samples, "
+              f"{len(model.states)} states + {len(free)} parameters: "
+              f"{ekf_s / len(record) * 1e6:6.1f} us per sample, one model propagation per "
+              f"sample (target < 100 us); ratio to one simulation: {ekf_s / one_s:6.1f}x")
+    try:
+        cfg = PipelineConfig.from_toml("pipelines/twin_otter.toml")
+        frame = load_record(cfg, "totter_f1_017").frame
+    except HP115Error as exc:
+        print(f"   EKF on Twin Otter: skipped ({exc})")
+        return
+    spec = cfg.models["twin_otter_lateral"]
+    ekf_s, est = best_of(lambda: ExtendedKalmanEstimator(spec).fit(frame), repeat=2)
+    print(f"   EKF, Twin Otter 17: {len(frame)} samples, 4 states + {len(est.params_)} "
+          f"parameters: {ekf_s / len(frame) * 1e6:6.1f} us per sample (target < 100 us)")
 
 
 def run() -> None:

@@ -76,6 +76,13 @@ class AugmentedStateEKF(ExtendedKalmanFilter):
         self._updates = 0
         self._power_state = np.array([i for i, _ in model.powers], dtype=int)
         self._power_exp = np.array([p for _, p in model.powers], dtype=float)
+        # C(theta) = (C0 + fixed parameters' part) + theta_free @ G_free, flattened.
+        fixed = np.setdiff1d(np.arange(len(theta)), self.free)
+        self._eq_base = model.eq0.ravel() + self.theta_full[fixed] @ self._eq_flat[fixed]
+        self._out_base = model.out0.ravel() + self.theta_full[fixed] @ self._out_flat[fixed]
+        self._eq_grad_free = self._eq_flat[self.free]
+        self._out_grad_free = self._out_flat[self.free]
+        self._I_n = np.eye(n)
 
     # ---------------------------------------------------------------- model pieces
     def _theta(self, xa: FloatArray) -> FloatArray:
@@ -85,11 +92,11 @@ class AugmentedStateEKF(ExtendedKalmanFilter):
 
     def _matrices_at(self, xa: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Model matrices at the parameters held in the augmented state ``xa``."""
-        key = xa[self.n:, 0].tobytes()
+        theta_free = xa[self.n:, 0]
+        key = theta_free.tobytes()
         if self._cache is None or self._cache[0] != key:
-            theta = self._theta(xa)
-            Ceq = (self.model.eq0.ravel() + theta @ self._eq_flat).reshape(self._shape_eq)
-            Cout = (self.model.out0.ravel() + theta @ self._out_flat).reshape(self._shape_out)
+            Ceq = (self._eq_base + theta_free @ self._eq_grad_free).reshape(self._shape_eq)
+            Cout = (self._out_base + theta_free @ self._out_grad_free).reshape(self._shape_out)
             self._cache = (key, Ceq, Cout)
         return self._cache[1], self._cache[2]
 
@@ -110,6 +117,9 @@ class AugmentedStateEKF(ExtendedKalmanFilter):
         Ceq, _ = self._matrices_at(self.x)
         A, B, Cp = self._split(Ceq)
         x = self.x[:self.n, 0]
+        if not len(self._power_state):
+            self._predict_linear(Ceq, A, B, x, w0, w1, dt)
+            return
         wm = 0.5 * (w0 + w1)
         b0, bm, b1 = B @ w0, B @ wm, B @ w1
         ps, pe = self._power_state, self._power_exp
@@ -132,6 +142,30 @@ class AugmentedStateEKF(ExtendedKalmanFilter):
         P = self.Phi @ self.P @ self.Phi.T + self.Q * dt
         self.P = 0.5 * (P + P.T)
         self.x_prior, self.P_prior = self.x, self.P  # new arrays every step: no copies needed
+
+    def _predict_linear(self, Ceq: FloatArray, A: FloatArray, B: FloatArray, x: FloatArray,
+                        w0: FloatArray, w1: FloatArray, dt: float) -> None:
+        """RK4 on a model linear in the state, in closed form: for x' = A x + b(t) with b
+        linear over the step, RK4 is the degree-4 Taylor polynomial of the exact solution,
+        ``x + h S (A x + b0) + h T (b1 - b0)`` with ``S = I + M/2 + M^2/6 + M^3/24``,
+        ``T = I/2 + M/6 + M^2/24``, ``M = A h``; the transition is ``I + M S`` (4th order)."""
+        M = A * dt
+        M2 = M @ M
+        S = self._I_n + 0.5 * M + M2 / 6.0 + (M2 @ M) / 24.0
+        g = A @ x + B @ w0
+        if w1 is not w0:
+            g = g + (0.5 * self._I_n + M / 6.0 + M2 / 24.0) @ (B @ (w1 - w0))
+        x_new = x + dt * (S @ g)
+        wm = 0.5 * (w0 + w1)
+        D = self._jacobian(Ceq, self._eq_free, x, wm)[:, self.n:]
+        Phi = self._I.copy()
+        Phi[:self.n, :self.n] += M @ S
+        Phi[:self.n, self.n:] = dt * (S @ D)
+        self.Phi = Phi
+        self.x = np.concatenate((x_new, self.x[self.n:, 0]))[:, None]
+        P = Phi @ self.P @ Phi.T + self.Q * dt
+        self.P = 0.5 * (P + P.T)
+        self.x_prior, self.P_prior = self.x, self.P
 
     def update(self, z: FloatArray, HJacobian: Any, Hx: Any, R: Any = None,
                args: tuple[Any, ...] = (), hx_args: tuple[Any, ...] = (),
