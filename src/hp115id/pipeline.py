@@ -17,9 +17,10 @@ Placeholders: ``{aircraft}`` (the pipeline's model file), ``{proc}``
 I/O, configuration) is always included.
 
 A stage is out of date when its output is missing, when anything it reads or depends on is
-newer, or when its command changed (``{proc}/stages/NAME.cmd`` holds the command it last ran
-with). ``hp115id run CONFIG`` runs the out-of-date stages in order, each in this process through
-the same command-line code, and writes ``{proc}/stages/NAME.json`` (command, seconds, outputs
+newer (the pipeline file too, for a command that reads it through ``{config}``), or when its
+command changed (``{proc}/stages/NAME.cmd`` holds the command it last ran with).
+``hp115id run CONFIG`` runs the out-of-date stages in order, each in this process through the
+same command-line code, and writes ``{proc}/stages/NAME.json`` (command, seconds, outputs
 with their sha256). ``hp115id run CONFIG --makefile`` prints the same graph as Make rules, which
 the Makefile includes: ``make all`` after a change re-runs only what depends on it.
 """
@@ -55,6 +56,7 @@ class Stage:
     code: tuple[Path, ...]
     after: tuple[str, ...]
     reference: bool = False
+    reads_config: bool = False
 
     @property
     def command(self) -> str:
@@ -117,7 +119,7 @@ class Pipeline:
             inputs = [*needs, *(outs[a] for a in after)]
             resolved[name] = Stage(name, argv, outs[name], tuple(dict.fromkeys(inputs)),
                                    code, tuple(dict.fromkeys(after)),
-                                   spec.needs_reference_data)
+                                   spec.needs_reference_data, "{config}" in spec.run)
         return {n: resolved[n] for n in _topological(resolved)}
 
     # ---------------------------------------------------------------- state
@@ -139,10 +141,15 @@ class Pipeline:
         if not cmd.is_file() or cmd.read_text(encoding="utf-8") != stage.command + "\n":
             return True
         built = stage.out.stat().st_mtime
-        for path in (*stage.needs, *stage.code, self.config_path):
+        for path in self.prerequisites(stage):
             if path.exists() and path.stat().st_mtime > built:
                 return True
         return False
+
+    def prerequisites(self, stage: Stage) -> tuple[Path, ...]:
+        """What a stage's output depends on: the files it reads, its code, and the pipeline
+        file itself when its command reads it (``{config}``)."""
+        return (*stage.needs, *stage.code, *((self.config_path,) if stage.reads_config else ()))
 
     # ---------------------------------------------------------------- running
     def run(self, only: Sequence[str] = (), force: bool = False, quiet: bool = False
@@ -223,7 +230,7 @@ class Pipeline:
                  f".PHONY: {target}",
                  f"{target}: " + " ".join(str(s.out) for s in self.stages.values()), ""]
         for s in self.stages.values():
-            prereqs = [str(p) for p in (*s.needs, *s.code, self.command_file(s))]
+            prereqs = [str(p) for p in (*self.prerequisites(s), self.command_file(s))]
             lines.append(f"{s.out}: {deps} " + " ".join(prereqs))
             lines.append(f"\t{hp} run {self.config_path} --stage {s.name} --force --quiet")
             lines.append("")
