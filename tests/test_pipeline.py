@@ -137,3 +137,17 @@ def test_config_mistakes_are_reported_with_the_key_path(in_tmp: Path) -> None:
                     'bounds = { Cn_beta = [1, 2, 3] }\n')
     with pytest.raises((ParameterError, FileError), match=r"estimate\.oe\.bounds\.Cn_beta"):
         PipelineConfig.from_toml(path)
+
+
+def test_a_stage_that_reads_the_pipeline_file_depends_on_it(in_tmp: Path) -> None:
+    config = write_pipeline(in_tmp, TWO_STAGES + '''
+[stages.listing]
+run = "run {config} --list"
+out = "{proc}/listing.txt"
+''')
+    pipe = Pipeline.load(config)
+    assert config in pipe.prerequisites(pipe.stages["listing"])
+    assert config not in pipe.prerequisites(pipe.stages["model"])
+    rule = next(line for line in pipe.makefile().splitlines()
+                if line.startswith("data/processed/t/listing.txt:"))
+    assert str(config) in rule
