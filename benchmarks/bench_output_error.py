@@ -25,13 +25,21 @@ from hp115id.pipeline_config import PipelineConfig
 from hp115id.records.ingest import ingest_time_history
 
 
-def _twin_otter() -> None:
+def _twin_otter_maneuver_17(what: str) -> tuple[PipelineConfig, Any] | None:
+    """The Twin Otter pipeline and maneuver 17, or None (with a message) without the data."""
     try:
         cfg = PipelineConfig.from_toml("pipelines/twin_otter.toml")
-        frame = load_record(cfg, "totter_f1_017").frame
+        return cfg, load_record(cfg, "totter_f1_017").frame
     except HP115Error as exc:
-        print(f"   Twin Otter: skipped ({exc})")
+        print(f"   {what}: skipped ({exc})")
+        return None
+
+
+def _twin_otter() -> None:
+    loaded = _twin_otter_maneuver_17("Twin Otter")
+    if loaded is None:
         return
+    cfg, frame = loaded
     ee = run_estimate(cfg, "ee")
     start = {k: p["value"] for k, p in ee.parameters.items()}
     oe_cfg = cfg.estimate.oe
@@ -92,12 +100,10 @@ def _ekf(aircraft: Aircraft) -> None:
               f"{len(model.states)} states + {len(free)} parameters: "
               f"{ekf_s / len(record) * 1e6:6.1f} us per sample, one model propagation per "
               f"sample (target < 100 us); ratio to one simulation: {ekf_s / one_s:6.1f}x")
-    try:
-        cfg = PipelineConfig.from_toml("pipelines/twin_otter.toml")
-        frame = load_record(cfg, "totter_f1_017").frame
-    except HP115Error as exc:
-        print(f"   EKF on Twin Otter: skipped ({exc})")
+    loaded = _twin_otter_maneuver_17("EKF on Twin Otter")
+    if loaded is None:
         return
+    cfg, frame = loaded
     spec = cfg.models["twin_otter_lateral"]
     ekf_s, est = best_of(lambda: ExtendedKalmanEstimator(spec).fit(frame), repeat=2)
     print(f"   EKF, Twin Otter 17: {len(frame)} samples, 4 states + {len(est.params_)} "
