@@ -34,7 +34,6 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from hp115id.errors import HP115Error, ParameterError
 from hp115id.io import write_json_atomic, write_text_atomic
@@ -321,8 +320,3 @@ def summary_lines(reports: Sequence[StageReport]) -> list[str]:
         extra = f"  {r.message}" if r.message else ""
         lines.append(f"{r.name:<{width}}  {r.status:<10} {r.seconds:7.1f} s{where}{extra}")
     return lines
-
-
-def stage_outputs(pipe: Pipeline) -> dict[str, Any]:
-    """Stage name -> output path (for the report)."""
-    return {name: s.out for name, s in pipe.stages.items()}

@@ -146,7 +146,8 @@ def _read_json(path: Path) -> dict[str, Any]:
 
 # ---------------------------------------------------------------- one draw (a task)
 @lru_cache(maxsize=8)
-def _aircraft(path: str) -> Aircraft:
+def cached_aircraft(path: str) -> Aircraft:
+    """The aircraft file, read once per process (every draw of a task chunk scales it)."""
     return Aircraft.from_toml(path)
 
 
@@ -182,7 +183,7 @@ def limit_cycle_draw(task: dict[str, Any]) -> dict[str, Any]:
     else:
         L = np.asarray(task["sqrt_cov"], dtype=float)
         eps = L @ rng_from(task["seed"]).standard_normal(L.shape[1])
-    aircraft = _aircraft(task["aircraft"]).scaled(dict(zip(names, (1 + eps).tolist(),
+    aircraft = cached_aircraft(task["aircraft"]).scaled(dict(zip(names, (1 + eps).tolist(),
                                                            strict=True)))
     out: dict[str, Any] = dict(predict_cycles(aircraft, task["variant"], task["alphas_deg"],
                                               task["method"]))
@@ -267,7 +268,7 @@ class UncertaintyStudy:
 
     def _delta(self, step: float) -> dict[str, FloatArray]:
         names = list(self.distribution.names)
-        base = _aircraft(str(self.aircraft_path))
+        base = cached_aircraft(str(self.aircraft_path))
 
         def evaluate(eps: FloatArray) -> tuple[FloatArray, FloatArray, float]:
             ac = base.scaled(dict(zip(names, (1 + eps).tolist(), strict=True)))

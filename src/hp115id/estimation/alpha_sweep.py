@@ -37,7 +37,7 @@ def estimates_over_alpha(cfg: PipelineConfig, progress: bool = False) -> pd.Data
     """One row per (record, method, parameter): value, se, se_corrected, truth."""
     from tqdm import tqdm
 
-    from hp115id.estimation.run import _condition, load_record
+    from hp115id.estimation.run import load_record, record_condition
 
     section = cfg.derivatives
     if section is None:
@@ -46,7 +46,7 @@ def estimates_over_alpha(cfg: PipelineConfig, progress: bool = False) -> pd.Data
     for name in tqdm(section.records, desc="derivatives over alpha", leave=False,
                      disable=not progress):
         frame = load_record(cfg, name).frame
-        fc = _condition(cfg, name)
+        fc = record_condition(cfg, name)
         truth = _truth(fc)
         base = {"record": name, "alpha_deg": math.degrees(fc.alpha_rad)}
         results: dict[str, EstimationResult | str] = {}

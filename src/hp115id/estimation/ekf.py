@@ -85,11 +85,6 @@ class AugmentedStateEKF(ExtendedKalmanFilter):
         self._I_n = np.eye(n)
 
     # ---------------------------------------------------------------- model pieces
-    def _theta(self, xa: FloatArray) -> FloatArray:
-        theta = self.theta_full.copy()
-        theta[self.free] = xa[self.n:, 0]
-        return theta
-
     def _matrices_at(self, xa: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Model matrices at the parameters held in the augmented state ``xa``."""
         theta_free = xa[self.n:, 0]

@@ -77,23 +77,25 @@ def _cost(problems: Sequence[Problem], ys: Sequence[FloatArray], Rinv: FloatArra
                                                                           strict=True)))
 
 
-def _information(problems: Sequence[Problem], theta: FloatArray, steps: FloatArray,
-                 Rinv: FloatArray) -> tuple[FloatArray, FloatArray, list[FloatArray],
-                                            list[FloatArray]]:
-    """Information matrix, gradient, sensitivities and residuals (forward differences)."""
-    n = len(theta)
+def _sensitivities(problems: Sequence[Problem], theta: FloatArray, steps: FloatArray
+                   ) -> tuple[list[FloatArray], list[FloatArray]]:
+    """Output sensitivities (forward differences) and residuals of every record."""
     batch = np.vstack([theta, theta + np.diag(steps)])
-    M, g = np.zeros((n, n)), np.zeros(n)
     sens, res = [], []
     for p in problems:
         ys = p.predict(batch)
-        S = (ys[1:] - ys[0][None]) / steps[:, None, None]  # (n, n_out, N)
-        v = p.z - ys[0]
-        M += np.einsum("iok,o,jok->ij", S, Rinv, S)
-        g += np.einsum("iok,o,ok->i", S, Rinv, v)
-        sens.append(S)
-        res.append(v)
-    return M, g, sens, res
+        sens.append((ys[1:] - ys[0][None]) / steps[:, None, None])  # (n, n_out, N)
+        res.append(p.z - ys[0])
+    return sens, res
+
+
+def _normal_equations(sens: Sequence[FloatArray], res: Sequence[FloatArray],
+                      Rinv: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Information matrix and gradient for output weights ``Rinv``."""
+    M = np.sum([np.einsum("iok,o,jok->ij", S, Rinv, S) for S in sens], axis=0)
+    g = np.sum([np.einsum("iok,o,ok->i", S, Rinv, v) for S, v in zip(sens, res, strict=True)],
+               axis=0)
+    return M, g
 
 
 def colored_information(sensitivities: Sequence[FloatArray], residuals: Sequence[FloatArray],
@@ -172,12 +174,12 @@ def maximum_likelihood(problems: Sequence[Problem], names: Sequence[str], theta0
     while iteration < max_iter:
         iteration += 1
         bar.update(1)
-        M, g, sens, res = _information(problems, theta, steps, 1.0 / R)
+        sens, res = _sensitivities(problems, theta, steps)
         sims += (len(theta) + 1) * len(problems)
         if noise_rule == "full" and noise_cov is None:
             R = _noise(res)
-            M, g = _rescale(M, g, sens, res, 1.0 / R)
         Rinv = 1.0 / R
+        M, g = _normal_equations(sens, res, Rinv)
         cost = float(sum(np.sum(v**2 * Rinv[:, None]) for v in res))
         history.append(cost)
         new, new_cost, lam, used = _step(problems, theta, M, g, Rinv, cost, lam, lo, hi)
@@ -207,21 +209,14 @@ def maximum_likelihood(problems: Sequence[Problem], names: Sequence[str], theta0
                 break
     bar.close()
     Rinv = 1.0 / R
-    M, _, sens, res = _information(problems, theta, steps, Rinv)
+    sens, res = _sensitivities(problems, theta, steps)
+    M, _ = _normal_equations(sens, res, Rinv)
     sims += (len(theta) + 1) * len(problems)
     _check_identifiable(M, names)
     cov = np.asarray(np.linalg.inv(M), dtype=float)
     cov_corrected = cov @ colored_information(sens, res, Rinv) @ cov
     return MLFit(theta, cov, cov_corrected, R, res, iteration, converged, sims, history,
                  updates)
-
-
-def _rescale(M: FloatArray, g: FloatArray, sens: Sequence[FloatArray],
-             res: Sequence[FloatArray], Rinv: FloatArray) -> tuple[FloatArray, FloatArray]:
-    M = np.sum([np.einsum("iok,o,jok->ij", S, Rinv, S) for S in sens], axis=0)
-    g = np.sum([np.einsum("iok,o,ok->i", S, Rinv, v) for S, v in zip(sens, res, strict=True)],
-               axis=0)
-    return M, g
 
 
 def _pinv(M: FloatArray) -> FloatArray:

@@ -51,7 +51,8 @@ def _window(th: TimeHistory, t_start: float | None, t_end: float | None) -> pd.D
     return frame.reset_index(drop=True)
 
 
-def _condition(cfg: PipelineConfig, name: str) -> FlightCondition:
+def record_condition(cfg: PipelineConfig, name: str) -> FlightCondition:
+    """The paper's model at a configured record's trim alpha and variant."""
     from hp115id.aircraft import Aircraft
 
     rec = cfg.records[name]
@@ -78,8 +79,8 @@ def run_estimate(cfg: PipelineConfig, method: str, record: str | None = None,
         df = cfg.estimate.describing_function
         if tv is not None and (record is None or record == tv.record):
             th = load_record(cfg, tv.record)
-            result = time_vector(_window(th, tv.t_start, tv.t_end), _condition(cfg, tv.record),
-                                 tv.assumed, tv.assumed_sd)
+            result = time_vector(_window(th, tv.t_start, tv.t_end),
+                                 record_condition(cfg, tv.record), tv.assumed, tv.assumed_sd)
             result.extra["record"] = th.provenance["source"]
             return result
         if df is not None:
@@ -146,7 +147,7 @@ def _start(cfg: PipelineConfig, method: str | None, free: list[str],
 def _spec(cfg: PipelineConfig, section: Any, record: str, where: str) -> StateSpaceSpec:
     """The section's model, or the paper's at the record's alpha."""
     if section.model is None:
-        return hp115_spec(_condition(cfg, record), section.linear, section.gust_length_m)
+        return hp115_spec(record_condition(cfg, record), section.linear, section.gust_length_m)
     return cfg.model_spec(section.model, where)
 
 
@@ -169,7 +170,7 @@ def _equation_error(cfg: PipelineConfig, record: str | None) -> EstimationResult
     name = record or ee.record
     th = load_record(cfg, name)
     if ee.model == "paper":
-        result = paper_equation_error(th.frame, _condition(cfg, name), ee.derivative_window_s)
+        result = paper_equation_error(th.frame, record_condition(cfg, name), ee.derivative_window_s)
         result.extra["record"] = th.provenance["source"]
         return result
     models = {out: dict(terms) for out, terms in ee.models.items()}
@@ -205,7 +206,7 @@ def _output_error(cfg: PipelineConfig, record: str | None, progress: bool,
                                  "model (estimate.oe.model)")
         if not oe_cfg.free:
             raise ParameterError("estimate.oe.free: name the parameters to estimate")
-        oe = OutputError(_condition(cfg, names[0]), oe_cfg.free, oe_cfg.bounds, start,
+        oe = OutputError(record_condition(cfg, names[0]), oe_cfg.free, oe_cfg.bounds, start,
                          oe_cfg.max_iter, hold=oe_cfg.hold, noise_rule=oe_cfg.noise_rule,
                          progress=progress)
         result = oe.fit(frames[names[0]]).result()
@@ -243,7 +244,7 @@ def _state_space_oe(oe_cfg: Any, spec: StateSpaceSpec, start: dict[str, float],
 def _describing_function(cfg: PipelineConfig, df: Any, name: str) -> EstimationResult:
     """Window-by-window time vectors on a growing record -> n1, n3 (describing function)."""
     th = load_record(cfg, name)
-    fc = _condition(cfg, name)
+    fc = record_condition(cfg, name)
     frame = _window(th, df.t_start, df.t_end)
     amplitudes, n_eq, sd = [], [], []
     t0, t_last = float(frame["time"].iloc[0]), float(frame["time"].iloc[-1])

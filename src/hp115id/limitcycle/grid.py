@@ -40,9 +40,9 @@ def parse_grid(text: str) -> tuple[str, list[float]]:
 
 def grid_point(task: dict[str, Any]) -> dict[str, Any]:
     """One combination of factors, every alpha (a task for :func:`run_tasks`)."""
-    from hp115id.uncertainty import _aircraft, predict_cycles
+    from hp115id.uncertainty import cached_aircraft, predict_cycles
 
-    aircraft = _aircraft(task["aircraft"]).scaled(task["factors"])
+    aircraft = cached_aircraft(task["aircraft"]).scaled(task["factors"])
     return predict_cycles(aircraft, task["variant"], task["alphas_deg"], task["method"])
 
 
