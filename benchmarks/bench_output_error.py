@@ -41,7 +41,7 @@ def _twin_otter() -> None:
         return
     cfg, frame = loaded
     ee = run_estimate(cfg, "ee")
-    start = {k: p["value"] for k, p in ee.parameters.items()}
+    start = {k: p["value"] for k, p in ee.estimates.items()}
     oe_cfg = cfg.estimate.oe
     assert oe_cfg is not None
     assert oe_cfg.model is not None

@@ -106,7 +106,7 @@ def test_twin_otter_reproduces_sidpac_example_5_1(monkeypatch: pytest.MonkeyPatc
     result = run_estimate(cfg, "ee")
     reference = pd.read_csv(REF / "sidpac-twin-otter-lateral" / "reference_estimates_ee.csv")
     for row in reference.itertuples(index=False):
-        mine = result.parameters[row.parameter]
+        mine = result.estimates[row.parameter]
         assert round(mine["value"], 5) == pytest.approx(row.ee_time, abs=1e-12), row.parameter
         assert round(mine["se"], 5) == pytest.approx(row.ee_time_se_conventional, abs=1e-12)
         if row.ee_time_se_colored_corrected >= 1e-4:  # printed with at least 2 digits
@@ -175,8 +175,8 @@ def test_selection_through_a_pipeline_file(tmp_path: Path) -> None:
         '[estimate.ee.candidates.y]\n'
         + "".join(f'{k} = "{v}"\n' for k, v in CANDIDATES.items()))
     result = run_estimate(PipelineConfig.from_toml(tmp_path / "p.toml"), "ee")
-    assert set(result.parameters) == {"a1", "a3", "b", "y_0"}
-    assert result.parameters["a3"]["value"] == pytest.approx(-3.0, rel=0.05)
+    assert set(result.estimates) == {"a1", "a3", "b", "y_0"}
+    assert result.estimates["a3"]["value"] == pytest.approx(-3.0, rel=0.05)
     assert result.extra["selection"]["outputs"]["y"]["chosen"][0] in {"a1", "a3"}
 
 
@@ -207,6 +207,6 @@ def test_paper_model_equation_error_recovers_the_truth() -> None:
         truth = {"y1": fc.y[0], "l1": fc.l[0], "n1": fc.n[0], "lp": fc.lp, "lr": fc.lr,
                  "np": fc.np, "nr": fc.nr}
         for name, value in truth.items():
-            p = result.parameters[name]
+            p = result.estimates[name]
             assert abs(p["value"] - value) < 3 * p["se_corrected"], (alpha, name)
-        assert "l_da" not in result.parameters  # the aileron did not move
+        assert "l_da" not in result.estimates  # the aileron did not move

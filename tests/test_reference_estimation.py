@@ -35,10 +35,10 @@ def test_twin_otter_output_error_from_equation_error_predicts_maneuver_14() -> N
         assert stats["r2"] > 0.98, output
     # Output error improves on equation error's starting point: every derivative moves by
     # less than 10 of equation error's corrected standard errors (no runaway) ...
-    for name, p in oe.parameters.items():
-        if name in ee.parameters and not name.endswith("_0"):
-            assert abs(p["value"] - ee.parameters[name]["value"]) < \
-                10 * ee.parameters[name]["se_corrected"], name
+    for name, p in oe.estimates.items():
+        if name in ee.estimates and not name.endswith("_0"):
+            assert abs(p["value"] - ee.estimates[name]["value"]) < \
+                10 * ee.estimates[name]["se_corrected"], name
     # ... and predicts maneuver 14 with only the biases re-estimated, nearly as well as it
     # fits maneuver 17.
     prediction = oe.extra["predictions"]["totter_f1_014"]
@@ -49,8 +49,8 @@ def test_twin_otter_output_error_from_equation_error_predicts_maneuver_14() -> N
     moved = oe.extra["noise_rule_comparison"]["difference_in_se"]
     assert 0.5 < max(abs(v) for v in moved.values()) < 5
     # Coloured residuals: the corrected bounds are larger, as for equation error (2.5-3.7x).
-    ratios = [p["se_corrected"] / p["se"] for n, p in oe.parameters.items()
-              if n in ee.parameters]
+    ratios = [p["se_corrected"] / p["se"] for n, p in oe.estimates.items()
+              if n in ee.estimates]
     assert min(ratios) > 1.5
 
 
@@ -60,7 +60,7 @@ def test_twin_otter_ekf_agrees_with_output_error() -> None:
     oe = run_estimate(cfg, "oe")
     ekf = run_estimate(cfg, "ekf")
     for name in ("CY_beta", "Cl_beta", "Cl_p", "Cl_da", "Cn_beta", "Cn_r", "Cn_dr"):
-        a, b = oe.parameters[name], ekf.parameters[name]
+        a, b = oe.estimates[name], ekf.estimates[name]
         assert abs(a["value"] - b["value"]) < 3 * max(a["se_corrected"], b["se"]), name
 
 
@@ -68,12 +68,12 @@ def test_twin_otter_ekf_agrees_with_output_error() -> None:
 def test_attas_output_error_converges_and_fits() -> None:
     cfg = PipelineConfig.from_toml(ROOT / "pipelines" / "attas.toml")
     oe = run_estimate(cfg, "oe")
-    assert oe.converged and len(oe.parameters) == 22
+    assert oe.converged and len(oe.estimates) == 22
     for output, stats in oe.fit.items():
         assert stats["r2"] > 0.95, output
     # Signs a flight-dynamics engineer expects: roll damping, aileron power, weathercock.
-    assert oe.parameters["Lp"]["value"] < 0 and oe.parameters["Lda"]["value"] < 0
-    assert oe.parameters["Nbeta"]["value"] > 0 and oe.parameters["Nr"]["value"] < 0
+    assert oe.estimates["Lp"]["value"] < 0 and oe.estimates["Lda"]["value"] < 0
+    assert oe.estimates["Nbeta"]["value"] > 0 and oe.estimates["Nr"]["value"] < 0
 
 
 @needs("fvsysid-simulated-lateral-turbulence")
@@ -87,8 +87,8 @@ def test_turbulence_case_output_error_against_filter_error_and_ekf() -> None:
     assert fem.converged
     primary = ("Lp", "Lda", "Np", "Nr", "Ndr", "Yv")
     for name in primary:
-        f, e = fem.parameters[name], ekf.parameters[name]
+        f, e = fem.estimates[name], ekf.estimates[name]
         assert abs(f["value"] - e["value"]) < 3 * max(f["se"], e["se"]), name
-    far = [n for n in primary if abs(oe.parameters[n]["value"] - fem.parameters[n]["value"])
-           > 3 * max(oe.parameters[n]["se"], fem.parameters[n]["se"])]
+    far = [n for n in primary if abs(oe.estimates[n]["value"] - fem.estimates[n]["value"])
+           > 3 * max(oe.estimates[n]["se"], fem.estimates[n]["se"])]
     assert len(far) >= 3, far

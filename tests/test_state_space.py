@@ -167,8 +167,8 @@ def test_several_records_with_their_own_biases_and_a_prediction() -> None:
     assert abs(oe.params_["b@b"] + 0.04) < 3 * oe.stderr_["b@b"]
     assert abs(oe.params_["k"] - 4.0) < 3 * oe.stderr_["k"]
     pred = oe.predict(c, "c")
-    assert pred.method == "oe-prediction" and set(pred.parameters) == {"b"}
-    assert pred.parameters["b"]["value"] == pytest.approx(0.02, abs=3 * pred.parameters["b"]["se"])
+    assert pred.method == "oe-prediction" and set(pred.estimates) == {"b"}
+    assert pred.estimates["b"]["value"] == pytest.approx(0.02, abs=3 * pred.estimates["b"]["se"])
     assert pred.fit["acc"]["rms"] == pytest.approx(NOISE["acc"], rel=0.15)
 
 

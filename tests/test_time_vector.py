@@ -43,7 +43,7 @@ def test_lightly_damped_record_recovers_rolling_derivatives_within_5_percent(
     frame = ingest_time_history(RAW / "dr_flight_a15.csv").frame
     fc = hp115.at(math.radians(15), "flight")
     result = time_vector(frame[frame.time > 8], fc)
-    p = result.parameters
+    p = result.estimates
     assert p["l1"]["value"] == pytest.approx(fc.l[0], rel=0.05)
     assert p["lp"]["value"] == pytest.approx(fc.lp, rel=0.05)
     assert abs(p["n1"]["value"] - fc.n[0]) < 3 * p["n1"]["se"]
@@ -68,8 +68,8 @@ def test_n3_from_flight_two_routes(hp115: Aircraft, monkeypatch: pytest.MonkeyPa
     monkeypatch.chdir(ROOT)
     cfg = PipelineConfig.from_toml(ROOT / "pipelines" / "hp115.toml")
     truth = hp115.at(math.radians(21), "flight").n
-    oe = run_estimate(cfg, "oe").parameters
-    df = run_estimate(cfg, "timevector", "growth_flight_a21").parameters
+    oe = run_estimate(cfg, "oe").estimates
+    df = run_estimate(cfg, "timevector", "growth_flight_a21").estimates
     for p in (oe, df):
         assert abs(p["n3"]["value"] - truth[1]) < 2.5 * p["n3"]["se"]
         assert abs(p["n1"]["value"] - truth[0]) < 2.5 * p["n1"]["se"]

@@ -1,1 +1,87 @@
-__version__ = "0.1.0"
+"""hp115id: flight-test and wind-tunnel records to aerodynamic derivatives and the Dutch-roll
+limit cycles they cause (after the RAE study of the Handley Page HP 115).
+
+The public API is listed in ``__all__``; see :mod:`hp115id.api` for the functions and the
+user guide for a tour::
+
+    import hp115id
+
+    aircraft = hp115id.load_aircraft()               # the bundled HP 115 model
+    cycles = hp115id.limit_cycles(aircraft, alpha_deg=21, variant="flight", method="exact")
+    cycles.stable.sigma_s_rad, cycles.to_frame(), cycles.plot()
+
+Names are imported on first use, so ``import hp115id`` is cheap (the command line relies on it).
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+from hp115id._version import __version__
+
+#: public name -> the module that defines it
+_EXPORTS = {
+    "load_aircraft": "hp115id.api", "limit_cycles": "hp115id.api",
+    "sweep_alpha": "hp115id.api", "read_record": "hp115id.api", "read_table": "hp115id.api",
+    "estimate": "hp115id.api", "fit_static": "hp115id.api", "extrapolate": "hp115id.api",
+    "propagate_uncertainty": "hp115id.api", "bundled_aircraft_path": "hp115id.api",
+    "Aircraft": "hp115id.aircraft", "FlightCondition": "hp115id.aircraft",
+    "LimitCycles": "hp115id.limitcycle.lateral", "LateralCycle": "hp115id.limitcycle.lateral",
+    "AlphaSweep": "hp115id.limitcycle.sweep", "Branch": "hp115id.limitcycle.continuation",
+    "ModeSweep": "hp115id.linear_sweep", "ModeSet": "hp115id.modes",
+    "TimeHistory": "hp115id.records.timehistory", "StaticTable": "hp115id.records.timehistory",
+    "EstimationResult": "hp115id.estimation.result", "StaticFits": "hp115id.nonlinear.table_fits",
+    "Extrapolation": "hp115id.limitcycle.envelope",
+    "UncertaintyResult": "hp115id.uncertainty",
+    "HP115Error": "hp115id.errors", "InputFileError": "hp115id.errors",
+    "ParameterError": "hp115id.errors", "ModelError": "hp115id.errors",
+}
+
+__all__ = [
+    "Aircraft", "AlphaSweep", "Branch", "EstimationResult", "Extrapolation", "FlightCondition",
+    "HP115Error", "InputFileError", "LateralCycle", "LimitCycles", "ModeSet", "ModeSweep",
+    "ModelError", "ParameterError", "StaticFits", "StaticTable", "TimeHistory",
+    "UncertaintyResult", "__version__", "bundled_aircraft_path", "estimate", "extrapolate",
+    "fit_static", "limit_cycles", "load_aircraft", "propagate_uncertainty", "read_record",
+    "read_table", "sweep_alpha",
+]
+
+if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
+    from hp115id.aircraft import Aircraft, FlightCondition
+    from hp115id.api import (
+        bundled_aircraft_path,
+        estimate,
+        extrapolate,
+        fit_static,
+        limit_cycles,
+        load_aircraft,
+        propagate_uncertainty,
+        read_record,
+        read_table,
+        sweep_alpha,
+    )
+    from hp115id.errors import HP115Error, InputFileError, ModelError, ParameterError
+    from hp115id.estimation.result import EstimationResult
+    from hp115id.limitcycle.continuation import Branch
+    from hp115id.limitcycle.envelope import Extrapolation
+    from hp115id.limitcycle.lateral import LateralCycle, LimitCycles
+    from hp115id.limitcycle.sweep import AlphaSweep
+    from hp115id.linear_sweep import ModeSweep
+    from hp115id.modes import ModeSet
+    from hp115id.nonlinear.table_fits import StaticFits
+    from hp115id.records.timehistory import StaticTable, TimeHistory
+    from hp115id.uncertainty import UncertaintyResult
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'hp115id' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

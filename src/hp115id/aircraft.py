@@ -220,8 +220,25 @@ class Aircraft(_Strict):
         weight = self.inertia.mass_kg * self.atmosphere.g_mps2
         return math.sqrt(2 * weight / (self.atmosphere.rho_kgm3 * self.geometry.S_m2 * CL))
 
-    def at(self, alpha_rad: float, variant: str = "flight") -> FlightCondition:
-        """Evaluate every polynomial at one trimmed alpha for one variant."""
+    def at(self, alpha_rad: float | None = None, variant: str = "flight", *,
+           alpha_deg: float | None = None) -> FlightCondition:
+        """Evaluate every polynomial at one trimmed alpha for one variant.
+
+        Parameters
+        ----------
+        alpha_rad : float, optional
+            Trimmed angle of attack (rad).
+        variant : str
+            Model variant (``"flight"``, ``"simulator"``, or one the model file defines).
+        alpha_deg : float, optional
+            The same angle in degrees (keyword only); give exactly one of the two.
+
+        Returns
+        -------
+        FlightCondition
+            The model's numbers at that condition; ``.modes()`` and ``.quartic()`` on it.
+        """
+        alpha_rad = _one_alpha(alpha_rad, alpha_deg)
         self.check_alpha(alpha_rad)
         var = self.variant(variant)
         theta = alpha_rad
@@ -288,6 +305,12 @@ class Aircraft(_Strict):
         return FlightCondition(**batch)
 
 
+def _one_alpha(alpha_rad: float | None, alpha_deg: float | None) -> float:
+    if (alpha_rad is None) == (alpha_deg is None):
+        raise ParameterError("give exactly one of alpha_rad and alpha_deg")
+    return float(alpha_rad) if alpha_rad is not None else math.radians(float(alpha_deg or 0))
+
+
 @dataclass(frozen=True)
 class FlightCondition:
     """The model's numbers at one trimmed alpha, SI units, paper normalisation.
@@ -341,6 +364,33 @@ class FlightCondition:
         for key in ("y", "l", "n"):
             values[key] = np.atleast_1d(np.asarray(values[key], dtype=float))
         return FlightCondition(**values)
+
+    @property
+    def alpha_deg(self) -> float:
+        """Trimmed angle of attack (deg)."""
+        return math.degrees(self.alpha_rad)
+
+    def dynamics(self) -> Any:
+        """The lateral equations (1a)-(1e) at this condition
+        (:class:`hp115id.dynamics.LateralDynamics`)."""
+        from hp115id.dynamics import LateralDynamics
+
+        return LateralDynamics.from_condition(self)
+
+    def quartic(self) -> Any:
+        """Rows ``[a, b, c, d]`` of the fourth-order equation in sideslip (Eq. 2), one row per
+        odd power of beta."""
+        return np.asarray(self.dynamics().quartic())
+
+    def modes(self) -> Any:
+        """The lateral modes (:class:`hp115id.modes.ModeSet`: Dutch roll, roll, spiral)."""
+        from hp115id.modes import lateral_modes
+
+        return lateral_modes(self.dynamics())
+
+    def __repr__(self) -> str:
+        return (f"FlightCondition(alpha_deg={self.alpha_deg:.4g}, variant={self.variant!r}, "
+                f"V={self.V:.4g} m/s, n={np.round(self.n, 5).tolist()})")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON form (lists for the polynomial coefficients)."""

@@ -785,7 +785,7 @@ def extrapolate(
     """Terminal amplitude of a growing oscillation: sqrt(3) x inflection, and a refined fit."""
     from hp115id.limitcycle.record import extrapolate_record
 
-    out = extrapolate_record(record, channel, lowpass_hz)
+    out = extrapolate_record(record, channel, lowpass_hz).to_dict()
     if out.get("alpha_deg") is None:
         out.pop("alpha_deg", None)
     if _wrote_json(out, out_file):
@@ -984,7 +984,7 @@ def estimate(
         return
     if quiet:
         return
-    for name, p in result.parameters.items():
+    for name, p in result.estimates.items():
         typer.echo(f"{name:>10} = {p['value']: .5f}  se {p['se']:.5f}  "
                    f"corrected {p['se_corrected']:.5f}")
     typer.echo(f"wrote {target}")

@@ -32,7 +32,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from hp115id import __version__
+from hp115id._version import __version__
 from hp115id.aircraft import Aircraft
 from hp115id.dynamics import odd_polynomial
 from hp115id.errors import InputFileError

@@ -22,11 +22,13 @@ see :func:`quartic_row`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from hp115id.aircraft import FlightCondition
+if TYPE_CHECKING:  # the model imports the dynamics lazily; no cycle at run time
+    from hp115id.aircraft import FlightCondition
 
 FloatArray = NDArray[np.float64]
 STATE_NAMES = ("beta", "p", "r", "phi", "psi")

@@ -16,11 +16,12 @@ from hp115id.aircraft import Aircraft
 from hp115id.dynamics import LateralDynamics
 from hp115id.io import atomic_write
 from hp115id.modes import lateral_modes
+from hp115id.results import Result, figure_of
 
 
-@dataclass(frozen=True)
-class ModeSweep:
-    """Dutch-roll, roll and spiral roots over a range of alpha for one variant."""
+@dataclass(frozen=True, repr=False)
+class ModeSweep(Result):
+    """Dutch-roll, roll and spiral roots over a range of alpha for one variant (Fig. 12)."""
 
     variant: str
     frame: pd.DataFrame
@@ -29,6 +30,16 @@ class ModeSweep:
         """Columns ``alpha_deg, V_mps, dr_re, dr_im, dr_frequency_hz, dr_damping_ratio,
         roll_re, spiral_re``."""
         return self.frame.copy()
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"variant", "divergence_alpha_deg", "rows"}``."""
+        return {"variant": self.variant, "divergence_alpha_deg": self.divergence_alpha_deg(),
+                "rows": self.frame.to_dict(orient="records")}
+
+    def __repr__(self) -> str:
+        zero = self.divergence_alpha_deg()
+        where = f"{zero:.2f} deg" if zero is not None else "not in range"
+        return f"ModeSweep({self.variant}, {len(self.frame)} alphas, divergence {where})"
 
     def divergence_alpha_deg(self) -> float | None:
         """Alpha (deg) where the Dutch-roll real part first crosses zero upwards
@@ -62,7 +73,7 @@ class ModeSweep:
         for a in ax:
             a.grid(True, alpha=0.3)
             a.legend()
-        return ax
+        return figure_of(ax[0])
 
 
 def divergence_alpha_rad(aircraft: Aircraft, variant: str, lo_rad: float | None = None,

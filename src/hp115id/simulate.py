@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 
-from hp115id import __version__
+from hp115id._version import __version__
 from hp115id.aircraft import Aircraft
 from hp115id.dynamics import STATE_NAMES, LateralDynamics
 from hp115id.errors import ParameterError

@@ -38,10 +38,11 @@ from numpy.typing import NDArray
 from hp115id.aircraft import Aircraft
 from hp115id.dynamics import LateralDynamics
 from hp115id.errors import InputFileError, ParameterError
-from hp115id.io import atomic_write, write_json_atomic
+from hp115id.io import atomic_write
 from hp115id.limitcycle.batch import average_many, quartic_over_alpha
 from hp115id.linear_sweep import divergence_alpha_fast
 from hp115id.parallel import MapResult, rng_from, run_tasks, spawn_seeds
+from hp115id.results import Result, figure_of
 
 FloatArray = NDArray[np.float64]
 DISAGREE = 0.25
@@ -165,12 +166,11 @@ def predict_cycles(aircraft: Aircraft, variant: str, alphas_deg: Sequence[float]
 
     sigma, omega, exists = [], [], []
     for alpha in alphas:
-        cycles = predict_exact(LateralDynamics.from_condition(
-            aircraft.at(float(alpha), variant))).to_dict()["cycles"]
-        stable = [c for c in cycles if c.get("stable")]
-        exists.append(bool(stable))
-        sigma.append(stable[0]["sigma_s_rad"] if stable else math.nan)
-        omega.append(stable[0]["omega_s"] if stable else math.nan)
+        stable = predict_exact(LateralDynamics.from_condition(
+            aircraft.at(float(alpha), variant))).stable
+        exists.append(stable is not None)
+        sigma.append(stable.sigma_s_rad if stable else math.nan)
+        omega.append(stable.omega_s if stable else math.nan)
     return {"sigma_s_rad": sigma, "omega_s": omega, "exists": exists}
 
 
@@ -347,23 +347,98 @@ class UncertaintyStudy:
                 "q975_deg": float(np.quantile(values, 0.975)),
                 "delta_sd_deg": float(self.delta_method()["divergence_alpha_deg"])}
 
+    def result(self) -> UncertaintyResult:
+        """The study's answer as a result object (after :meth:`run`)."""
+        if self.result_ is None:
+            raise ParameterError("run the study before asking for its result")
+        return UncertaintyResult(
+            method=self.method, variant=self.variant, seed=self.seed,
+            aircraft=str(self.aircraft_path), draws=len(self.result_.results) - 1,
+            parameters=self.distribution.relative_sd, sources=list(self.distribution.sources),
+            divergence=self.divergence(),
+            failures=[{"index": f.index, "error": f.error} for f in self.result_.failures],
+            summary=self.summary(), reused=self.result_.reused)
+
     def write(self, out: Path) -> dict[str, Any]:
         """``summary_<method>.csv`` and ``.json`` in ``out`` (atomically); returns the JSON."""
-        assert self.result_ is not None
-        frame = self.summary()
+        return self.result().write(out)
+
+
+@dataclass(frozen=True, repr=False)
+class UncertaintyResult(Result):
+    """The limit cycle's uncertainty: per alpha the nominal sigma_s, the Monte Carlo mean, sd
+    and 95 % interval, the probability that a stable cycle exists and the delta-method band;
+    the divergence angle with its interval.
+
+    Attributes
+    ----------
+    summary : pandas.DataFrame
+        One row per alpha (columns as in ``summary_<method>.csv``).
+    divergence : dict
+        ``nominal_deg, mean_deg, sd_deg, q025_deg, q975_deg, delta_sd_deg``.
+    parameters : dict
+        Relative sd of each uncertain parameter.
+    failures : list of dict
+        Draws that failed (index, error).
+    """
+
+    method: str
+    variant: str
+    seed: int
+    aircraft: str
+    draws: int
+    parameters: dict[str, float]
+    sources: list[str]
+    divergence: dict[str, float]
+    failures: list[dict[str, Any]]
+    summary: pd.DataFrame
+    reused: int = 0
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON of ``summary_<method>.json`` (keys are a contract)."""
+        return {"method": self.method, "variant": self.variant, "seed": self.seed,
+                "aircraft": self.aircraft, "draws": self.draws, "parameters": self.parameters,
+                "sources": self.sources, "divergence": self.divergence,
+                "failures": self.failures,
+                "alphas": self.summary.replace({np.nan: None}).to_dict(orient="records")}
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per alpha."""
+        return self.summary.copy()
+
+    def write(self, out: Path) -> dict[str, Any]:
+        """``summary_<method>.csv`` and ``summary_<method>.json`` in ``out``; returns the JSON."""
         with atomic_write(out / f"summary_{self.method}.csv") as handle:
-            frame.to_csv(handle, index=False, float_format="%.8g", lineterminator="\n")
-        summary = {
-            "method": self.method, "variant": self.variant, "seed": self.seed,
-            "aircraft": str(self.aircraft_path), "draws": len(self.result_.results) - 1,
-            "parameters": self.distribution.relative_sd, "sources": list(
-                self.distribution.sources),
-            "divergence": self.divergence(),
-            "failures": [{"index": f.index, "error": f.error} for f in self.result_.failures],
-            "alphas": frame.replace({np.nan: None}).to_dict(orient="records"),
-        }
-        write_json_atomic(out / f"summary_{self.method}.json", summary)
-        return summary
+            self.summary.to_csv(handle, index=False, float_format="%.8g", lineterminator="\n")
+        self.to_json(out / f"summary_{self.method}.json")
+        return self.to_dict()
+
+    def plot(self, ax: Any = None) -> Any:
+        """sigma_s against alpha: nominal, Monte Carlo 95 % interval, delta-method band."""
+        import matplotlib.pyplot as plt
+
+        f = self.summary
+        if ax is None:
+            _, ax = plt.subplots(figsize=(6.5, 4))
+        a = f["alpha_deg"]
+        ax.plot(a, np.degrees(f["sigma_s_nominal_rad"]), "k-", label="nominal model")
+        if "sigma_s_q025_rad" in f:
+            ax.fill_between(a, np.degrees(f["sigma_s_q025_rad"]),
+                            np.degrees(f["sigma_s_q975_rad"]), alpha=0.3,
+                            label=f"Monte Carlo 95 % ({self.draws} draws, {self.method})")
+        ax.plot(a, np.degrees(f["sigma_s_delta_lo_rad"]), "C3--", label="delta method 95 %")
+        ax.plot(a, np.degrees(f["sigma_s_delta_hi_rad"]), "C3--")
+        ax.set_xlabel("trimmed angle of attack [deg]")
+        ax.set_ylabel("sideslip amplitude sigma_s [deg]")
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+        return figure_of(ax)
+
+    def __repr__(self) -> str:
+        d = self.divergence
+        return (f"UncertaintyResult({self.variant}, {self.method}, {self.draws} draws: "
+                f"divergence {d['nominal_deg']:.2f} deg, 95 % {d['q025_deg']:.2f}-"
+                f"{d['q975_deg']:.2f})")
 
 
 def distribution_from(sources: Sequence[Mapping[str, Any]], root: Path = Path(".")

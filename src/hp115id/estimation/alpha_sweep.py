@@ -19,13 +19,12 @@ from hp115id.errors import HP115Error
 from hp115id.estimation.ekf import ExtendedKalmanEstimator
 from hp115id.estimation.hp115_model import hp115_spec
 from hp115id.estimation.paper_equation_error import paper_equation_error
-from hp115id.estimation.result import EstimationResult
+from hp115id.estimation.result import DERIVATIVE_METHODS, EstimationResult
+from hp115id.estimation.settings import EstimationSetup
 from hp115id.estimation.state_space_oe import StateSpaceOutputError
 from hp115id.estimation.time_vector import time_vector
-from hp115id.pipeline_config import PipelineConfig
 
 LINEAR = ("y1", "l1", "n1", "lp", "lr", "np", "nr")
-METHODS = ("ee", "oe", "ekf", "timevector")
 
 
 def _truth(fc: Any) -> dict[str, float]:
@@ -33,7 +32,7 @@ def _truth(fc: Any) -> dict[str, float]:
             "np": fc.np, "nr": fc.nr}
 
 
-def estimates_over_alpha(cfg: PipelineConfig, progress: bool = False) -> pd.DataFrame:
+def estimates_over_alpha(cfg: EstimationSetup, progress: bool = False) -> pd.DataFrame:
     """One row per (record, method, parameter): value, se, se_corrected, truth."""
     from tqdm import tqdm
 
@@ -60,9 +59,9 @@ def estimates_over_alpha(cfg: PipelineConfig, progress: bool = False) -> pd.Data
                 rows.append({**base, "method": method_name, "error": res})
                 continue
             for p in LINEAR:
-                if p in res.parameters:
+                if p in res.estimates:
                     rows.append({**base, "method": method_name, "parameter": p,
-                                 **res.parameters[p], "truth": truth[p], "error": ""})
+                                 **res.estimates[p], "truth": truth[p], "error": ""})
     return pd.DataFrame(rows)
 
 
@@ -70,7 +69,7 @@ def _estimate(method: str, frame: pd.DataFrame, fc: Any,
               earlier: dict[str, EstimationResult | str], t_start: float
               ) -> EstimationResult:
     ee = earlier.get("ee")
-    start = ({p: ee.parameters[p]["value"] for p in LINEAR if p in ee.parameters}
+    start = ({p: ee.estimates[p]["value"] for p in LINEAR if p in ee.estimates}
              if isinstance(ee, EstimationResult) else {})
     if method == "ee":
         return paper_equation_error(frame, fc)
@@ -83,4 +82,5 @@ def _estimate(method: str, frame: pd.DataFrame, fc: Any,
                                        hold="zoh").fit(frame).result()
     if method == "timevector":
         return time_vector(frame[frame["time"] >= t_start].reset_index(drop=True), fc)
-    raise HP115Error(f"derivatives: unknown method {method!r} (use {', '.join(METHODS)})")
+    raise HP115Error(f"derivatives: unknown method {method!r} "
+                     f"(use {', '.join(DERIVATIVE_METHODS)})")

@@ -129,4 +129,4 @@ def paper_equation_error(record: pd.DataFrame, fc: FlightCondition,
     return EstimationResult("ee", params, ee.fit_, pd.DataFrame(paper_cov, index=out,
                                                                 columns=out),
                             extra={"model": "paper", "derivative_window_s": window_s,
-                                   "dimensional": ee.result().parameters})
+                                   "dimensional": ee.result().estimates})

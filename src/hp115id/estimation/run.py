@@ -16,21 +16,24 @@ from hp115id.estimation.filter_error import FilterError
 from hp115id.estimation.hp115_model import hp115_spec
 from hp115id.estimation.output_error import OutputError
 from hp115id.estimation.paper_equation_error import paper_equation_error
-from hp115id.estimation.result import EstimationResult
+from hp115id.estimation.result import METHODS, EstimationResult
+from hp115id.estimation.settings import EstimationSetup, expand
 from hp115id.estimation.state_space import StateSpaceSpec
 from hp115id.estimation.state_space_oe import StateSpaceOutputError
 from hp115id.estimation.structure import select_structure
 from hp115id.estimation.time_vector import describing_function_fit, time_vector
-from hp115id.pipeline_config import PipelineConfig, expand
 from hp115id.records.ingest import IngestOptions, ingest_time_history
 from hp115id.records.timehistory import TimeHistory
 
 
-def load_record(cfg: PipelineConfig, name: str) -> TimeHistory:
+def load_record(cfg: EstimationSetup, name: str) -> TimeHistory:
     """Ingest a configured record; a clear error when reference data are absent."""
-    if name not in cfg.records:
+    if name not in cfg.records and cfg.record_in_memory(name) is None:
         raise ParameterError(f"record {name!r} is not in pipeline {cfg.name!r} "
                              f"(records: {sorted(cfg.records)})")
+    in_memory = cfg.record_in_memory(name)
+    if in_memory is not None:
+        return in_memory
     rec = cfg.records[name]
     path = expand(rec.src)
     if rec.needs_reference_data and not path.is_file():
@@ -51,7 +54,7 @@ def _window(th: TimeHistory, t_start: float | None, t_end: float | None) -> pd.D
     return frame.reset_index(drop=True)
 
 
-def record_condition(cfg: PipelineConfig, name: str) -> FlightCondition:
+def record_condition(cfg: EstimationSetup, name: str) -> FlightCondition:
     """The paper's model at a configured record's trim alpha and variant."""
     from hp115id.aircraft import Aircraft
 
@@ -63,7 +66,7 @@ def record_condition(cfg: PipelineConfig, name: str) -> FlightCondition:
                                                        rec.variant)
 
 
-def run_estimate(cfg: PipelineConfig, method: str, record: str | None = None,
+def run_estimate(cfg: EstimationSetup, method: str, record: str | None = None,
                  progress: bool = False,
                  earlier: dict[str, EstimationResult] | None = None) -> EstimationResult:
     """The configured method on the configured (or named) record. ``earlier`` holds results
@@ -90,10 +93,10 @@ def run_estimate(cfg: PipelineConfig, method: str, record: str | None = None,
         return _ekf(cfg, record, progress, earlier)
     if method == "fem":
         return _filter_error(cfg, record, progress, earlier)
-    raise ParameterError(f"unknown method {method!r} (ee, oe, timevector, ekf, fem)")
+    raise ParameterError(f"unknown method {method!r} ({', '.join(METHODS)})")
 
 
-def _section(cfg: PipelineConfig, method: str) -> Any:
+def _section(cfg: EstimationSetup, method: str) -> Any:
     """The pipeline's ``[estimate.METHOD]`` section, or a clear error."""
     section = getattr(cfg.estimate, method)
     if section is None:
@@ -101,14 +104,14 @@ def _section(cfg: PipelineConfig, method: str) -> Any:
     return section
 
 
-def _earlier(cfg: PipelineConfig, method: str, earlier: dict[str, EstimationResult]
+def _earlier(cfg: EstimationSetup, method: str, earlier: dict[str, EstimationResult]
              ) -> EstimationResult:
     if method not in earlier:
         earlier[method] = run_estimate(cfg, method, earlier=earlier)
     return earlier[method]
 
 
-def _ekf(cfg: PipelineConfig, record: str | None, progress: bool,
+def _ekf(cfg: EstimationSetup, record: str | None, progress: bool,
          earlier: dict[str, EstimationResult]) -> EstimationResult:
     ek = _section(cfg, "ekf")
     name = record or ek.record
@@ -121,7 +124,7 @@ def _ekf(cfg: PipelineConfig, record: str | None, progress: bool,
     process = ek.process_noise
     if process == "fem":
         fem = estimate("fem")
-        process = {k[2:]: p["value"] for k, p in fem.parameters.items() if k.startswith("q_")}
+        process = {k[2:]: p["value"] for k, p in fem.estimates.items() if k.startswith("q_")}
     measurement = ek.measurement_sd
     if measurement == "oe":
         measurement = estimate("oe").extra["noise_sd"]
@@ -133,25 +136,25 @@ def _ekf(cfg: PipelineConfig, record: str | None, progress: bool,
     return result
 
 
-def _start(cfg: PipelineConfig, method: str | None, free: list[str],
+def _start(cfg: EstimationSetup, method: str | None, free: list[str],
            given: dict[str, float], estimate: Any) -> dict[str, float]:
     """Start values: another method's estimates of the free parameters (of all its
     parameters when every one is free), then those given in the file."""
     start: dict[str, float] = {}
     if method is not None:
-        earlier = estimate(method).parameters
+        earlier = estimate(method).estimates
         start = {k: p["value"] for k, p in earlier.items() if not free or k in free}
     return {**start, **given}
 
 
-def _spec(cfg: PipelineConfig, section: Any, record: str, where: str) -> StateSpaceSpec:
+def _spec(cfg: EstimationSetup, section: Any, record: str, where: str) -> StateSpaceSpec:
     """The section's model, or the paper's at the record's alpha."""
     if section.model is None:
         return hp115_spec(record_condition(cfg, record), section.linear, section.gust_length_m)
     return cfg.model_spec(section.model, where)
 
 
-def _filter_error(cfg: PipelineConfig, record: str | None, progress: bool,
+def _filter_error(cfg: EstimationSetup, record: str | None, progress: bool,
                   earlier: dict[str, EstimationResult]) -> EstimationResult:
     fe = _section(cfg, "fem")
     name = record or fe.record
@@ -165,7 +168,7 @@ def _filter_error(cfg: PipelineConfig, record: str | None, progress: bool,
     return result
 
 
-def _equation_error(cfg: PipelineConfig, record: str | None) -> EstimationResult:
+def _equation_error(cfg: EstimationSetup, record: str | None) -> EstimationResult:
     ee = _section(cfg, "ee")
     name = record or ee.record
     th = load_record(cfg, name)
@@ -193,7 +196,7 @@ def _equation_error(cfg: PipelineConfig, record: str | None) -> EstimationResult
     return result
 
 
-def _output_error(cfg: PipelineConfig, record: str | None, progress: bool,
+def _output_error(cfg: EstimationSetup, record: str | None, progress: bool,
                   earlier: dict[str, EstimationResult]) -> EstimationResult:
     oe_cfg = _section(cfg, "oe")
     names = [record] if record else [oe_cfg.record, *oe_cfg.records]
@@ -229,8 +232,8 @@ def _output_error(cfg: PipelineConfig, record: str | None, progress: bool,
         result.extra["noise_rule_comparison"] = {
             "other_rule": other, "other_iterations": alt.iterations,
             "difference_in_se": {
-                n: (alt.parameters[n]["value"] - p["value"]) / p["se"]
-                for n, p in result.parameters.items()}}
+                n: (alt.estimates[n]["value"] - p["value"]) / p["se"]
+                for n, p in result.estimates.items()}}
     return result
 
 
@@ -241,7 +244,7 @@ def _state_space_oe(oe_cfg: Any, spec: StateSpaceSpec, start: dict[str, float],
                                  progress)
 
 
-def _describing_function(cfg: PipelineConfig, df: Any, name: str) -> EstimationResult:
+def _describing_function(cfg: EstimationSetup, df: Any, name: str) -> EstimationResult:
     """Window-by-window time vectors on a growing record -> n1, n3 (describing function)."""
     th = load_record(cfg, name)
     fc = record_condition(cfg, name)
@@ -257,8 +260,8 @@ def _describing_function(cfg: PipelineConfig, df: Any, name: str) -> EstimationR
             continue
         lam = r.extra["lambda"][0]
         amplitudes.append(r.extra["beta_amplitude_rad"] * math.exp(lam * df.window_s / 2))
-        n_eq.append(r.parameters["n1"]["value"])
-        sd.append(r.parameters["n1"]["se"])
+        n_eq.append(r.estimates["n1"]["value"])
+        sd.append(r.estimates["n1"]["se"])
         t0 += df.step_s
     if len(amplitudes) < 4:
         raise ParameterError(f"{name}: fewer than 4 usable windows for the describing function")

@@ -171,7 +171,7 @@ class StateSpaceOutputError:
                                      self.max_iter).fit(record)
         result = pred.result(kind="prediction", names=[name])
         result.extra.update({"record": name, "fixed": fixed})
-        return EstimationResult("oe-prediction", result.parameters, result.fit,
+        return EstimationResult("oe-prediction", result.estimates, result.fit,
                                 result.covariance, result.converged, result.iterations,
                                 result.extra)
 

@@ -177,7 +177,7 @@ class AveragingResult:
         ax.set_xlabel("amplitude sigma")
         ax.set_ylabel("lambda [1/s]")
         ax.legend()
-        return ax
+        return ax.figure
 
 
 def average(op: OddOperator) -> AveragingResult:

@@ -25,13 +25,14 @@ from hp115id.errors import HP115Error, ParameterError
 from hp115id.limitcycle.exact import ShootingError, flow_with_monodromy, sample_orbit
 from hp115id.limitcycle.lateral import exact_orbit, predict_approx, reduced_field
 from hp115id.linear_sweep import divergence_alpha_rad
+from hp115id.results import Result, figure_of
 
 #: Weight of alpha (rad) against the orbit unknowns in the arclength norm.
 ALPHA_WEIGHT = 10.0
 
 
-@dataclass(frozen=True)
-class Branch:
+@dataclass(frozen=True, repr=False)
+class Branch(Result):
     """A branch of limit cycles against alpha (the bifurcation diagram).
 
     ``frame`` columns: ``alpha_deg, sigma_s_rad`` (first harmonic of beta), ``beta_peak_rad,
@@ -44,7 +45,18 @@ class Branch:
     folds_deg: list[float]
 
     def to_frame(self) -> pd.DataFrame:
+        """The orbits (a copy)."""
         return self.frame.copy()
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"variant", "hopf_alpha_deg", "folds_deg", "rows"}``."""
+        return {"variant": self.variant, "hopf_alpha_deg": self.hopf_alpha_deg,
+                "folds_deg": self.folds_deg, "rows": self.frame.to_dict(orient="records")}
+
+    def __repr__(self) -> str:
+        folds = ", ".join(f"{f:.2f}" for f in self.folds_deg) or "none"
+        return (f"Branch({self.variant}, {len(self.frame)} orbits from the Hopf point at "
+                f"{self.hopf_alpha_deg:.2f} deg, folds at {folds} deg)")
 
     def plot(self, ax: Any = None, label: str = "exact orbits") -> Any:
         """Amplitude against alpha: stable solid, unstable dashed, folds marked."""
@@ -67,7 +79,7 @@ class Branch:
         ax.set_ylabel("first-harmonic sideslip amplitude [deg]")
         ax.grid(True, alpha=0.3)
         ax.legend()
-        return ax
+        return figure_of(ax)
 
 
 def _closing_residual(aircraft: Aircraft, variant: str) -> Callable[..., Any]:

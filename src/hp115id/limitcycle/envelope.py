@@ -29,6 +29,7 @@ from scipy.optimize import least_squares
 from scipy.signal import butter, filtfilt
 
 from hp115id.errors import ParameterError
+from hp115id.results import Result, figure_of
 
 FloatArray = NDArray[np.float64]
 SQRT3 = math.sqrt(3.0)
@@ -90,8 +91,8 @@ def extrema_envelope(t: FloatArray, x: FloatArray, lowpass_hz: float | None = No
     return EnvelopeSamples(mid_t, half_swing)
 
 
-@dataclass(frozen=True)
-class Extrapolation:
+@dataclass(frozen=True, repr=False)
+class Extrapolation(Result):
     """The result of :func:`extrapolate`.
 
     Attributes
@@ -123,6 +124,7 @@ class Extrapolation:
     samples: EnvelopeSamples = field(repr=False)
     smooth_time_s: FloatArray = field(repr=False)
     smooth_amplitude: FloatArray = field(repr=False)
+    meta: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON form (the CLI contract keys first)."""
@@ -132,9 +134,16 @@ class Extrapolation:
             "t_i_sd": self.t_i_sd, "sigma_s_sqrt3_sd": self.sigma_s_sqrt3_sd,
             "sigma_s_refined_sd": self.sigma_s_refined_sd, "lambda0": self.lambda0,
             "growth_law": self.growth_law, "envelope_points": len(self.samples.time_s),
+            **self.meta,
         }
 
+    def __repr__(self) -> str:
+        return (f"Extrapolation(inflection {self.sigma_i:.4g} at {self.t_i:.1f} s; terminal "
+                f"sqrt(3) {self.sigma_s_sqrt3:.4g} +- {self.sigma_s_sqrt3_sd:.2g}, refined "
+                f"{self.sigma_s_refined:.4g} +- {self.sigma_s_refined_sd:.2g})")
+
     def to_frame(self) -> pd.DataFrame:
+        """The envelope samples: ``time_s``, ``amplitude``."""
         return pd.DataFrame({"time_s": self.samples.time_s, "amplitude": self.samples.amplitude})
 
     def plot(self, ax: Any = None, scale: float = 1.0, unit: str = "", truth: float | None = None
@@ -157,7 +166,7 @@ class Extrapolation:
         ax.set_ylabel(f"amplitude [{unit}]" if unit else "amplitude")
         ax.grid(True, alpha=0.3)
         ax.legend()
-        return ax
+        return figure_of(ax)
 
 
 def extrapolate(t: FloatArray, x: FloatArray, lowpass_hz: float | None = None,

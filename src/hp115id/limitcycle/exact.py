@@ -100,7 +100,7 @@ class PeriodicOrbit:
         ax.plot(frame["time"], self.samples[index], label=label)
         ax.set_xlabel("time [s]")
         ax.legend()
-        return ax
+        return ax.figure
 
 
 def _variational_rhs(f: VectorField, jac: JacobianField, n: int) -> Callable[..., FloatArray]:

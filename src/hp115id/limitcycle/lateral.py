@@ -23,6 +23,7 @@ from hp115id.dynamics import LateralDynamics
 from hp115id.limitcycle.averaging import AveragingResult, average
 from hp115id.limitcycle.exact import PeriodicOrbit, ShootingError, settle_onto_section, shoot
 from hp115id.limitcycle.operator import OddOperator, harmonic_gain
+from hp115id.results import Result, figure_of
 
 CHANNELS = ("p", "r", "phi", "psi")
 
@@ -81,7 +82,23 @@ def phasors(dyn: LateralDynamics, sigma: float, omega: float) -> dict[str, compl
 
 @dataclass(frozen=True)
 class LateralCycle:
-    """One Dutch-roll limit cycle (approximate or exact)."""
+    """One Dutch-roll limit cycle (approximate or exact).
+
+    Attributes
+    ----------
+    method : {"approx", "exact"}
+        Averaging or an exact periodic orbit.
+    sigma_s_rad : float
+        First-harmonic sideslip amplitude (rad).
+    omega_s : float
+        Frequency (rad/s); also ``omega_s_rad_s``.
+    stable : bool
+        Whether neighbouring motions settle onto it.
+    channel_phasors : dict
+        First-harmonic phasor of ``p, r, phi, psi`` per unit beta phasor.
+    beta_peak_rad, period_s, floquet_multipliers, orbit
+        Exact orbits only: peak sideslip, period, Floquet multipliers, the sampled orbit.
+    """
 
     method: str
     sigma_s_rad: float
@@ -93,20 +110,47 @@ class LateralCycle:
     floquet_multipliers: list[complex] | None = None
     orbit: PeriodicOrbit | None = field(default=None, repr=False)
 
+    @property
+    def omega_s_rad_s(self) -> float:
+        """Frequency (rad/s)."""
+        return self.omega_s
+
+    @property
+    def frequency_hz(self) -> float:
+        """Frequency (Hz)."""
+        return self.omega_s / (2 * math.pi)
+
+    @property
+    def amplitudes(self) -> dict[str, float]:
+        """First-harmonic amplitude of each channel: beta, phi, psi in rad, p, r in rad/s."""
+        return {"beta": self.sigma_s_rad,
+                **{n: abs(self.channel_phasors[n]) * self.sigma_s_rad for n in CHANNELS}}
+
+    @property
+    def phases_deg(self) -> dict[str, float]:
+        """Phase of each channel's first harmonic relative to beta's (deg, module docstring)."""
+        return {n: _phase_deg(self.channel_phasors[n]) for n in CHANNELS}
+
     def to_dict(self) -> dict[str, Any]:
-        """The JSON form (keys are the CLI contract)."""
+        """The JSON form (keys are the CLI contract; ``omega_s_rad_s`` is ``omega_s``)."""
         out: dict[str, Any] = {"sigma_s_rad": self.sigma_s_rad, "omega_s": self.omega_s,
-                               "stable": self.stable}
+                               "omega_s_rad_s": self.omega_s, "stable": self.stable}
+        amps = self.amplitudes
         for name in CHANNELS:
-            ph = self.channel_phasors[name]
-            out[f"{name}_amp"] = abs(ph) * self.sigma_s_rad
-        for name in CHANNELS:
-            out[f"{name}_phase_deg"] = _phase_deg(self.channel_phasors[name])
+            out[f"{name}_amp"] = amps[name]
+        for name, phase in self.phases_deg.items():
+            out[f"{name}_phase_deg"] = phase
         if self.method == "exact":
             out["beta_peak_rad"] = self.beta_peak_rad
             out["period_s"] = self.period_s
             out["floquet_multipliers"] = [[m.real, m.imag] for m in self.floquet_multipliers or []]
         return out
+
+    def __repr__(self) -> str:
+        return (f"LateralCycle({self.method}, {'stable' if self.stable else 'unstable'}, "
+                f"sideslip {math.degrees(self.sigma_s_rad):.3g} deg, "
+                f"bank {math.degrees(self.amplitudes['phi']):.3g} deg, "
+                f"{self.frequency_hz:.3g} Hz)")
 
 
 def _phase_deg(z: complex) -> float:
@@ -114,41 +158,111 @@ def _phase_deg(z: complex) -> float:
     return 180.0 if deg <= -180.0 else deg
 
 
-@dataclass(frozen=True)
-class LateralLimitCycles:
-    """The answer for one flight condition: whether cycles exist, and each of them."""
+@dataclass(frozen=True, repr=False)
+class LimitCycles(Result):
+    """The Dutch-roll limit cycles at one flight condition.
+
+    Attributes
+    ----------
+    method : {"approx", "exact"}
+        Averaging (Eqs. 9-12) or exact periodic orbits started from it.
+    averaging : AveragingResult
+        What the averaging method found (R(0), the linear root, every cycle).
+    cycles : list of LateralCycle
+        Every cycle found, by increasing amplitude.
+    alpha_deg, variant
+        The flight condition, when known.
+    """
 
     method: str
     averaging: AveragingResult
     cycles: list[LateralCycle]
+    alpha_deg: float | None = None
+    variant: str | None = None
 
     @property
     def exists(self) -> bool:
+        """Whether at least one limit cycle was found."""
         return bool(self.cycles)
 
     @property
+    def stable(self) -> LateralCycle | None:
+        """The stable cycle (the one a record settles onto), or ``None``."""
+        return next((c for c in self.cycles if c.stable), None)
+
+    @property
     def reason(self) -> str | None:
+        """Why there is no cycle (``None`` when there is one)."""
         if self.cycles:
             return None
         return self.averaging.reason or "no periodic orbit found near the averaging prediction"
 
     def to_dict(self) -> dict[str, Any]:
-        """``{"exists", "reason", "R0", "lambda0", "cycles"}`` plus ``method, omega0``."""
-        return {"method": self.method, "exists": self.exists, "reason": self.reason,
-                "R0": self.averaging.R0, "lambda0": self.averaging.lambda0,
-                "omega0": self.averaging.omega0,
-                "cycles": [c.to_dict() for c in self.cycles]}
+        """``{"exists", "reason", "R0", "lambda0", "cycles"}`` plus ``method, omega0`` and,
+        when known, ``alpha_deg`` and ``variant`` (the CLI's contract)."""
+        out: dict[str, Any] = {
+            "method": self.method, "exists": self.exists, "reason": self.reason,
+            "R0": self.averaging.R0, "lambda0": self.averaging.lambda0,
+            "omega0": self.averaging.omega0, "cycles": [c.to_dict() for c in self.cycles]}
+        if self.alpha_deg is not None:
+            out["alpha_deg"] = self.alpha_deg
+        if self.variant is not None:
+            out["variant"] = self.variant
+        return out
 
     def to_frame(self) -> pd.DataFrame:
-        return pd.DataFrame([c.to_dict() for c in self.cycles])
+        """One row per cycle (the keys of ``to_dict()["cycles"]``)."""
+        rows = [{k: v for k, v in c.to_dict().items() if k != "floquet_multipliers"}
+                for c in self.cycles]
+        return pd.DataFrame(rows)
+
+    def plot(self, ax: Any = None) -> Any:
+        """The averaged damping lambda(sigma) of Eq. (9) with the cycles marked; for exact
+        cycles, the orbits in the (beta, p) plane beside it. Returns the Figure."""
+        import matplotlib.pyplot as plt
+
+        orbits = [c for c in self.cycles if c.orbit is not None]
+        if ax is None:
+            _, axes = plt.subplots(1, 2 if orbits else 1, figsize=(10 if orbits else 6, 4),
+                                   squeeze=False)
+            ax, side = axes[0, 0], (axes[0, 1] if orbits else None)
+        else:
+            side = None
+        self.averaging.plot(ax)
+        ax.set_xlabel("sideslip amplitude sigma [rad]")
+        ax.set_title(self._title())
+        if side is not None:
+            for c in orbits:
+                assert c.orbit is not None
+                z = c.orbit.samples
+                side.plot(np.degrees(z[:, 0]), np.degrees(z[:, 1]),
+                          label=f"{'stable' if c.stable else 'unstable'} orbit")
+            side.set_xlabel("sideslip beta [deg]")
+            side.set_ylabel("roll rate p [deg/s]")
+            side.set_title("exact periodic orbits")
+            side.legend()
+        return figure_of(ax)
+
+    def _title(self) -> str:
+        where = f"{self.variant}, alpha = {self.alpha_deg:g} deg" if self.alpha_deg is not None \
+            else "limit cycles"
+        return f"{where} ({self.method})"
+
+    def __repr__(self) -> str:
+        body = ", ".join(repr(c) for c in self.cycles) or f"none: {self.reason}"
+        return f"LimitCycles({self._title()}: {body})"
 
 
-def predict_approx(dyn: LateralDynamics) -> LateralLimitCycles:
+#: the name earlier versions used
+LateralLimitCycles = LimitCycles
+
+
+def predict_approx(dyn: LateralDynamics) -> LimitCycles:
     """Averaging on Eq. (2): every cycle with its amplitudes and phases (Table 2)."""
     result = average(OddOperator.from_quartic(dyn.quartic()))
     cycles = [LateralCycle("approx", c.sigma_s, c.omega_s, c.stable,
                            phasors(dyn, c.sigma_s, c.omega_s)) for c in result.cycles]
-    return LateralLimitCycles("approx", result, cycles)
+    return LimitCycles("approx", result, cycles, *_condition_of(dyn))
 
 
 def exact_orbit(dyn: LateralDynamics, sigma_guess: float, omega_guess: float,
@@ -187,7 +301,7 @@ def cycle_from_orbit(orbit: PeriodicOrbit) -> LateralCycle:
                         period_s=orbit.period_s, floquet_multipliers=multipliers, orbit=orbit)
 
 
-def predict_exact(dyn: LateralDynamics) -> LateralLimitCycles:
+def predict_exact(dyn: LateralDynamics) -> LimitCycles:
     """Exact periodic orbits started from each averaging prediction."""
     approx = predict_approx(dyn)
     cycles = []
@@ -196,4 +310,12 @@ def predict_exact(dyn: LateralDynamics) -> LateralLimitCycles:
             cycles.append(exact_orbit(dyn, c.sigma_s_rad, c.omega_s, stable_guess=c.stable))
         except ShootingError:
             continue
-    return LateralLimitCycles("exact", approx.averaging, cycles)
+    return LimitCycles("exact", approx.averaging, cycles, approx.alpha_deg, approx.variant)
+
+
+def _condition_of(dyn: LateralDynamics) -> tuple[float | None, str | None]:
+    fc = dyn.condition
+    alpha = getattr(fc, "alpha_rad", None)
+    if alpha is None or np.ndim(alpha):
+        return None, None
+    return math.degrees(float(alpha)), str(fc.variant)

@@ -7,6 +7,7 @@ only what it needs: a CSV whose headers carry units (``beta[rad]`` or ``beta[deg
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -16,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from hp115id.errors import InputFileError
-from hp115id.limitcycle.envelope import extrapolate
+from hp115id.limitcycle.envelope import Extrapolation, extrapolate
 
 ANGLE_SCALE = {"rad": 1.0, "deg": math.pi / 180, "rad/s": 1.0, "dps": math.pi / 180,
                "deg/s": math.pi / 180}
@@ -60,17 +61,22 @@ def dominant_frequency_hz(t: np.ndarray, x: np.ndarray) -> float:
 
 
 def extrapolate_record(path: Path, channel: str = "beta",
-                       lowpass_hz: float | None = None) -> dict[str, Any]:
-    """Extrapolate one channel of a record; adds ``sigma_s_true`` for simulated records."""
+                       lowpass_hz: float | None = None) -> Extrapolation:
+    """Extrapolate one channel of a record; its ``meta`` names the record, channel and
+    low-pass and adds ``sigma_s_true`` for simulated records (``alpha_deg`` and ``variant``
+    when the sidecar gives them)."""
     t, x = read_channel(path, channel)
     if lowpass_hz is None:
         lowpass_hz = 3.0 * dominant_frequency_hz(t, x)
-    result = extrapolate(t, x, lowpass_hz=lowpass_hz).to_dict()
-    meta = _sidecar(path)
-    result.update({"record": str(path), "channel": channel, "lowpass_hz": lowpass_hz,
-                   "sigma_s_true": true_terminal_amplitude(meta) if channel == "beta" else None,
-                   "alpha_deg": meta.get("alpha_deg"), "variant": meta.get("variant")})
-    return result
+    result = extrapolate(t, x, lowpass_hz=lowpass_hz)
+    sidecar = _sidecar(path)
+    meta: dict[str, Any] = {
+        "record": str(path), "channel": channel, "lowpass_hz": lowpass_hz,
+        "sigma_s_true": true_terminal_amplitude(sidecar) if channel == "beta" else None,
+        "variant": sidecar.get("variant")}
+    if sidecar.get("alpha_deg") is not None:
+        meta["alpha_deg"] = sidecar["alpha_deg"]
+    return dataclasses.replace(result, meta=meta)
 
 
 def _sidecar(path: Path) -> dict[str, Any]:
@@ -95,5 +101,5 @@ def true_terminal_amplitude(meta: dict[str, Any]) -> float | None:
     aircraft = Aircraft.from_toml(model_file)
     dyn = LateralDynamics.from_condition(aircraft.at(math.radians(meta["alpha_deg"]),
                                                      meta["variant"]))
-    stable = [c for c in predict_exact(dyn).cycles if c.stable]
-    return stable[0].sigma_s_rad if stable else None
+    stable = predict_exact(dyn).stable
+    return stable.sigma_s_rad if stable else None

@@ -54,16 +54,15 @@ def predict_from_fits(aircraft: Aircraft, variant: str, fit_files: list[dict[str
             changes["y"] = scale * np.array(coeffs["y"][alpha_deg])
         if alpha_deg in coeffs.get("l", {}):
             changes["l"] = np.array(coeffs["l"][alpha_deg])
-        fitted = predict(LateralDynamics.from_condition(fc.replace(**changes))).to_dict()
-        truth = predict(LateralDynamics.from_condition(fc)).to_dict()
-        stable = [c for c in fitted["cycles"] if c["stable"]]
-        stable_truth = [c for c in truth["cycles"] if c["stable"]]
+        fitted = predict(LateralDynamics.from_condition(fc.replace(**changes)))
+        stable = fitted.stable
+        stable_truth = predict(LateralDynamics.from_condition(fc)).stable
         rows.append({
-            "alpha_deg": alpha_deg, "exists": bool(stable), "reason": fitted["reason"],
-            "sigma_s_rad": stable[0]["sigma_s_rad"] if stable else None,
-            "omega_s": stable[0]["omega_s"] if stable else None,
-            "phi_amp": stable[0]["phi_amp"] if stable else None,
-            "model_sigma_s_rad": stable_truth[0]["sigma_s_rad"] if stable_truth else None,
+            "alpha_deg": alpha_deg, "exists": stable is not None, "reason": fitted.reason,
+            "sigma_s_rad": stable.sigma_s_rad if stable else None,
+            "omega_s": stable.omega_s if stable else None,
+            "phi_amp": stable.amplitudes["phi"] if stable else None,
+            "model_sigma_s_rad": stable_truth.sigma_s_rad if stable_truth else None,
             "fitted": {k: v[alpha_deg] for k, v in coeffs.items() if alpha_deg in v},
         })
     return rows

@@ -4,18 +4,20 @@ alpha, and the files they are written to (the input of ``predict-from-fits``).""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
-from hp115id import __version__
+from hp115id._version import __version__
 from hp115id.errors import InputFileError, ParameterError
-from hp115id.io import write_json_atomic
 from hp115id.nonlinear.constraints import parse_constraint
 from hp115id.nonlinear.conventions import paper_names, to_paper
 from hp115id.nonlinear.fit import OddPolynomialFit, design
 from hp115id.records.timehistory import StaticTable
+from hp115id.results import Result, figure_of
 
 
 def fit_per_alpha(table: StaticTable, coefficient: str, degree: int | str = "auto",
@@ -126,11 +128,75 @@ def _solve_joint(X: np.ndarray, y: np.ndarray, rows: list[tuple[np.ndarray, str,
     return np.asarray(c.value, dtype=float), active
 
 
+@dataclass(frozen=True, repr=False)
+class StaticFits(Result):
+    """Constrained odd-polynomial fits of one tunnel coefficient against sideslip.
+
+    Attributes
+    ----------
+    fits : list of dict
+        One per alpha (or one joint fit): ``alpha_deg``, ``coefficient``, ``degree``,
+        ``coefficients`` (``n1, n3, ...`` or ``y1, ...``, ``l1, ...``), ``stderr``
+        (bootstrap), ``ols_stderr``, ``covariance``, ``candidates`` with their AIC/BIC/CV,
+        ``active_constraints``.
+    source : dict
+        Provenance of the table.
+    options : dict
+        How the fits were made (coefficient, degree, constraints, joint_alpha_degree).
+    """
+
+    fits: list[dict[str, Any]]
+    source: dict[str, Any]
+    options: dict[str, Any]
+    generator: str = f"hp115id {__version__}"
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"fits", "source", "options", "generator"}`` (the fits file)."""
+        return {"fits": self.fits, "source": self.source, "options": self.options,
+                "generator": self.generator}
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per (alpha, polynomial coefficient): value and bootstrap stderr."""
+        rows = []
+        for fit in self.fits:
+            for name, value in fit["coefficients"].items():
+                rows.append({"alpha_deg": fit["alpha_deg"], "coefficient": fit["coefficient"],
+                             "degree": fit["degree"], "name": name, "value": value,
+                             "stderr": fit.get("stderr", {}).get(name)})
+        return pd.DataFrame(rows)
+
+    def plot(self, ax: Any = None) -> Any:
+        """Each fitted polynomial coefficient against alpha with 2-sigma bars."""
+        import matplotlib.pyplot as plt
+
+        frame = self.to_frame()
+        per_alpha = frame[frame["alpha_deg"].notna()]
+        if ax is None:
+            _, ax = plt.subplots(figsize=(6.5, 4))
+        for name, group in per_alpha.groupby("name"):
+            se = group["stderr"].astype(float).fillna(0.0)
+            ax.errorbar(group["alpha_deg"], group["value"], yerr=2 * se, fmt="o-", capsize=3,
+                        label=f"{name} +- 2 se")
+        ax.set_xlabel("angle of attack alpha [deg]")
+        ax.set_ylabel(f"{self.options.get('coefficient', '')} polynomial coefficient [1/rad^k]")
+        ax.set_title("constrained odd-polynomial fits (cf. paper Fig. 6)")
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+        return figure_of(ax)
+
+    def __repr__(self) -> str:
+        where = "joint" if self.fits and self.fits[0]["alpha_deg"] is None else \
+            f"{len(self.fits)} alphas"
+        return (f"StaticFits({self.options.get('coefficient')}, {where}, degrees "
+                f"{sorted({f['degree'] for f in self.fits})})")
+
+
 def write_fits(path: str | Path, fits: list[dict[str, Any]], table: StaticTable,
-               options: dict[str, Any]) -> None:
+               options: dict[str, Any]) -> StaticFits:
     """``{"fits": [...], "source": ..., "options": ...}`` as JSON, atomically."""
-    write_json_atomic(path, {"fits": fits, "source": table.provenance, "options": options,
-                             "generator": f"hp115id {__version__}"})
+    result = StaticFits(fits, table.provenance, options)
+    result.to_json(path)
+    return result
 
 
 def read_fits(path: str | Path) -> dict[str, Any]:

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from hp115id import __version__
+from hp115id._version import __version__
 from hp115id.errors import InputFileError, ParameterError
 from hp115id.io import sha256_of
 from hp115id.records import resample

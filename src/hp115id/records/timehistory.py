@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from hp115id.io import write_many_atomic
+from hp115id.results import Result, figure_of
 
 
 def _write(frame: pd.DataFrame, units: dict[str, str], meta: dict[str, Any],
@@ -42,8 +43,8 @@ def _jsonable(value: Any) -> Any:
     raise TypeError(f"not JSON-serialisable: {type(value)}")
 
 
-@dataclass(frozen=True)
-class TimeHistory:
+@dataclass(frozen=True, repr=False)
+class TimeHistory(Result):
     """A record on a uniform time base, SI units and radians.
 
     Attributes
@@ -76,7 +77,17 @@ class TimeHistory:
         return [c for c in self.frame.columns if c != "time"]
 
     def to_frame(self) -> pd.DataFrame:
+        """``time`` (s) and the channels (SI, rad), a copy."""
         return self.frame.copy()
+
+    def to_dict(self) -> dict[str, Any]:
+        """The sidecar's metadata (units, provenance, resampling, samples, dt_s)."""
+        return self.metadata()
+
+    def __repr__(self) -> str:
+        source = Path(str(self.provenance.get("source", "?"))).name
+        return (f"TimeHistory({source}: {len(self.frame)} samples at {self.dt_s:g} s, "
+                f"channels {', '.join(self.channels)})")
 
     def metadata(self) -> dict[str, Any]:
         return {"kind": "time_history", "units": self.units, "provenance": self.provenance,
@@ -101,11 +112,11 @@ class TimeHistory:
             a.set_ylabel(f"{name} [{unit.replace('rad', 'deg')}]")
             a.grid(True, alpha=0.3)
         np.atleast_1d(ax)[-1].set_xlabel("time [s]")
-        return ax
+        return figure_of(np.atleast_1d(ax)[0])
 
 
-@dataclass(frozen=True)
-class StaticTable:
+@dataclass(frozen=True, repr=False)
+class StaticTable(Result):
     """Static tunnel data: one row per (alpha, beta) point, body-axis standard coefficients.
 
     ``frame`` has ``alpha`` and ``beta`` (rad) and any of ``CY, Cl, Cn``; ``reference`` holds
@@ -117,13 +128,42 @@ class StaticTable:
     provenance: dict[str, Any]
 
     def to_frame(self) -> pd.DataFrame:
+        """``alpha``, ``beta`` (rad) and the coefficients, a copy."""
         return self.frame.copy()
 
     def alphas_rad(self) -> np.ndarray:
+        """The distinct alphas of the table (rad)."""
         return np.unique(self.frame["alpha"].to_numpy())
 
-    def write(self, path: str | Path) -> Path:
+    def to_dict(self) -> dict[str, Any]:
+        """The sidecar's metadata (units, reference, provenance, points)."""
         units = {c: ("rad" if c in ("alpha", "beta") else "1") for c in self.frame.columns}
-        meta = {"kind": "static_table", "units": units, "reference": self.reference,
+        return {"kind": "static_table", "units": units, "reference": self.reference,
                 "provenance": self.provenance, "points": len(self.frame)}
-        return _write(self.frame, units, meta, path)
+
+    def write(self, path: str | Path) -> Path:
+        """CSV + JSON sidecar; returns the sidecar path."""
+        meta = self.to_dict()
+        return _write(self.frame, meta["units"], meta, path)
+
+    def plot(self, ax: Any = None, coefficient: str | None = None) -> Any:
+        """A coefficient against sideslip (deg), one line per alpha (cf. the paper's Fig. 6)."""
+        import matplotlib.pyplot as plt
+
+        name = coefficient or next(c for c in ("Cn", "Cl", "CY") if c in self.frame)
+        if ax is None:
+            _, ax = plt.subplots(figsize=(6.5, 4))
+        for alpha, group in self.frame.groupby("alpha"):
+            g = group.sort_values("beta")
+            alpha_deg = math.degrees(float(alpha))  # type: ignore[arg-type]
+            ax.plot(np.degrees(g["beta"]), g[name], ".-", label=f"alpha {alpha_deg:.1f} deg")
+        ax.set_xlabel("sideslip beta [deg]")
+        ax.set_ylabel(f"{name} [-]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="small")
+        return figure_of(ax)
+
+    def __repr__(self) -> str:
+        coeffs = [c for c in ("CY", "Cl", "Cn") if c in self.frame]
+        return (f"StaticTable({len(self.frame)} points at {len(self.alphas_rad())} alphas, "
+                f"{', '.join(coeffs)})")

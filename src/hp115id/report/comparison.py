@@ -19,9 +19,9 @@ from hp115id.limitcycle.lateral import predict_approx
 def _amplitude_deg(aircraft: Aircraft, alpha_deg: float, variant: str, n1: float,
                    n3: float) -> float:
     fc = aircraft.at(math.radians(alpha_deg), variant)
-    cycles = [c for c in predict_approx(LateralDynamics.from_condition(
-        fc.replace(n=np.array([n1, n3])))).cycles if c.stable]
-    return math.degrees(cycles[0].sigma_s_rad) if cycles else float("nan")
+    stable = predict_approx(LateralDynamics.from_condition(
+        fc.replace(n=np.array([n1, n3])))).stable
+    return math.degrees(stable.sigma_s_rad) if stable else float("nan")
 
 
 def _read(path: Path) -> dict:

@@ -1,0 +1,399 @@
+"""The public API: what ``import hp115id`` offers.
+
+Every function takes plain Python values and result objects and returns a result object with
+``to_frame()``, ``plot()``, ``to_json(path)`` and ``ClassName.read(path)``. Angles are
+keyword arguments with their unit in the name (``alpha_deg``); results hold SI units and
+radians (``sigma_s_rad``, ``omega_s`` in rad/s). Errors a user can cause raise
+:class:`hp115id.errors.HP115Error` subclasses whose message names the file or parameter.
+
+Examples
+--------
+>>> import hp115id
+>>> aircraft = hp115id.load_aircraft()
+>>> cycles = hp115id.limit_cycles(aircraft, alpha_deg=21.0, variant="flight")
+>>> round(float(np.degrees(cycles.stable.sigma_s_rad)), 1)
+10.8
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hp115id.aircraft import Aircraft
+from hp115id.errors import ParameterError
+from hp115id.estimation.result import METHODS, EstimationResult
+from hp115id.limitcycle.envelope import Extrapolation
+from hp115id.limitcycle.lateral import LimitCycles
+from hp115id.limitcycle.sweep import AlphaSweep
+from hp115id.nonlinear.table_fits import StaticFits
+from hp115id.records.timehistory import StaticTable, TimeHistory
+from hp115id.uncertainty import UncertaintyResult
+
+LIMIT_CYCLE_METHODS = ("approx", "exact")
+
+
+def bundled_aircraft_path() -> Path:
+    """The HP 115 model file shipped inside the package."""
+    return Path(str(resources.files("hp115id") / "models" / "hp115.toml"))
+
+
+def load_aircraft(path: str | Path | None = None) -> Aircraft:
+    """An aircraft model: the bundled HP 115 (``path=None``) or a model file of your own.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        A model TOML file (see the pipeline-file reference for its keys).
+
+    Returns
+    -------
+    Aircraft
+        ``aircraft.at(alpha_deg=..., variant=...)`` gives a :class:`FlightCondition`, with
+        ``.modes()`` and ``.quartic()``.
+    """
+    return Aircraft.from_toml(bundled_aircraft_path() if path is None else path)
+
+
+def _method(method: str) -> str:
+    if method not in LIMIT_CYCLE_METHODS:
+        raise ParameterError(f"method must be one of {', '.join(LIMIT_CYCLE_METHODS)}, "
+                             f"got {method!r}")
+    return method
+
+
+def limit_cycles(aircraft: Aircraft, alpha_deg: float, variant: str = "flight",
+                 method: str = "approx") -> LimitCycles:
+    """The Dutch-roll limit cycles at one trimmed angle of attack.
+
+    Parameters
+    ----------
+    aircraft : Aircraft
+        The model (:func:`load_aircraft`).
+    alpha_deg : float
+        Trimmed angle of attack (deg).
+    variant : str
+        Model variant, ``"flight"`` or ``"simulator"`` (the paper's half side force).
+    method : {"approx", "exact"}
+        Averaging on the fourth-order equation (Eqs. 9-12) or exact periodic orbits of
+        Eqs. (1a)-(1e) by shooting, started from the averaging prediction.
+
+    Returns
+    -------
+    LimitCycles
+        ``.cycles`` (each with ``sigma_s_rad``, ``omega_s``, ``stable``, ``amplitudes``,
+        ``phases_deg``), ``.stable`` (the stable cycle or None), ``.exists``.
+    """
+    from hp115id.limitcycle.lateral import predict_approx, predict_exact
+
+    predict = predict_exact if _method(method) == "exact" else predict_approx
+    return predict(aircraft.at(alpha_deg=alpha_deg, variant=variant).dynamics())
+
+
+def sweep_alpha(aircraft: Aircraft, alpha_deg: Sequence[float] | np.ndarray,
+                variant: str = "flight", method: str = "approx",
+                progress: bool = False) -> AlphaSweep:
+    """Limit cycles against trimmed alpha (the paper's Figs. 10 and 13).
+
+    Parameters
+    ----------
+    aircraft : Aircraft
+        The model.
+    alpha_deg : array_like
+        Trimmed angles of attack (deg).
+    variant : str
+        Model variant.
+    method : {"approx", "exact"}
+        Averaging or exact orbits.
+    progress : bool
+        Show a progress bar.
+
+    Returns
+    -------
+    AlphaSweep
+        One row per (alpha, cycle).
+    """
+    from hp115id.limitcycle.sweep import alpha_sweep
+
+    alphas = np.radians(np.asarray(alpha_deg, dtype=float).ravel())
+    if alphas.size == 0:
+        raise ParameterError("alpha_deg: give at least one angle")
+    for a in (alphas.min(), alphas.max()):
+        aircraft.check_alpha(float(a))
+    return alpha_sweep(aircraft, variant, alphas, _method(method), progress=progress)
+
+
+def read_record(path: str | Path, format: str = "auto",
+                map: Mapping[str, str] | None = None,
+                units: Mapping[str, str] | None = None, dt_s: float | None = None
+                ) -> TimeHistory:
+    """Read a flight or simulator record into SI units on a uniform time base.
+
+    Parameters
+    ----------
+    path : str or Path
+        The raw file: unit-header CSV, WebPlotDigitizer JSON/CSV, FVSysID ``.asc``, MATLAB
+        ``.mat``.
+    format : str
+        ``auto`` (by extension and content), ``csv``, ``wpd-json``, ``wpd-csv``, ``asc``,
+        ``mat``.
+    map : dict, optional
+        Raw column (header, 1-based number or dataset name) -> standard channel.
+    units : dict, optional
+        Raw column or channel -> unit, where the file does not say.
+    dt_s : float, optional
+        Resample onto this step (s).
+
+    Returns
+    -------
+    TimeHistory
+    """
+    from hp115id.records.ingest import IngestOptions, ingest_time_history
+
+    options = IngestOptions(format=format, mapping=dict(map or {}), units=dict(units or {}),
+                            dt_s=dt_s)
+    return ingest_time_history(path, options)
+
+
+def read_table(path: str | Path) -> StaticTable:
+    """Read a static wind-tunnel table (``alpha[deg], beta[deg], CY, Cl, Cn``).
+
+    Returns
+    -------
+    StaticTable
+        ``alpha`` and ``beta`` in rad, body-axis coefficients.
+    """
+    from hp115id.records.ingest import IngestOptions, ingest_static_table
+
+    return ingest_static_table(path, IngestOptions(format="static"))
+
+
+def estimate(model: Mapping[str, Any] | str | None = None,
+             records: TimeHistory | str | Path | Mapping[str, TimeHistory | str | Path]
+             | None = None, method: str = "ee", *, aircraft: str | Path | None = None,
+             alpha_deg: float | None = None, variant: str = "flight",
+             pipeline: str | Path | None = None, progress: bool = False,
+             **options: Any) -> EstimationResult:
+    """Estimate aerodynamic derivatives from records.
+
+    Parameters
+    ----------
+    model : dict, str or None
+        A state-space model section (the keys of ``[models.NAME]`` in a pipeline file), the
+        name of one in ``pipeline``, or None for the paper's lateral model at ``alpha_deg``.
+    records : TimeHistory, path, or dict of them
+        The record(s); the first is the one the method fits (``record`` in the section).
+    method : {"ee", "oe", "ekf", "fem", "timevector"}
+        Equation error, output error, extended Kalman filter, filter error, time vector.
+    aircraft : path, optional
+        The model file for the paper's model (default: the bundled HP 115).
+    alpha_deg : float, optional
+        Trim alpha of the records (deg), needed by the paper's model.
+    variant : str
+        Model variant of the paper's model.
+    pipeline : path, optional
+        A pipeline file: its records, models and ``[estimate.METHOD]`` section are the
+        defaults, ``options`` override them.
+    progress : bool
+        Show a progress bar of the iterations.
+    **options
+        The method's settings, named as in ``[estimate.METHOD]`` (``free``, ``start``,
+        ``bounds``, ``models``, ``t_start``, ...).
+
+    Returns
+    -------
+    EstimationResult
+        ``.parameters`` (value, se, se_corrected by name), ``.fit``, ``.covariance``.
+    """
+    from hp115id.estimation.run import run_estimate
+    from hp115id.estimation.settings import EstimationSetup, RecordConfig
+
+    if method not in METHODS:
+        raise ParameterError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    base: dict[str, Any] = {"name": "api"}
+    if pipeline is not None:
+        from hp115id.pipeline_config import PipelineConfig
+
+        cfg = PipelineConfig.from_toml(pipeline)
+        base = cfg.model_dump(include={"name", "aircraft", "records", "models", "estimate",
+                                       "derivatives"}, exclude_none=True)
+    named = _named_records(records)
+    base["aircraft"] = str(aircraft or base.get("aircraft") or bundled_aircraft_path())
+    loaded = {}
+    for name, rec in named.items():
+        if isinstance(rec, TimeHistory):
+            loaded[name] = rec
+            base.setdefault("records", {})[name] = {"src": f"<{name}: in memory>",
+                                                   "alpha_deg": alpha_deg, "variant": variant}
+        else:
+            base.setdefault("records", {})[name] = RecordConfig(
+                src=str(rec), alpha_deg=alpha_deg, variant=variant).model_dump()
+    section = dict(base.get("estimate", {}).get(method, {}))
+    section.update(options)
+    if named:
+        section["record"] = next(iter(named))
+    if isinstance(model, Mapping):
+        base.setdefault("models", {})["api"] = dict(model)
+        section["model"] = "api"
+    elif isinstance(model, str):
+        section["model"] = model
+    if method in ("ee",) and model is None and "models" not in section:
+        section.setdefault("model", "paper")
+    base.setdefault("estimate", {})[method] = section
+    from hp115id.config_files import validate
+
+    setup = validate(EstimationSetup, base, "hp115id.estimate").with_records(loaded)
+    return run_estimate(setup, method, progress=progress)
+
+
+def _named_records(records: Any) -> dict[str, Any]:
+    if records is None:
+        return {}
+    if isinstance(records, TimeHistory | str | Path):
+        name = Path(str(records.provenance.get("source", "record"))).stem \
+            if isinstance(records, TimeHistory) else Path(str(records)).stem
+        return {name or "record": records}
+    return dict(records)
+
+
+def fit_static(table: StaticTable | str | Path, coefficient: str = "Cn",
+               degree: int | str = "auto", constraints: Sequence[str] = ("n3>=1e-4",),
+               joint_alpha_degree: int | None = None, bootstrap: int = 200,
+               seed: int = 0) -> StaticFits:
+    """Constrained odd-polynomial fits of a tunnel coefficient against sideslip (cvxpy).
+
+    Parameters
+    ----------
+    table : StaticTable or path
+        The tunnel table (:func:`read_table`).
+    coefficient : {"Cn", "CY", "Cl"}
+        Which coefficient.
+    degree : {1, 3, 5, "auto"}
+        Polynomial degree, or the lowest BIC.
+    constraints : sequence of str
+        Named constraints, e.g. ``"n3>=1e-4"``, ``"slope>=0[0:0.35]"``. The default keeps the
+        cubic yawing moment positive (the paper's n_3 > 0); give ``()`` for none.
+    joint_alpha_degree : int, optional
+        Fit all alphas at once, each coefficient a polynomial in alpha of this degree.
+    bootstrap : int
+        Bootstrap resamples for the standard errors.
+    seed : int
+        Seed of the bootstrap.
+
+    Returns
+    -------
+    StaticFits
+    """
+    from hp115id.nonlinear.table_fits import fit_joint, fit_per_alpha
+
+    data = read_table(table) if not isinstance(table, StaticTable) else table
+    if coefficient not in ("Cn", "CY", "Cl"):
+        raise ParameterError(f"coefficient must be Cn, CY or Cl, got {coefficient!r}")
+    cons = tuple(c for c in constraints if coefficient == "Cn" or not c.startswith("n"))
+    if joint_alpha_degree is not None:
+        if degree == "auto":
+            raise ParameterError("joint_alpha_degree needs degree 1, 3 or 5")
+        fits = [fit_joint(data, coefficient, int(degree), joint_alpha_degree, cons, bootstrap,
+                          seed)]
+    else:
+        fits = fit_per_alpha(data, coefficient, degree, cons, bootstrap, seed)
+    return StaticFits(fits, data.provenance, {
+        "coefficient": coefficient, "degree": str(degree), "constraints": list(cons),
+        "joint_alpha_degree": joint_alpha_degree})
+
+
+def extrapolate(record: TimeHistory | str | Path, channel: str = "beta",
+                lowpass_hz: float | None = None) -> Extrapolation:
+    """The terminal amplitude of a growing oscillation: sqrt(3) x the envelope at its
+    inflection (the paper's rule), and a refined growth-law fit, with bootstrap sd.
+
+    Parameters
+    ----------
+    record : TimeHistory or path
+        A growing record (a path: a CSV with unit headers; simulated records add the true
+        terminal amplitude from their sidecar).
+    channel : str
+        The channel whose envelope is extrapolated.
+    lowpass_hz : float, optional
+        Zero-phase low-pass before peak picking (default 3x the dominant frequency).
+
+    Returns
+    -------
+    Extrapolation
+        ``sigma_i``, ``t_i``, ``sigma_s_sqrt3``, ``sigma_s_refined`` and their sd.
+    """
+    import dataclasses
+
+    from hp115id.limitcycle.envelope import extrapolate as extrapolate_samples
+    from hp115id.limitcycle.record import dominant_frequency_hz, extrapolate_record
+
+    if not isinstance(record, TimeHistory):
+        return extrapolate_record(Path(record), channel, lowpass_hz)
+    if channel not in record.frame:
+        raise ParameterError(f"channel {channel!r} is not in the record (channels: "
+                             f"{', '.join(record.channels)})")
+    t = record.frame["time"].to_numpy(float)
+    x = record.frame[channel].to_numpy(float)
+    cutoff = lowpass_hz if lowpass_hz is not None else 3.0 * dominant_frequency_hz(t, x)
+    result = extrapolate_samples(t, x, lowpass_hz=cutoff)
+    return dataclasses.replace(result, meta={"record": str(record.provenance.get("source")),
+                                             "channel": channel, "lowpass_hz": cutoff})
+
+
+def propagate_uncertainty(aircraft: str | Path | None = None, *,
+                          sources: Sequence[Mapping[str, Any]], alpha_deg: Sequence[float],
+                          variant: str = "flight", method: str = "approx", draws: int = 2000,
+                          seed: int = 0, jobs: int | None = None, store: str | Path | None = None,
+                          progress: bool = False) -> UncertaintyResult:
+    """Carry the estimated derivatives' uncertainty to the limit cycle.
+
+    Monte Carlo over the joint relative covariance of the ``sources`` (through averaging or
+    exact orbits), beside the delta method; the divergence angle with its interval and the
+    probability that a stable cycle exists.
+
+    Parameters
+    ----------
+    aircraft : path, optional
+        The nominal model file (default: the bundled HP 115).
+    sources : sequence of dict
+        Each ``{"estimate": FILE, "parameters": [...]}`` (an estimate result) or ``{"fit":
+        FILE, "parameters": [...], "alpha_deg": A}`` (a fits file), as ``[[uncertainty.sources]]``.
+    alpha_deg : sequence of float
+        Where the cycle is predicted (deg).
+    variant : str
+        Model variant.
+    method : {"approx", "exact"}
+        Averaging or exact orbits.
+    draws : int
+        Monte Carlo draws (at least 2).
+    seed : int
+        Root seed; each draw has its own spawned child.
+    jobs : int, optional
+        Worker processes (joblib).
+    store : path, optional
+        A JSON-lines file the draws stream to (an interrupted run resumes from it).
+    progress : bool
+        Show a progress bar.
+
+    Returns
+    -------
+    UncertaintyResult
+    """
+    from hp115id.parallel import backend_for
+    from hp115id.uncertainty import UncertaintyStudy, distribution_from
+
+    dist = distribution_from(list(sources))
+    study = UncertaintyStudy(Path(aircraft or bundled_aircraft_path()), variant, dist,
+                             [float(a) for a in alpha_deg], _method(method), seed)
+    backend = backend_for(jobs, None)
+    study.run(draws, backend, store=Path(store) if store else None, progress=progress)
+    return study.result()
+
+
+__all__ = ["bundled_aircraft_path", "estimate", "extrapolate", "fit_static", "limit_cycles",
+           "load_aircraft", "propagate_uncertainty", "read_record", "read_table",
+           "sweep_alpha"]

@@ -1,0 +1,139 @@
+"""The public API (``import hp115id``): entry points, result objects, exact JSON round trips."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+import hp115id
+from hp115id.results import same_state
+from tests.conftest import HP115_TOML, ROOT
+
+RAW = ROOT / "data" / "raw" / "hp115"
+
+
+def test_all_names_resolve_and_are_documented() -> None:
+    for name in hp115id.__all__:
+        obj = getattr(hp115id, name)
+        if name != "__version__":
+            assert (obj.__doc__ or "").strip(), f"{name} has no docstring"
+    with pytest.raises(AttributeError):
+        _ = hp115id.no_such_name  # type: ignore[attr-defined]
+
+
+def test_bundled_model_is_the_one_the_records_were_made_with() -> None:
+    # The package ships the model; the raw folder keeps the one the bundled records came
+    # from. Until a recalibration changes the package's, they are the same file.
+    assert hp115id.bundled_aircraft_path().read_bytes() == HP115_TOML.read_bytes()
+    aircraft = hp115id.load_aircraft()
+    assert aircraft == hp115id.load_aircraft(HP115_TOML)
+
+
+def test_condition_in_degrees_has_modes_and_quartic() -> None:
+    aircraft = hp115id.load_aircraft()
+    fc = aircraft.at(alpha_deg=21.0, variant="flight")
+    assert fc.alpha_rad == pytest.approx(math.radians(21.0))
+    assert same_state(fc, aircraft.at(math.radians(21.0), "flight"))
+    dutch = fc.modes().dutch_roll
+    assert dutch.eigenvalue.real > 0  # above divergence (19 deg)
+    assert np.asarray(fc.quartic()).shape[1] == 4
+    with pytest.raises(hp115id.ParameterError, match="exactly one"):
+        aircraft.at(0.3, alpha_deg=17.0)
+
+
+@pytest.mark.parametrize("method", ["approx", "exact"])
+def test_limit_cycles_round_trip_and_plot(method: str, tmp_path: Path) -> None:
+    aircraft = hp115id.load_aircraft()
+    cycles = hp115id.limit_cycles(aircraft, alpha_deg=21.0, variant="flight", method=method)
+    assert cycles.exists and cycles.stable is not None
+    # the paper: about +-30 deg of bank at about 0.4 Hz
+    assert math.degrees(cycles.stable.amplitudes["phi"]) == pytest.approx(30.4, abs=1.0)
+    assert cycles.stable.frequency_hz == pytest.approx(0.42, abs=0.02)
+    path = tmp_path / "cycles.json"
+    cycles.to_json(path)
+    back = hp115id.LimitCycles.read(path)
+    assert same_state(back, cycles)
+    assert back.to_dict() == cycles.to_dict()
+    assert isinstance(cycles.plot(), Figure)
+    assert "stable" in repr(cycles) and len(repr(cycles)) < 200
+    assert list(cycles.to_frame()["sigma_s_rad"]) == [c.sigma_s_rad for c in cycles.cycles]
+
+
+def test_no_cycle_below_divergence_says_why() -> None:
+    cycles = hp115id.limit_cycles(hp115id.load_aircraft(), alpha_deg=15.0)
+    assert not cycles.exists and cycles.stable is None and cycles.reason
+
+
+def test_sweep_alpha_round_trip(tmp_path: Path) -> None:
+    sweep = hp115id.sweep_alpha(hp115id.load_aircraft(), alpha_deg=np.linspace(18, 30, 7))
+    assert sweep.stable_cycles()["alpha_deg"].min() > 19.0
+    sweep.to_json(tmp_path / "s.json")
+    back = hp115id.AlphaSweep.read(tmp_path / "s.json")
+    assert same_state(back, sweep) and back.frame.equals(sweep.frame)
+    assert isinstance(sweep.plot(), Figure)
+
+
+def test_read_record_and_table_round_trip(tmp_path: Path) -> None:
+    record = hp115id.read_record(RAW / "dr_flight_a15.csv")
+    record.to_json(tmp_path / "r.json")
+    back = hp115id.TimeHistory.read(tmp_path / "r.json")
+    assert same_state(back, record) and back.frame.equals(record.frame)
+    assert isinstance(record.plot(), Figure)
+    table = hp115id.read_table(RAW / "tunnel_static.csv")
+    table.to_json(tmp_path / "t.json")
+    assert same_state(hp115id.StaticTable.read(tmp_path / "t.json"), table)
+    assert isinstance(table.plot(), Figure)
+
+
+def test_estimate_paper_model_from_a_record_in_memory(tmp_path: Path) -> None:
+    record = hp115id.read_record(RAW / "dr_flight_a15.csv")
+    result = hp115id.estimate(None, {"doublet": record}, method="ee", alpha_deg=15.0)
+    truth = hp115id.load_aircraft().at(alpha_deg=15.0)
+    params = result.parameters
+    assert list(params.columns) == ["value", "se", "se_corrected"]
+    assert abs(params.loc["n1", "value"] - truth.n[0]) < 3 * params.loc["n1", "se_corrected"]
+    result.to_json(tmp_path / "e.json")
+    back = hp115id.EstimationResult.read(tmp_path / "e.json")
+    assert same_state(back, result)
+    assert isinstance(result.plot(), Figure)
+    with pytest.raises(hp115id.ParameterError, match="method must be one of"):
+        hp115id.estimate(None, record, method="least-squares")
+
+
+def test_fit_static_and_extrapolate_round_trip(tmp_path: Path) -> None:
+    fits = hp115id.fit_static(RAW / "tunnel_static.csv", coefficient="Cn", bootstrap=20)
+    assert all(f["coefficients"]["n3"] >= 1e-4 for f in fits.fits)
+    fits.to_json(tmp_path / "f.json")
+    assert same_state(hp115id.StaticFits.read(tmp_path / "f.json"), fits)
+    assert isinstance(fits.plot(), Figure)
+    ext = hp115id.extrapolate(RAW / "growth_flight_a21.csv", channel="beta")
+    assert ext.sigma_s_sqrt3 == pytest.approx(ext.meta["sigma_s_true"], rel=0.15)
+    ext.to_json(tmp_path / "x.json")
+    assert same_state(hp115id.Extrapolation.read(tmp_path / "x.json"), ext)
+    assert isinstance(ext.plot(), Figure)
+    with pytest.raises(hp115id.InputFileError, match="holds a Extrapolation"):
+        hp115id.StaticFits.read(tmp_path / "x.json")
+
+
+def test_propagate_uncertainty_round_trip(tmp_path: Path) -> None:
+    estimate = hp115id.estimate(None, RAW / "dr_flight_a15.csv", method="ee", alpha_deg=15.0)
+    estimate.to_json(tmp_path / "ee.json")
+    result = hp115id.propagate_uncertainty(
+        sources=[{"estimate": str(tmp_path / "ee.json"), "parameters": ["n1", "lp"]}],
+        alpha_deg=[22.0, 25.0], draws=20, seed=3)
+    assert result.draws == 20 and len(result.summary) == 2
+    result.to_json(tmp_path / "u.json")
+    assert same_state(hp115id.UncertaintyResult.read(tmp_path / "u.json"), result)
+    assert isinstance(result.plot(), Figure)
+
+
+def test_a_result_file_naming_a_foreign_class_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "evil.json"
+    path.write_text('{"hp115id_result": {"state": {"__dataclass__": "os:system", '
+                    '"fields": {}}}}')
+    with pytest.raises(hp115id.InputFileError, match="not a class of hp115id"):
+        hp115id.LimitCycles.read(path)
