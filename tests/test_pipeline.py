@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from hp115id.app.pipeline_tasks import run_stage_task
 from hp115id.errors import InputFileError, ParameterError
 from hp115id.pipeline import Pipeline
 from tests.conftest import HP115_TOML, ROOT
@@ -21,13 +22,15 @@ def write_pipeline(tmp_path: Path, stages: str) -> Path:
 
 TWO_STAGES = '''
 [stages.model]
-run = "model --aircraft {aircraft} --alpha-deg 21 --out {out}"
+task = "model"
+args = { aircraft = "{aircraft}", alpha_deg = 21, out = "{out}" }
 out = "{proc}/model.json"
 needs = ["{aircraft}"]
 code = ["modes"]
 
 [stages.cycle]
-run = "limit-cycle --aircraft {aircraft} --alpha-deg 21 --out {out}"
+task = "limit_cycle"
+args = { aircraft = "{aircraft}", alpha_deg = 21, out = "{out}" }
 out = "{proc}/cycle.json"
 needs = ["{stage.model}"]
 code = ["limitcycle"]
@@ -44,20 +47,20 @@ def test_stages_run_once_and_again_only_when_something_changed(in_tmp: Path) -> 
     pipe = Pipeline.load(write_pipeline(in_tmp, TWO_STAGES))
     assert list(pipe.stages) == ["model", "cycle"]
     assert pipe.stages["cycle"].after == ("model",)
-    first = pipe.run(quiet=True)
+    first = pipe.run(run_stage_task, quiet=True)
     assert [r.status for r in first] == ["ran", "ran"]
     assert (in_tmp / "data/processed/t/stages/cycle.json").is_file()
-    assert [r.status for r in pipe.run(quiet=True)] == ["up to date", "up to date"]
+    assert [r.status for r in pipe.run(run_stage_task, quiet=True)] == ["up to date", "up to date"]
     # The first stage's output changes: only the second is out of date.
     model = in_tmp / "data/processed/t/model.json"
     later = time.time() + 5
     os.utime(model, (later, later))
-    assert [r.status for r in pipe.run(quiet=True)] == ["up to date", "ran"]
+    assert [r.status for r in pipe.run(run_stage_task, quiet=True)] == ["up to date", "ran"]
     # A changed command re-runs that stage.
     changed = Pipeline.load(write_pipeline(in_tmp, TWO_STAGES.replace(
-        "--alpha-deg 21 --out {out}\"\nout = \"{proc}/cycle.json",
-        "--alpha-deg 22 --out {out}\"\nout = \"{proc}/cycle.json")))
-    assert [r.status for r in changed.run(quiet=True)] == ["up to date", "ran"]
+        'alpha_deg = 21, out = "{out}" }\nout = "{proc}/cycle.json',
+        'alpha_deg = 22, out = "{out}" }\nout = "{proc}/cycle.json')))
+    assert [r.status for r in changed.run(run_stage_task, quiet=True)] == ["up to date", "ran"]
 
 
 def test_makefile_rules_have_real_prerequisites(in_tmp: Path) -> None:
@@ -67,23 +70,26 @@ def test_makefile_rules_have_real_prerequisites(in_tmp: Path) -> None:
         "data/processed/t/cycle.json:"))
     assert "data/processed/t/model.json" in rule  # the other stage's output
     assert "src/hp115id/limitcycle/exact.py" in rule  # the code it depends on
-    assert "src/hp115id/cli.py" in rule  # the core
+    assert "src/hp115id/app/limitcycle_tasks.py" in rule  # the core: every task
+    assert "src/hp115id/cli/" not in rule  # the command line is not part of a result
     assert "data/processed/t/stages/cycle.cmd" in rule  # its command
     assert "modes.py" not in rule.split("model.json")[1]
     assert "run " in text and "--stage cycle --force --quiet" in text
+    assert 'limit_cycle {"aircraft"' in pipe.stages["cycle"].command
     assert "pipeline-t: data/processed/t/model.json data/processed/t/cycle.json" in text
 
 
 @pytest.mark.parametrize(("stages", "message"), [
-    ('[stages.a]\nrun = "model --out {out}"\nout = "{nowhere}/a.json"\n',
+    ('[stages.a]\ntask = "model"\nargs = { out = "{out}" }\nout = "{nowhere}/a.json"\n',
      "stages.a.out: unknown placeholder {nowhere}"),
-    ('[stages.a]\nrun = "model {stage.b}"\nout = "a.json"\n',
-     "stages.a.run: {stage.b}: no stage 'b'"),
-    ('[stages.a]\nrun = "x {stage.b}"\nout = "a"\n[stages.b]\nrun = "y {stage.a}"\nout = "b"\n',
+    ('[stages.a]\ntask = "model"\nargs = { out = "{stage.b}" }\nout = "a.json"\n',
+     "stages.a.args.out: {stage.b}: no stage 'b'"),
+    ('[stages.a]\ntask = "x"\nargs = { a = "{stage.b}" }\nout = "a"\n[stages.b]\ntask = "y"\n'
+     'args = { b = "{stage.a}" }\nout = "b"\n',
      "stages: a cycle a -> b -> a"),
-    ('[stages.a]\nrun = "model"\nout = "a"\ncode = ["nothing_here"]\n',
+    ('[stages.a]\ntask = "model"\nout = "a"\ncode = ["nothing_here"]\n',
      "stages.a.code: 'nothing_here' is neither a module"),
-    ('[stages.a]\nrun = "model"\n', "stages.a.out: Field required"),
+    ('[stages.a]\ntask = "model"\n', "stages.a.out: Field required"),
 ])
 def test_stage_mistakes_name_the_key(in_tmp: Path, stages: str, message: str) -> None:
     with pytest.raises((ParameterError, InputFileError), match=message.replace("{", r"\{")
@@ -92,9 +98,9 @@ def test_stage_mistakes_name_the_key(in_tmp: Path, stages: str, message: str) ->
 
 
 def test_a_failing_stage_stops_the_run_and_says_why(in_tmp: Path) -> None:
-    bad = TWO_STAGES.replace("--alpha-deg 21 --out {out}\"\nout = \"{proc}/model.json",
-                             "--alpha-deg 99 --out {out}\"\nout = \"{proc}/model.json")
-    reports = Pipeline.load(write_pipeline(in_tmp, bad)).run(quiet=True)
+    bad = TWO_STAGES.replace('alpha_deg = 21, out = "{out}" }\nout = "{proc}/model.json',
+                             'alpha_deg = 99, out = "{out}" }\nout = "{proc}/model.json')
+    reports = Pipeline.load(write_pipeline(in_tmp, bad)).run(run_stage_task, quiet=True)
     assert [r.status for r in reports] == ["failed"]
     assert "alpha" in reports[0].message
 
@@ -142,7 +148,8 @@ def test_config_mistakes_are_reported_with_the_key_path(in_tmp: Path) -> None:
 def test_a_stage_that_reads_the_pipeline_file_depends_on_it(in_tmp: Path) -> None:
     config = write_pipeline(in_tmp, TWO_STAGES + '''
 [stages.listing]
-run = "run {config} --list"
+task = "run"
+args = { config = "{config}", list_stages = true }
 out = "{proc}/listing.txt"
 ''')
     pipe = Pipeline.load(config)

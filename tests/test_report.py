@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from hp115id.app.pipeline_tasks import run_stage_task
 from hp115id.errors import InputFileError
 from hp115id.pipeline import Pipeline
 from hp115id.report.content import gather
@@ -26,34 +27,45 @@ PIPELINE = f'''name = "r"
 aircraft = "{HP115_TOML}"
 
 [stages.modes]
-run = """modes --aircraft {{aircraft}} --variant flight --alpha-deg-from 10
-         --alpha-deg-to 30 --points 21 --out {{out}}"""
+task = "modes"
 out = "{{proc}}/modes.csv"
 code = ["modes"]
+args.aircraft = "{{aircraft}}"
+args.alpha_deg_from = 10
+args.alpha_deg_to = 30
+args.points = 21
+args.out = "{{out}}"
 
 [stages.fig12]
-run = "plot-modes flight={{stage.modes}} --out {{reports}}/figures/fig12"
+task = "plot_modes"
+args = {{ sweeps = ["flight={{stage.modes}}"], out = "{{reports}}/figures/fig12" }}
 out = "{{reports}}/figures/fig12.png"
 code = ["report"]
 
 [stages.cycle]
-run = "limit-cycle --aircraft {{aircraft}} --alpha-deg 21 --out {{out}}"
+task = "limit_cycle"
+args = {{ aircraft = "{{aircraft}}", alpha_deg = 21, out = "{{out}}" }}
 out = "{{proc}}/cycle.json"
 code = ["limitcycle"]
 
 [stages.extrapolate]
-run = "extrapolate {RAW}/growth_flight_a21.csv --out {{out}}"
+task = "extrapolate"
+args = {{ record = "{RAW}/growth_flight_a21.csv", out_file = "{{out}}" }}
 out = "{{proc}}/extrapolate.json"
 code = ["limitcycle"]
 
 [stages.extrapolation_table]
-run = """figure extrapolation-table --extrapolation {{stage.extrapolate}}
-         --out {{reports}}/figures/extrapolation"""
+task = "figure"
 out = "{{reports}}/figures/extrapolation.md"
 code = ["report"]
+[stages.extrapolation_table.args]
+kind = "extrapolation-table"
+extrapolation_files = ["{{stage.extrapolate}}"]
+out = "{{reports}}/figures/extrapolation"
 
 [stages.report]
-run = "report {{config}} --headline {{out}}"
+task = "report"
+args = {{ config = "{{config}}", headline = "{{out}}" }}
 out = "{{reports}}/r_headline.md"
 needs = ["{{stage.fig12}}", "{{stage.extrapolation_table}}", "{{stage.cycle}}"]
 code = ["report"]
@@ -124,7 +136,7 @@ def built(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Pipeline]:
     os.chdir(folder)
     try:
         pipe = Pipeline.load(Path("p.toml"))
-        reports = pipe.run(quiet=True)
+        reports = pipe.run(run_stage_task, quiet=True)
         assert all(r.status == "ran" for r in reports), [(r.name, r.message) for r in reports]
     finally:
         os.chdir(cwd)
@@ -147,7 +159,7 @@ def test_html_is_valid_self_contained_and_from_the_stage_outputs(
     # The headline number is the stage's JSON value, with the stage's command beside it.
     cycle = json.loads((folder / "data/processed/r/cycle.json").read_text())
     assert f"{cycle['cycles'][0]['sigma_s_rad']:.4f} rad" in html
-    assert "hp115id limit-cycle --aircraft" in html
+    assert "hp115id run p.toml --stage cycle --force" in html
     # Tables come from the stage's Markdown, row by row.
     md = (folder / "reports/figures/extrapolation.md").read_text()
     first_row = [c.strip() for c in md.splitlines()[2].strip("|").split("|")]

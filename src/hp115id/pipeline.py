@@ -1,10 +1,13 @@
 """The pipeline's stages: what ``hp115id run`` executes and what the Makefile is made of.
 
-A pipeline file lists its stages (``[stages.NAME]``): the hp115id command that makes it, its
-output file, the files it reads and the parts of the package its result depends on::
+A pipeline file lists its stages (``[stages.NAME]``): the task that makes it (a name of
+:data:`hp115id.app.TASKS`, the command's name with ``_`` for ``-``) with its keyword
+arguments (the command's flags by their Python names), its output file, the files it reads
+and the parts of the package its result depends on::
 
     [stages.sweep_flight_approx]
-    run = "sweep --aircraft {aircraft} --variant flight ... --method approx --out {out}"
+    task = "sweep"
+    args = { aircraft = "{aircraft}", alpha_deg_from = 15.0, method = "approx", out = "{out}" }
     out = "{proc}/limitcycle/sweep_flight_approx.csv"
     needs = ["{aircraft}"]
     code = ["limitcycle"]
@@ -17,31 +20,36 @@ Placeholders: ``{aircraft}`` (the pipeline's model file), ``{proc}``
 I/O, configuration) is always included.
 
 A stage is out of date when its output is missing, when anything it reads or depends on is
-newer (the pipeline file too, for a command that reads it through ``{config}``), or when its
-command changed (``{proc}/stages/NAME.cmd`` holds the command it last ran with).
-``hp115id run CONFIG`` runs the out-of-date stages in order, each in this process through the
-same command-line code, and writes ``{proc}/stages/NAME.json`` (command, seconds, outputs
-with their sha256). ``hp115id run CONFIG --makefile`` prints the same graph as Make rules, which
-the Makefile includes: ``make all`` after a change re-runs only what depends on it.
+newer (the pipeline file too, for a task that reads it through ``{config}``), or when its
+task or arguments changed (``{proc}/stages/NAME.cmd`` holds those it last ran with).
+``hp115id run CONFIG`` runs the out-of-date stages in order, each in this process by calling
+its task function (given to :meth:`Pipeline.run` by the application layer), and writes
+``{proc}/stages/NAME.json`` (command, seconds, outputs with their sha256).
+``hp115id run CONFIG --makefile`` prints the same graph as Make rules, which the Makefile
+includes: ``make all`` after a change re-runs only what depends on it.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import os
-import shlex
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from hp115id.errors import HP115Error, ParameterError
 from hp115id.io import write_json_atomic, write_text_atomic
 from hp115id.pipeline_config import PipelineConfig, expand
 
+#: how a stage is run: ``run_task(task_name, arguments, quiet)``
+TaskRunner = Callable[[str, dict[str, Any], bool], object]
+
 PACKAGE = Path(__file__).resolve().parent
-CORE = ("__init__.py", "__main__.py", "aircraft.py", "dynamics.py", "cli.py", "io.py",
-        "errors.py", "config_files.py", "pipeline_config.py")
+CORE = ("__init__.py", "_version.py", "aircraft.py", "dynamics.py", "io.py", "errors.py",
+        "config_files.py", "pipeline_config.py", "results.py", "api.py", "app")
 
 
 @dataclass(frozen=True)
@@ -49,7 +57,8 @@ class Stage:
     """One resolved stage."""
 
     name: str
-    argv: tuple[str, ...]
+    task: str
+    args: dict[str, Any]
     out: Path
     needs: tuple[Path, ...]
     code: tuple[Path, ...]
@@ -59,7 +68,8 @@ class Stage:
 
     @property
     def command(self) -> str:
-        return "hp115id " + shlex.join(self.argv)
+        """The task and its arguments, as the stage's ``.cmd`` file records them."""
+        return f"{self.task} " + json.dumps(self.args, sort_keys=True)
 
 
 @dataclass
@@ -107,18 +117,16 @@ class Pipeline:
         for name, spec in self.config.stages.items():
             after: list[str] = []
             local = {**values, "out": str(outs[name])}
-            run = _fill(spec.run, local, outs, f"stages.{name}.run", after)
+            args = _fill_args(spec.args, local, outs, f"stages.{name}.args", after)
             needs = [Path(_fill(n, local, outs, f"stages.{name}.needs", after))
                      for n in spec.needs]
             code = _code_files(spec.code, f"stages.{name}.code")
-            try:
-                argv = tuple(shlex.split(run))
-            except ValueError as exc:
-                raise ParameterError(f"stages.{name}.run: {exc}") from None
             inputs = [*needs, *(outs[a] for a in after)]
-            resolved[name] = Stage(name, argv, outs[name], tuple(dict.fromkeys(inputs)),
-                                   code, tuple(dict.fromkeys(after)),
-                                   spec.needs_reference_data, "{config}" in spec.run)
+            reads_config = "{config}" in json.dumps(spec.args)
+            resolved[name] = Stage(name, spec.task, args, outs[name],
+                                   tuple(dict.fromkeys(inputs)), code,
+                                   tuple(dict.fromkeys(after)), spec.needs_reference_data,
+                                   reads_config)
         return {n: resolved[n] for n in _topological(resolved)}
 
     # ---------------------------------------------------------------- state
@@ -151,9 +159,10 @@ class Pipeline:
         return (*stage.needs, *stage.code, *((self.config_path,) if stage.reads_config else ()))
 
     # ---------------------------------------------------------------- running
-    def run(self, only: Sequence[str] = (), force: bool = False, quiet: bool = False
-            ) -> list[StageReport]:
-        """Run the out-of-date stages (or ``only`` those, with ``force`` regardless)."""
+    def run(self, run_task: TaskRunner, only: Sequence[str] = (), force: bool = False,
+            quiet: bool = False) -> list[StageReport]:
+        """Run the out-of-date stages (or ``only`` those, with ``force`` regardless), each
+        through ``run_task(task, args, quiet)``."""
         unknown = [n for n in only if n not in self.stages]
         if unknown:
             raise ParameterError(f"{self.config_path}: no stage {unknown} (stages: "
@@ -170,20 +179,16 @@ class Pipeline:
             if not force and not self.out_of_date(stage):
                 reports.append(StageReport(stage.name, "up to date", out=stage.out))
                 continue
-            reports.append(self._run_one(stage, quiet))
+            reports.append(self._run_one(stage, run_task, quiet))
             if reports[-1].status == "failed":
                 break
         return reports
 
-    def _run_one(self, stage: Stage, quiet: bool) -> StageReport:
-        from hp115id.cli import invoke
-
+    def _run_one(self, stage: Stage, run_task: TaskRunner, quiet: bool) -> StageReport:
         stage.out.parent.mkdir(parents=True, exist_ok=True)
         start = time.perf_counter()
-        argv = [*stage.argv, "--quiet"] if quiet and _takes_quiet(stage.argv) else \
-            list(stage.argv)
         try:
-            invoke(argv)
+            run_task(stage.task, stage.args, quiet)
         except HP115Error as exc:
             return StageReport(stage.name, "failed", time.perf_counter() - start,
                                message=str(exc))
@@ -203,8 +208,6 @@ class Pipeline:
     def last_runs(self) -> list[StageReport]:
         """Each stage's last run, from its ``stages/NAME.json`` (for the end-of-make
         summary)."""
-        import json
-
         reports = []
         for stage in self.stages.values():
             record = self.proc / "stages" / f"{stage.name}.json"
@@ -240,10 +243,19 @@ def _reference_available() -> bool:
     return expand("${HP115ID_REFERENCE_DATA}").is_dir()
 
 
-def _takes_quiet(argv: Sequence[str]) -> bool:
-    from hp115id.cli import command_options
+def _fill_args(args: dict[str, Any], values: dict[str, str], outs: dict[str, Path],
+               where: str, after: list[str]) -> dict[str, Any]:
+    """Placeholders filled in every string of a stage's arguments."""
+    def fill(value: Any, key: str) -> Any:
+        if isinstance(value, str):
+            return _fill(value, values, outs, f"{where}.{key}", after)
+        if isinstance(value, list):
+            return [fill(v, key) for v in value]
+        if isinstance(value, dict):
+            return {k: fill(v, f"{key}.{k}") for k, v in value.items()}
+        return value
 
-    return bool(argv) and "--quiet" in command_options(argv[0]) and "--quiet" not in argv
+    return {k: fill(v, k) for k, v in args.items()}
 
 
 def _fill(text: str, values: dict[str, str], outs: dict[str, Path], where: str,
@@ -277,14 +289,14 @@ def _fill(text: str, values: dict[str, str], outs: dict[str, Path], where: str,
 
 
 def _code_files(names: Sequence[str], where: str) -> tuple[Path, ...]:
-    root = Path(os.path.relpath(PACKAGE))
-    files = [root / c for c in CORE]
-    for name in names or ["."]:
+    files: list[Path] = []
+    for name in (*CORE, *(names or ["."])):
         path = PACKAGE / name
         if path.is_dir():
             files.extend(Path(os.path.relpath(p)) for p in sorted(path.rglob("*.py")))
-        elif path.with_suffix(".py").is_file():
-            files.append(Path(os.path.relpath(path.with_suffix(".py"))))
+        elif path.is_file() or path.with_suffix(".py").is_file():
+            files.append(Path(os.path.relpath(path if path.is_file() else
+                                              path.with_suffix(".py"))))
         else:
             raise ParameterError(f"{where}: {name!r} is neither a module nor a subpackage "
                                  "of hp115id")

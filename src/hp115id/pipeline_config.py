@@ -11,7 +11,7 @@ study, the stages and the report.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -55,10 +55,11 @@ class UncertaintyConfig(_Strict):
 
 
 class StageConfig(_Strict):
-    """One stage (:mod:`hp115id.pipeline`): the hp115id command, its output, the files it
-    reads, the package parts its result depends on."""
+    """One stage (:mod:`hp115id.pipeline`): the task that makes it and its arguments, its
+    output, the files it reads, the package parts its result depends on."""
 
-    run: str
+    task: str
+    args: dict[str, Any] = Field(default_factory=dict)
     out: str
     needs: list[str] = Field(default_factory=list)
     code: list[str] = Field(default_factory=list)

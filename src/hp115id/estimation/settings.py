@@ -151,7 +151,8 @@ DERIVATIVE_METHODS: tuple[DerivativeMethod, ...] = ("ee", "oe", "ekf", "timevect
 
 
 class DerivativesConfig(_Strict):
-    """Derivatives against alpha from every method (:mod:`hp115id.estimation.alpha_sweep`)."""
+    """Derivatives against alpha from every method
+    (:mod:`hp115id.estimation.derivatives_over_alpha`)."""
 
     records: list[str] = Field(min_length=1)
     methods: list[DerivativeMethod] = Field(

@@ -12,10 +12,12 @@ import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from hp115id.errors import InputFileError, ParameterError
-from hp115id.pipeline import Pipeline
+
+if TYPE_CHECKING:  # the pipeline layer calls the report, not the other way round
+    from hp115id.pipeline import Pipeline
 
 
 @dataclass(frozen=True)
@@ -116,6 +118,9 @@ def gather(pipe: Pipeline) -> ReportContent:
             raise ParameterError(f"{where}: no stage {name!r}")
         return stages[name]
 
+    def reproduce(name: str) -> str:  # the command that remakes a stage's output
+        return f"hp115id run {pipe.config_path} --stage {name} --force"
+
     sections = {title: Section(title, text) for title, text in cfg.sections.items()}
     for i, fig in enumerate(cfg.figures, start=1):
         s = stage(fig.stage, f"report.figures[{i - 1}].stage")
@@ -124,12 +129,12 @@ def gather(pipe: Pipeline) -> ReportContent:
             if not path.is_file():
                 raise InputFileError(f"{path}: not found (run stage {s.name} first)")
         sections.setdefault(fig.section, Section(fig.section)).figures.append(
-            FigureItem(i, s.name, fig.caption, fig.paper, svg, png, s.command))
+            FigureItem(i, s.name, fig.caption, fig.paper, svg, png, reproduce(s.name)))
     for i, tab in enumerate(cfg.tables, start=1):
         s = stage(tab.stage, f"report.tables[{i - 1}].stage")
         header, rows = parse_markdown_table(s.out.with_suffix(".md"))
         sections.setdefault(tab.section, Section(tab.section)).tables.append(
-            TableItem(i, s.name, tab.caption, tab.paper, header, rows, s.command))
+            TableItem(i, s.name, tab.caption, tab.paper, header, rows, reproduce(s.name)))
     headline = []
     for i, num in enumerate(cfg.headline):
         where = f"report.headline[{i}]"
@@ -144,7 +149,7 @@ def gather(pipe: Pipeline) -> ReportContent:
         except (ValueError, IndexError, KeyError) as exc:
             raise ParameterError(f"{where}.format: {num.format!r} cannot format {scaled!r} "
                                  f"({exc})") from None
-        headline.append(HeadlineItem(num.label, text, num.unit, s.command))
+        headline.append(HeadlineItem(num.label, text, num.unit, reproduce(s.name)))
     return ReportContent(cfg.title, cfg.intro, headline, list(sections.values()),
                          pipe.config.name, str(pipe.config_path))
 

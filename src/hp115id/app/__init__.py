@@ -1,0 +1,131 @@
+"""The application layer: one typed task per command, shared by the CLI and the pipeline.
+
+A task takes the same keyword arguments as its command's flags (paths, numbers, names), does
+the work through the library, writes its outputs atomically and returns an :class:`Outcome`:
+the result object, the files written, the lines a person reads, the failures. The command line
+(:mod:`hp115id.cli`) parses flags, calls the task and prints; the pipeline
+(:mod:`hp115id.pipeline`) calls the task named by a stage's ``task`` with its ``args``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from hp115id.errors import ParameterError
+
+
+@dataclass
+class Outcome:
+    """What a task did.
+
+    Attributes
+    ----------
+    result : object
+        The result object (or the JSON-ready dict the command prints with ``--json``).
+    written : list of Path
+        Files written.
+    lines : list of str
+        What to tell a person (not printed with ``--quiet``).
+    warnings : list of str
+        Printed on stderr even with ``--quiet``.
+    failures : list of str
+        Parts of the computation that failed: the command exits with code 1.
+    json : dict, optional
+        What ``--json`` prints.
+    """
+
+    result: Any = None
+    written: list[Path] = field(default_factory=list)
+    lines: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    failures: list[str] = field(default_factory=list)
+    json: Any = None
+
+    @property
+    def failed(self) -> bool:
+        """Whether any part of the computation failed."""
+        return bool(self.failures)
+
+
+#: task name (as in a stage's ``task``; the command's name with ``_`` for ``-``) -> where
+TASKS: dict[str, str] = {
+    "model": "hp115id.app.model_tasks:model",
+    "modes": "hp115id.app.model_tasks:modes",
+    "plot_modes": "hp115id.app.model_tasks:plot_modes",
+    "simulate": "hp115id.app.record_tasks:simulate",
+    "ingest": "hp115id.app.record_tasks:ingest",
+    "bundle_data": "hp115id.app.record_tasks:bundle_data",
+    "verify_data": "hp115id.app.record_tasks:verify_data",
+    "limit_cycle": "hp115id.app.limitcycle_tasks:limit_cycle",
+    "oscillator": "hp115id.app.limitcycle_tasks:oscillator",
+    "sweep": "hp115id.app.limitcycle_tasks:sweep",
+    "branch": "hp115id.app.limitcycle_tasks:branch",
+    "extrapolate": "hp115id.app.limitcycle_tasks:extrapolate",
+    "uncertainty": "hp115id.app.uncertainty_tasks:uncertainty",
+    "estimate": "hp115id.app.estimate_tasks:estimate",
+    "derivatives": "hp115id.app.estimate_tasks:derivatives",
+    "fit_static": "hp115id.app.fit_tasks:fit_static",
+    "predict_from_fits": "hp115id.app.fit_tasks:predict_from_fits",
+    "figure": "hp115id.app.figure_tasks:figure",
+    "report": "hp115id.app.report_tasks:report",
+    "run": "hp115id.app.pipeline_tasks:run",
+}
+
+
+def task(name: str) -> Callable[..., Outcome]:
+    """The task function registered as ``name`` (imported on first use)."""
+    where = TASKS.get(name)
+    if where is None:
+        raise ParameterError(f"no task {name!r} (tasks: {', '.join(sorted(TASKS))})")
+    module, _, function = where.partition(":")
+    fn: Callable[..., Outcome] = getattr(importlib.import_module(module), function)
+    return fn
+
+
+def labelled(items: list[str] | None, flag: str = "LABEL=FILE") -> dict[str, Path]:
+    """``["a=x.csv", ...]`` -> ``{"a": Path("x.csv")}``; a clear error for a bad item."""
+    files: dict[str, Path] = {}
+    for item in items or []:
+        label, sep, path = item.partition("=")
+        if not sep:
+            raise ParameterError(f"{item!r}: expected {flag}")
+        files[label] = Path(path)
+    return files
+
+
+def pairs(items: list[str] | None, flag: str) -> dict[str, str]:
+    """``["KEY=VALUE", ...]`` -> dict; a clear error naming ``flag`` for a bad item."""
+    out: dict[str, str] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip() or not value.strip():
+            raise ParameterError(f"{flag} {item!r}: expected KEY=VALUE")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def aircraft_from(path: str | Path | None) -> Any:
+    """The model of a task's ``aircraft`` argument (``None``: the bundled HP 115)."""
+    from hp115id.api import load_aircraft
+
+    return load_aircraft(path)
+
+
+def write_json(obj: Any, out: str | Path | None) -> list[Path]:
+    """Write a result object (``to_json``) or a plain dict to ``out`` when given."""
+    if out is None:
+        return []
+    if hasattr(obj, "to_json"):
+        obj.to_json(out)
+    else:
+        from hp115id.io import write_json_atomic
+
+        write_json_atomic(out, obj)
+    return [Path(out)]
+
+
+DEG = 3.141592653589793 / 180

@@ -1,0 +1,53 @@
+"""Tasks of estimation: ``estimate`` (one method of a pipeline file) and ``derivatives``
+(every method on every Dutch-roll record, against alpha)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from hp115id.app import Outcome, labelled
+from hp115id.errors import ParameterError
+
+
+def estimate(config: str | Path, method: str = "ee", record: str | None = None,
+             out: str | Path | None = None, use: list[str] | None = None,
+             quiet: bool = False) -> Outcome:
+    """Estimate aerodynamic derivatives from a pipeline's records; writes the full result."""
+    from hp115id.estimation.result import METHODS, EstimationResult
+    from hp115id.estimation.run import run_estimate
+    from hp115id.pipeline_config import PipelineConfig
+
+    if method not in METHODS:
+        raise ParameterError(f"--method must be one of {', '.join(METHODS)}, got {method!r}")
+    cfg = PipelineConfig.from_toml(config)
+    earlier = {m: EstimationResult.read(path) for m, path in labelled(use).items()}
+    result = run_estimate(cfg, method, record, progress=not quiet, earlier=earlier)
+    target = Path(out) if out else Path("data/processed") / cfg.name / f"estimate_{method}.json"
+    result.to_json(target)
+    outcome = Outcome(result, [target], json=result.to_dict())
+    if not result.converged:
+        outcome.warnings.append(
+            f"hp115id: warning: {result.method} did not converge in {result.iterations} "
+            "iterations (the result is written, marked converged: false); try other start "
+            "values, bounds or more iterations")
+    for name, p in result.estimates.items():
+        outcome.lines.append(f"{name:>10} = {p['value']: .5f}  se {p['se']:.5f}  "
+                             f"corrected {p['se_corrected']:.5f}")
+    outcome.lines.append(f"wrote {target}")
+    return outcome
+
+
+def derivatives(config: str | Path, out: str | Path, quiet: bool = False) -> Outcome:
+    """Derivatives against alpha from every method on the pipeline's Dutch-roll records,
+    beside the model's truth (one row per record, method and parameter)."""
+    from hp115id.estimation.derivatives_over_alpha import estimates_over_alpha
+    from hp115id.io import atomic_write
+    from hp115id.pipeline_config import PipelineConfig
+
+    frame = estimates_over_alpha(PipelineConfig.from_toml(config), progress=not quiet)
+    with atomic_write(out) as handle:
+        frame.to_csv(handle, index=False, float_format="%.8g", lineterminator="\n")
+    failed = frame[frame["error"].fillna("") != ""]
+    return Outcome(frame, [Path(out)],
+                   [f"wrote {out}: {len(frame) - len(failed)} estimates"
+                    + (f", {len(failed)} method failures" if len(failed) else "")])

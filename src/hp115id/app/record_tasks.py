@@ -1,0 +1,166 @@
+"""Tasks on records: ``simulate``, ``ingest``, ``bundle-data``, ``verify-data``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from hp115id.app import DEG, Outcome, aircraft_from, pairs
+from hp115id.errors import ParameterError
+
+INPUT_KINDS = ("none", "doublet", "3211", "multisine", "table")
+CHANNELS = ("aileron", "rudder")
+
+
+def parse_noise(items: list[str]) -> dict[str, float]:
+    """``CHANNEL=STD`` items -> ``{channel: sd}`` (SI units)."""
+    noise: dict[str, float] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            noise[name.strip()] = float(value)
+        except ValueError:
+            raise ParameterError(f"--noise {item!r}: expected CHANNEL=STD (SI units)") from None
+        if not sep:
+            raise ParameterError(f"--noise {item!r}: expected CHANNEL=STD (SI units)")
+    return noise
+
+
+def read_input_table(path: Path) -> Any:
+    """A control-input table ``time[s],VALUE[deg]`` (or ``[rad]``) as an input signal."""
+    from hp115id.inputs import Table
+
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ParameterError(f"--input-table {path}: cannot read ({exc})") from None
+    if not lines:
+        raise ParameterError(f"--input-table {path}: empty file")
+    header = [h.strip() for h in lines[0].split(",")]
+    if len(header) != 2 or not header[0].startswith("time") or not header[1].endswith(
+            ("[deg]", "[rad]")):
+        raise ParameterError(
+            f"--input-table {path}, line 1: expected header 'time[s],VALUE[deg]' or '...[rad]'")
+    scale = DEG if header[1].endswith("[deg]") else 1.0
+    times, values = [], []
+    for line_no, line in enumerate(lines[1:], 2):
+        if not line.strip():
+            continue
+        cells = line.split(",")
+        try:
+            times.append(float(cells[0]))
+            values.append(float(cells[1]) * scale)
+        except (ValueError, IndexError):
+            raise ParameterError(f"--input-table {path}, line {line_no}: two numbers "
+                                 "expected") from None
+    return Table(tuple(times), tuple(values), source=str(path))
+
+
+def _input_signal(kind: str, amplitude_rad: float, start: float, pulse: float,
+                  table: Path | None) -> Any:
+    from hp115id import inputs as sig
+
+    if kind not in INPUT_KINDS:
+        raise ParameterError(f"--input must be one of {', '.join(INPUT_KINDS)}, got {kind!r}")
+    if kind == "doublet":
+        return sig.doublet(amplitude_rad, start, pulse)
+    if kind == "3211":
+        return sig.multistep_3211(amplitude_rad, start, pulse)
+    if kind == "multisine":
+        return sig.Multisine(amplitude_rad, start, pulse)
+    if kind == "table":
+        if table is None:
+            raise ParameterError("--input table needs --input-table FILE")
+        return read_input_table(Path(table))
+    return None
+
+
+def simulate(out: str | Path, aircraft: str | Path | None = None, alpha_deg: float = 12.0,
+             variant: str = "flight", duration: float = 60.0, dt: float = 0.05,
+             beta0_deg: float = 0.0, p0_dps: float = 0.0, r0_dps: float = 0.0,
+             phi0_deg: float = 0.0, input_kind: str = "none", input_channel: str = "rudder",
+             input_amplitude_deg: float = 2.0, input_start: float = 1.0,
+             input_pulse: float = 1.2, input_table: str | Path | None = None,
+             noise: list[str] | None = None, turbulence_sigma: float = 0.0,
+             turbulence_length: float = 533.0, alpha_final_deg: float | None = None,
+             alpha_ramp_start: float = 0.0, alpha_ramp_duration: float = 0.0, seed: int = 0,
+             quiet: bool = False) -> Outcome:
+    """Fly the nonlinear equations and write a record (CSV with units + JSON sidecar)."""
+    from hp115id.api import bundled_aircraft_path
+    from hp115id.simulate import AlphaSchedule, Turbulence
+    from hp115id.simulate import simulate as run
+
+    if input_channel not in CHANNELS:
+        raise ParameterError(f"--input-channel must be aileron or rudder, got {input_channel!r}")
+    model_path = Path(aircraft) if aircraft is not None else bundled_aircraft_path()
+    ac = aircraft_from(model_path)
+    signal = _input_signal(input_kind, input_amplitude_deg * DEG, input_start, input_pulse,
+                           Path(input_table) if input_table else None)
+    schedule = None
+    if alpha_final_deg is not None:
+        schedule = AlphaSchedule(alpha_deg * DEG, alpha_final_deg * DEG, alpha_ramp_start,
+                                 alpha_ramp_duration)
+    result = run(
+        ac, alpha_deg * DEG, variant, duration, dt,
+        x0=(beta0_deg * DEG, p0_dps * DEG, r0_dps * DEG, phi0_deg * DEG, 0.0),
+        aileron=signal if input_channel == "aileron" else None,
+        rudder=signal if input_channel == "rudder" else None,
+        turbulence=Turbulence(turbulence_sigma, turbulence_length) if turbulence_sigma else None,
+        noise_std=parse_noise(noise or []),
+        alpha_schedule=schedule, seed=seed, aircraft_path=model_path, progress=not quiet)
+    sidecar = result.write(out)
+    return Outcome(result, [Path(out), sidecar],
+                   [f"wrote {out} and {sidecar} ({len(result.frame)} samples)"])
+
+
+def ingest(src: str | Path, out: str | Path | None = None, fmt: str = "auto",
+           mapping: list[str] | None = None, units: list[str] | None = None,
+           dt: float | None = None, max_gap: float | None = None,
+           require: list[str] | None = None, check: bool = False,
+           kinematics: str = "euler", quiet: bool = False) -> Outcome:
+    """Read a raw record into SI units on a uniform time base, with provenance (or every
+    ``[[ingest]]`` entry of a pipeline file)."""
+    from hp115id.records.ingest import IngestOptions, ingest_config, ingest_one
+
+    source = Path(src)
+    if source.suffix.lower() == ".toml":
+        written = ingest_config(source, progress=not quiet)
+        return Outcome(None, written, [f"wrote {w}" for w in written])
+    if out is None:
+        raise ParameterError("--out FILE is required (or give a pipeline TOML)")
+    options = IngestOptions(format=fmt, mapping=pairs(mapping, "--map"),
+                            units=pairs(units, "--units"), dt_s=dt, max_gap_s=max_gap,
+                            require=tuple(require or ()))
+    if kinematics not in ("euler", "paper"):
+        raise ParameterError(f"--kinematics must be euler or paper, got {kinematics!r}")
+    sidecar, report = ingest_one(source, out, options, compat=check, kinematics=kinematics)
+    return Outcome(report, [Path(out), sidecar], [f"wrote {out} and {sidecar}"], json=report)
+
+
+def bundle_data(aircraft: str | Path | None = None, out: str | Path = Path("data/raw/hp115"),
+                quiet: bool = False) -> Outcome:
+    """Regenerate the bundled synthetic records and tables (what ``make data`` runs)."""
+    from hp115id.api import bundled_aircraft_path
+    from hp115id.datasets import write_bundle
+
+    model_path = Path(aircraft) if aircraft is not None else bundled_aircraft_path()
+    files = write_bundle(aircraft_from(model_path), model_path, Path(out), progress=not quiet)
+    return Outcome(None, files,
+                   [f"wrote {len(files)} files and {Path(out) / 'MANIFEST.sha256'}"])
+
+
+def verify_data(folder: str | Path = Path("data/raw/hp115"),
+                out: str | Path | None = None) -> Outcome:
+    """Check the bundled raw data against their manifest (raw data are never modified)."""
+    from hp115id.datasets import verify_manifest
+
+    folder = Path(folder)
+    count = verify_manifest(folder)
+    line = f"{folder}: {count} files match {folder / 'MANIFEST.sha256'}"
+    written = []
+    if out is not None:
+        from hp115id.io import write_text_atomic
+
+        write_text_atomic(out, line + "\n")
+        written.append(Path(out))
+    return Outcome(count, written, [line])

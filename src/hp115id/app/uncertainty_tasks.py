@@ -1,0 +1,52 @@
+"""The ``uncertainty`` task: a pipeline file's ``[uncertainty]`` study."""
+
+from __future__ import annotations
+
+from contextlib import nullcontext
+from pathlib import Path
+
+import numpy as np
+
+from hp115id.app import Outcome
+from hp115id.errors import ParameterError
+
+
+def uncertainty(config: str | Path, out: str | Path, draws: int | None = None,
+                method: str = "approx", jobs: int | None = None, scheduler: str | None = None,
+                seed: int | None = None, restart: bool = False, quiet: bool = False
+                ) -> Outcome:
+    """Carry the estimated derivatives' uncertainty to the limit cycle (Monte Carlo beside
+    the delta method); the draws stream to ``OUT/draws_<method>.jsonl`` and resume."""
+    from hp115id.parallel import backend_for
+    from hp115id.pipeline_config import PipelineConfig, expand
+    from hp115id.uncertainty import UncertaintyStudy, distribution_from
+
+    cfg = PipelineConfig.from_toml(config)
+    if cfg.uncertainty is None or cfg.aircraft is None:
+        raise ParameterError(f"{config}: needs 'aircraft' and an [uncertainty] section")
+    if method not in ("approx", "exact"):
+        raise ParameterError(f"--method must be approx or exact, got {method!r}")
+    unc = cfg.uncertainty
+    dist = distribution_from([s.model_dump() for s in unc.sources])
+    exact = method == "exact"
+    alphas = unc.exact_alpha_deg if exact else np.linspace(
+        unc.alpha_deg_from, unc.alpha_deg_to, unc.points).tolist()
+    study = UncertaintyStudy(expand(cfg.aircraft), unc.variant, dist, alphas, method,
+                             unc.seed if seed is None else seed)
+    n = draws or (unc.exact_draws if exact else unc.draws)
+    folder = Path(out)
+    store = folder / f"draws_{method}.jsonl"
+    if restart and store.exists() and not study.matches(store, n):
+        store.unlink()
+    backend = backend_for(jobs, scheduler)
+    with backend if hasattr(backend, "__enter__") else nullcontext(backend):
+        study.run(n, backend, store=store, progress=not quiet)
+    result = study.result()
+    result.write(folder)
+    d = result.divergence
+    line = (f"wrote {folder}/summary_{method}.csv, .json: {n} draws ({result.reused} reused);"
+            f" divergence {d['nominal_deg']:.2f} deg, 95 % {d['q025_deg']:.2f}-"
+            f"{d['q975_deg']:.2f} (delta sd {d['delta_sd_deg']:.3f})")
+    failures = [f"draw {f['index']} failed: {f['error']}" for f in result.failures]
+    return Outcome(result, [folder / f"summary_{method}.csv",
+                            folder / f"summary_{method}.json"], [line], failures=failures)

@@ -1,0 +1,84 @@
+"""Commands of estimation and fitting: ``estimate``, ``derivatives``, ``fit-static``,
+``predict-from-fits``."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from hp115id.app import estimate_tasks, fit_tasks
+from hp115id.cli.common import AircraftOpt, JsonOpt, JsonOutOpt, QuietOpt, VariantOpt, app, emit
+from hp115id.cli.limitcycle import Method
+from hp115id.estimation.result import METHODS
+
+EstimationMethod = StrEnum("EstimationMethod", {m: m for m in METHODS})  # type: ignore[misc]
+
+
+@app.command()
+def estimate(
+    config: Annotated[Path, typer.Argument(help="Pipeline TOML (pipelines/*.toml).")],
+    method: Annotated[EstimationMethod, typer.Option(help="Estimation method.")]
+    = EstimationMethod.ee,  # type: ignore[attr-defined]
+    record: Annotated[str | None, typer.Option(help="Record name (default: the method's).")]
+    = None,
+    out: Annotated[Path | None, typer.Option(
+        help="Full result JSON (default data/processed/<pipeline>/estimate_<method>.json).")]
+    = None,
+    as_json: JsonOpt = False,
+    use: Annotated[list[str] | None, typer.Option(
+        "--use", help="METHOD=RESULT.json: an earlier result this method starts from (its "
+        "start_from, noise from oe or fem) instead of running that method again.")] = None,
+    quiet: QuietOpt = False,
+) -> None:
+    """Estimate aerodynamic derivatives from a pipeline's records."""
+    emit(estimate_tasks.estimate(config, method.value, record, out, use, quiet), quiet,
+         as_json)
+
+
+@app.command()
+def derivatives(
+    config: Annotated[Path, typer.Argument(help="Pipeline TOML with a [derivatives] section.")],
+    out: Annotated[Path, typer.Option("--out", help="Output CSV.")],
+    quiet: QuietOpt = False,
+) -> None:
+    """Derivatives against alpha from every method on the pipeline's Dutch-roll records,
+    beside the model's truth (one row per record, method and parameter)."""
+    emit(estimate_tasks.derivatives(config, out, quiet), quiet)
+
+
+@app.command("fit-static")
+def fit_static(
+    table: Annotated[Path, typer.Argument(help="Static table: raw CSV with unit headers "
+                                          "(alpha[deg], beta[deg], CY, Cl, Cn) or ingested.")],
+    coefficient: Annotated[str, typer.Option(help="Cn, CY or Cl.")] = "Cn",
+    degree: Annotated[str, typer.Option(help="1, 3, 5 or auto (lowest BIC).")] = "auto",
+    constraint: Annotated[list[str] | None, typer.Option(
+        help="Named constraint, e.g. 'n3>=1e-4' or 'slope>=0[0:0.35]'; repeatable.")] = None,
+    joint_alpha_degree: Annotated[int | None, typer.Option(
+        help="Fit all alphas at once, coefficients polynomial in alpha of this degree.")]
+    = None,
+    bootstrap: Annotated[int, typer.Option(help="Bootstrap resamples for the stderr.")] = 200,
+    out: Annotated[Path | None, typer.Option(
+        help="Fits JSON (default data/processed/fits/<table>_<coefficient>.json).")] = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Constrained odd-polynomial fits of a tunnel coefficient against sideslip (cvxpy)."""
+    emit(fit_tasks.fit_static(table, coefficient, degree, constraint, joint_alpha_degree,
+                              bootstrap, out), as_json=as_json)
+
+
+@app.command("predict-from-fits")
+def predict_from_fits(
+    fits: Annotated[list[Path], typer.Argument(help="Fits JSON files (Cn, and CY/Cl).")],
+    aircraft: AircraftOpt = None,
+    variant: VariantOpt = "flight",
+    method: Annotated[Method, typer.Option(help="approx or exact.")] = Method.approx,
+    as_json: JsonOpt = False,
+    out: JsonOutOpt = None,
+) -> None:
+    """Limit cycles predicted from fitted polynomials over the fitted alpha range."""
+    emit(fit_tasks.predict_from_fits(list(fits), aircraft, variant, method.value, out),
+         as_json=as_json, wrote_json=out is not None)

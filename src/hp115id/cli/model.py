@@ -1,0 +1,54 @@
+"""Commands on the linear model: ``model``, ``modes``, ``plot-modes``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from hp115id.app import model_tasks as tasks
+from hp115id.cli.common import (
+    AircraftOpt,
+    AlphaOpt,
+    JsonOpt,
+    JsonOutOpt,
+    QuietOpt,
+    VariantOpt,
+    app,
+    emit,
+)
+
+
+@app.command()
+def model(aircraft: AircraftOpt = None, alpha_deg: AlphaOpt = 19.0,
+          variant: VariantOpt = "flight", as_json: JsonOpt = False,
+          out: JsonOutOpt = None) -> None:
+    """The model at one alpha: numbers of Eqs. (1a)-(1e), the quartic of Eq. (2), the modes."""
+    emit(tasks.model(aircraft, alpha_deg, variant, out), as_json=as_json,
+         wrote_json=out is not None)
+
+
+@app.command()
+def modes(
+    out: Annotated[Path, typer.Option("--out", help="Output CSV, one row per alpha.")],
+    aircraft: AircraftOpt = None,
+    variant: VariantOpt = "flight",
+    alpha_deg_from: Annotated[float, typer.Option(help="First alpha (deg).")] = 2.0,
+    alpha_deg_to: Annotated[float, typer.Option(help="Last alpha (deg).")] = 32.0,
+    points: Annotated[int, typer.Option(help="Number of alpha values.")] = 61,
+    quiet: QuietOpt = False,
+) -> None:
+    """Linear modes against alpha (the paper's Fig. 12: frequency and damping)."""
+    emit(tasks.modes(out, aircraft, variant, alpha_deg_from, alpha_deg_to, points, quiet),
+         quiet)
+
+
+@app.command("plot-modes")
+def plot_modes(
+    sweeps: Annotated[list[str], typer.Argument(help="LABEL=CSV written by `hp115id modes`.")],
+    out: Annotated[Path, typer.Option("--out", help="Figure path without extension "
+                                      "(PNG and SVG are written).")],
+) -> None:
+    """Figure of Dutch-roll frequency and damping against alpha (paper Fig. 12)."""
+    emit(tasks.plot_modes(sweeps, out))
