@@ -11,7 +11,7 @@ PROC   := data/processed/hp115
 FIG    := reports/figures
 
 .DEFAULT_GOAL := help
-.PHONY: help setup all pipeline test lint typecheck pytest bench data clean
+.PHONY: help setup all pipeline test lint typecheck layers docs pytest bench data clean
 
 help: ## Show this help
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | sort | \
@@ -48,7 +48,8 @@ ifneq ($(filter pipeline-%,$(MAKECMDGOALS)),)
 -include $(foreach p,$(PIPES),$(BUILD)/$(p).mk)
 endif
 
-$(BUILD)/%.mk: pipelines/%.toml src/hp115id/pipeline.py src/hp115id/pipeline_config.py $(STAMP)
+$(BUILD)/%.mk: pipelines/%.toml src/hp115id/pipeline.py src/hp115id/pipeline_config.py \
+  src/hp115id/estimation/settings.py $(STAMP)
 	@mkdir -p $(BUILD)
 	$(HP) run $< --makefile > $@.tmp && mv $@.tmp $@
 
@@ -57,10 +58,13 @@ pipeline: $(STAMP)
 	@$(MAKE) --no-print-directory -j2 $(foreach p,$(PIPES),pipeline-$(p))
 	@for p in $(PIPES); do echo "== pipelines/$$p.toml"; $(HP) run pipelines/$$p.toml --summary; done
 
-test: $(DEVSTAMP) lint typecheck pytest ## Set up, then ruff, mypy and pytest
+test: $(DEVSTAMP) lint typecheck layers docs pytest ## Set up, then ruff, mypy, the import layers, the docs and pytest
 
 lint: $(DEVSTAMP)
-	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks examples
+
+layers: $(DEVSTAMP) ## Check the import layers (import-linter contracts in pyproject.toml)
+	$(BIN)/lint-imports
 
 typecheck: $(DEVSTAMP)
 	$(BIN)/mypy

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from hp115id.aircraft import Aircraft
+from hp115id.aircraft import Aircraft, FlightCondition
 from hp115id.errors import ParameterError
 from hp115id.estimation.result import METHODS, EstimationResult
 from hp115id.limitcycle.envelope import Extrapolation
@@ -66,16 +66,18 @@ def _method(method: str) -> str:
     return method
 
 
-def limit_cycles(aircraft: Aircraft, alpha_deg: float, variant: str = "flight",
-                 method: str = "approx") -> LimitCycles:
+def limit_cycles(aircraft: Aircraft | FlightCondition, alpha_deg: float | None = None,
+                 variant: str = "flight", method: str = "approx") -> LimitCycles:
     """The Dutch-roll limit cycles at one trimmed angle of attack.
 
     Parameters
     ----------
-    aircraft : Aircraft
-        The model (:func:`load_aircraft`).
+    aircraft : Aircraft or FlightCondition
+        The model (:func:`load_aircraft`), or one condition of it, possibly changed
+        (``aircraft.at(alpha_deg=21).replace(n=[n1, n3])``: then ``alpha_deg`` and
+        ``variant`` are the condition's).
     alpha_deg : float
-        Trimmed angle of attack (deg).
+        Trimmed angle of attack (deg), with an Aircraft.
     variant : str
         Model variant, ``"flight"`` or ``"simulator"`` (the paper's half side force).
     method : {"approx", "exact"}
@@ -91,6 +93,10 @@ def limit_cycles(aircraft: Aircraft, alpha_deg: float, variant: str = "flight",
     from hp115id.limitcycle.lateral import predict_approx, predict_exact
 
     predict = predict_exact if _method(method) == "exact" else predict_approx
+    if isinstance(aircraft, FlightCondition):
+        return predict(aircraft.dynamics())
+    if alpha_deg is None:
+        raise ParameterError("limit_cycles: give alpha_deg (or a FlightCondition)")
     return predict(aircraft.at(alpha_deg=alpha_deg, variant=variant).dynamics())
 
 

@@ -93,7 +93,12 @@ class Pipeline:
 
     @property
     def proc(self) -> Path:
-        return Path("data/processed") / self.config.name
+        return self.project / "data" / "processed" / self.config.name
+
+    @property
+    def project(self) -> Path:
+        """The folder ``{raw}``, ``{proc}`` and ``{reports}`` are in."""
+        return self.config.resolve(self.config.project)
 
     @classmethod
     def load(cls, path: Path) -> Pipeline:
@@ -104,21 +109,30 @@ class Pipeline:
 
     # ---------------------------------------------------------------- resolution
     def _values(self) -> dict[str, str]:
-        return {"aircraft": str(expand(self.config.aircraft)) if self.config.aircraft else "",
-                "proc": str(self.proc), "raw": "data/raw", "reports": "reports",
+        cfg = self.config
+        return {"aircraft": str(cfg.resolve(cfg.aircraft)) if cfg.aircraft else "",
+                "proc": str(self.proc), "raw": str(self.project / "data" / "raw"),
+                "reports": str(self.project / "reports"), "project": str(self.project),
                 "config": str(self.config_path),
                 "reference": str(expand("${HP115ID_REFERENCE_DATA}"))}
 
+    def _path(self, text: str, values: dict[str, str], outs: dict[str, Path], where: str,
+              after: list[str] | None = None) -> Path:
+        """A stage's ``out`` or ``needs`` entry: placeholders expand to paths from the working
+        folder; a literal relative path is relative to the pipeline file."""
+        filled = _fill(text, values, outs, where, after)
+        return Path(filled) if text.startswith("{") else self.config.resolve(filled)
+
     def _resolve(self) -> dict[str, Stage]:
         values = self._values()
-        outs = {name: Path(_fill(s.out, values, {}, f"stages.{name}.out"))
+        outs = {name: self._path(s.out, values, {}, f"stages.{name}.out")
                 for name, s in self.config.stages.items()}
         resolved: dict[str, Stage] = {}
         for name, spec in self.config.stages.items():
             after: list[str] = []
             local = {**values, "out": str(outs[name])}
             args = _fill_args(spec.args, local, outs, f"stages.{name}.args", after)
-            needs = [Path(_fill(n, local, outs, f"stages.{name}.needs", after))
+            needs = [self._path(n, local, outs, f"stages.{name}.needs", after)
                      for n in spec.needs]
             code = _code_files(spec.code, f"stages.{name}.code")
             inputs = [*needs, *(outs[a] for a in after)]

@@ -111,8 +111,11 @@ class ReportConfig(_Strict):
 
 
 class PipelineConfig(EstimationSetup):
-    """A whole pipeline file."""
+    """A whole pipeline file. Its relative paths resolve against the file's own folder;
+    ``project`` (default: that folder) is where ``{raw}`` (``data/raw``), ``{proc}``
+    (``data/processed/<name>``) and ``{reports}`` (``reports``) are."""
 
+    project: str = "."
     reference: dict[str, str] = Field(default_factory=dict)
     uncertainty: UncertaintyConfig | None = None
     stages: dict[str, StageConfig] = Field(default_factory=dict)
@@ -120,4 +123,6 @@ class PipelineConfig(EstimationSetup):
 
     @classmethod
     def from_toml(cls, path: str | Path) -> PipelineConfig:
-        return validate(cls, read_toml(path, "pipeline"), path)
+        cfg = validate(cls, read_toml(path, "pipeline"), path)
+        cfg.relative_to_file(path)
+        return cfg

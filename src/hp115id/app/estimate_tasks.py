@@ -22,7 +22,8 @@ def estimate(config: str | Path, method: str = "ee", record: str | None = None,
     cfg = PipelineConfig.from_toml(config)
     earlier = {m: EstimationResult.read(path) for m, path in labelled(use).items()}
     result = run_estimate(cfg, method, record, progress=not quiet, earlier=earlier)
-    target = Path(out) if out else Path("data/processed") / cfg.name / f"estimate_{method}.json"
+    target = Path(out) if out else cfg.resolve(cfg.project) / "data" / "processed" / cfg.name \
+        / f"estimate_{method}.json"
     result.to_json(target)
     outcome = Outcome(result, [target], json=result.to_dict())
     if not result.converged:

@@ -17,7 +17,8 @@ def report(config: str | Path, headline: str | Path | None = None,
     pipe = Pipeline.load(Path(config))
     content = gather(pipe)
     assert pipe.config.report is not None
-    html, pdf = Path(pipe.config.report.html), Path(pipe.config.report.pdf)
+    html = pipe.config.resolve(pipe.config.report.html)
+    pdf = pipe.config.resolve(pipe.config.report.pdf)
     render_html(content, html)
     pages = render_pdf(content, pdf)
     written = [html, pdf]

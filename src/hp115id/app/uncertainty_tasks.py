@@ -18,7 +18,7 @@ def uncertainty(config: str | Path, out: str | Path, draws: int | None = None,
     """Carry the estimated derivatives' uncertainty to the limit cycle (Monte Carlo beside
     the delta method); the draws stream to ``OUT/draws_<method>.jsonl`` and resume."""
     from hp115id.parallel import backend_for
-    from hp115id.pipeline_config import PipelineConfig, expand
+    from hp115id.pipeline_config import PipelineConfig
     from hp115id.uncertainty import UncertaintyStudy, distribution_from
 
     cfg = PipelineConfig.from_toml(config)
@@ -27,11 +27,14 @@ def uncertainty(config: str | Path, out: str | Path, draws: int | None = None,
     if method not in ("approx", "exact"):
         raise ParameterError(f"--method must be approx or exact, got {method!r}")
     unc = cfg.uncertainty
-    dist = distribution_from([s.model_dump() for s in unc.sources])
+    sources = [{**s.model_dump(),
+                "estimate": str(cfg.resolve(s.estimate)) if s.estimate else None,
+                "fit": str(cfg.resolve(s.fit)) if s.fit else None} for s in unc.sources]
+    dist = distribution_from(sources)
     exact = method == "exact"
     alphas = unc.exact_alpha_deg if exact else np.linspace(
         unc.alpha_deg_from, unc.alpha_deg_to, unc.points).tolist()
-    study = UncertaintyStudy(expand(cfg.aircraft), unc.variant, dist, alphas, method,
+    study = UncertaintyStudy(cfg.resolve(cfg.aircraft), unc.variant, dist, alphas, method,
                              unc.seed if seed is None else seed)
     n = draws or (unc.exact_draws if exact else unc.draws)
     folder = Path(out)

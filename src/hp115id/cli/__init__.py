@@ -8,6 +8,7 @@ configuration), printed as one line ``hp115id: error: ...`` on stderr, never a t
 
 from __future__ import annotations
 
+import os
 import sys
 
 import typer
@@ -35,7 +36,11 @@ def _root(version: bool = typer.Option(False, "--version", callback=_version,
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Entry point: run the app; user errors become one line on stderr and exit code 2."""
+    """Entry point: run the app; user errors become one line on stderr and exit code 2.
+
+    Figures are drawn off screen (``MPLBACKEND=Agg`` unless the environment says otherwise):
+    the application chooses the backend, never the library at import."""
+    os.environ.setdefault("MPLBACKEND", "Agg")
     try:
         app(args=argv, standalone_mode=False)
     except HP115Error as exc:

@@ -17,7 +17,7 @@ from hp115id.estimation.hp115_model import hp115_spec
 from hp115id.estimation.output_error import OutputError
 from hp115id.estimation.paper_equation_error import paper_equation_error
 from hp115id.estimation.result import METHODS, EstimationResult
-from hp115id.estimation.settings import EstimationSetup, expand
+from hp115id.estimation.settings import EstimationSetup
 from hp115id.estimation.state_space import StateSpaceSpec
 from hp115id.estimation.state_space_oe import StateSpaceOutputError
 from hp115id.estimation.structure import select_structure
@@ -35,7 +35,7 @@ def load_record(cfg: EstimationSetup, name: str) -> TimeHistory:
     if in_memory is not None:
         return in_memory
     rec = cfg.records[name]
-    path = expand(rec.src)
+    path = cfg.resolve(rec.src)
     if rec.needs_reference_data and not path.is_file():
         raise InputFileError(f"{path}: reference data not found; set HP115ID_REFERENCE_DATA "
                              "to the folder that holds them (see README, Reference data)")
@@ -62,7 +62,7 @@ def record_condition(cfg: EstimationSetup, name: str) -> FlightCondition:
     if cfg.aircraft is None or rec.alpha_deg is None:
         raise ParameterError(f"pipeline {cfg.name!r}: the model-based methods need "
                              f"'aircraft' and records.{name}.alpha_deg")
-    return Aircraft.from_toml(expand(cfg.aircraft)).at(math.radians(rec.alpha_deg),
+    return Aircraft.from_toml(cfg.resolve(cfg.aircraft)).at(math.radians(rec.alpha_deg),
                                                        rec.variant)
 
 

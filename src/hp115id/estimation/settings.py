@@ -173,6 +173,23 @@ class EstimationSetup(_Strict):
     estimate: EstimateConfig = Field(default_factory=EstimateConfig)
     derivatives: DerivativesConfig | None = None
     _in_memory: dict[str, Any] = PrivateAttr(default_factory=dict)
+    _base: Path = PrivateAttr(default_factory=lambda: Path("."))
+
+    def relative_to_file(self, path: str | Path) -> EstimationSetup:
+        """Resolve this setup's relative paths against the folder of ``path`` (the file it
+        was read from); returns ``self``."""
+        self._base = Path(path).parent
+        return self
+
+    def resolve(self, value: str) -> Path:
+        """A path written in the file: ``${HP115ID_REFERENCE_DATA}`` expanded, a relative
+        path taken against the file's folder (normalised, so ``pipelines/../data/x`` is
+        ``data/x``)."""
+        path = Path(os.path.normpath(self._base / expand(value)))
+        here = Path.cwd()
+        if path.is_absolute() and path.is_relative_to(here):
+            return path.relative_to(here) if path != here else Path(".")
+        return path
 
     def with_records(self, loaded: dict[str, Any]) -> EstimationSetup:
         """Attach records already read (name -> :class:`TimeHistory`); returns ``self``."""
@@ -194,6 +211,7 @@ class EstimationSetup(_Strict):
 
 
 def expand(path: str) -> Path:
-    """Expand ``${HP115ID_REFERENCE_DATA}`` and return the path."""
-    reference = os.environ.get("HP115ID_REFERENCE_DATA", DEFAULT_REFERENCE)
+    """Expand ``${HP115ID_REFERENCE_DATA}`` (an absolute path: the variable, or
+    ``../shared/reference-data`` from the working folder) and return the path."""
+    reference = os.path.abspath(os.environ.get("HP115ID_REFERENCE_DATA", DEFAULT_REFERENCE))
     return Path(path.replace("${HP115ID_REFERENCE_DATA}", reference))

@@ -9,9 +9,6 @@ import textwrap
 from importlib.metadata import version
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.image as mpimg
 import matplotlib.pyplot as plt
 from jinja2 import Environment, PackageLoader, select_autoescape
