@@ -81,3 +81,6 @@ data: $(STAMP) ## Regenerate the bundled synthetic records in data/raw/hp115
 clean: ## Remove generated outputs (never data/raw)
 	rm -rf data/processed reports/figures reports/*.html reports/*.pdf reports/*_headline.md \
 	  $(BUILD) .pytest_cache .mypy_cache .ruff_cache .hypothesis
+
+docs: $(DEVSTAMP) ## Build the documentation site into docs/_build/html (warnings are errors)
+	$(BIN)/sphinx-build -q -W --keep-going -b html docs docs/_build/html

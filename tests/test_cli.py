@@ -120,3 +120,33 @@ def test_python_dash_m_entry_point() -> None:
                           text=True, check=False)
     assert proc.returncode == 2
     assert proc.stderr.strip().startswith("hp115id: error: alpha = 40 deg")
+
+
+def test_exit_codes_user_mistake_2_failed_computation_1(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # 2: a bad flag, a missing file, a bad value: one line, no traceback
+    for args in (["model", "--no-such-flag"], ["extrapolate", str(tmp_path / "none.csv")],
+                 ["limit-cycle", "--alpha-deg", "99"]):
+        code, _, err = run(args, capsys)
+        assert code == 2, args
+        assert err.startswith("hp115id: error:") and "Traceback" not in err
+    # 1: a computation that failed (one grid point of an amplitude map), the rest written
+    from hp115id import amplitude_map
+
+    real = amplitude_map.grid_point
+
+    def sometimes_failing(task: dict[str, object]) -> dict[str, object]:
+        if task["factors"] == {"n3": 2.0}:
+            raise FloatingPointError("no convergence")
+        return real(task)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(amplitude_map, "grid_point", sometimes_failing)
+    out = tmp_path / "map.csv"
+    code, _, err = run(["sweep", "--grid", "alpha_deg=20:22:3", "--grid", "n3=1:2:2",
+                        "--out", str(out), "--quiet"], capsys)
+    assert code == 1
+    assert "failed" in err and "no convergence" in err and "n3" in err
+    assert out.is_file()
+    # 0: done
+    assert run(["--version"], capsys)[0] == 0

@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> None:
     the application chooses the backend, never the library at import."""
     os.environ.setdefault("MPLBACKEND", "Agg")
     try:
-        app(args=argv, standalone_mode=False)
+        code = app(args=argv, standalone_mode=False)  # an Exit comes back as its code
     except HP115Error as exc:
         typer.echo(f"hp115id: error: {exc}", err=True)
         sys.exit(2)
@@ -54,4 +54,4 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(130)
     except Exit as exc:
         sys.exit(exc.exit_code)
-    sys.exit(0)
+    sys.exit(code if isinstance(code, int) else 0)

@@ -187,7 +187,7 @@ def ingest_static_table(src: str | Path, options: IngestOptions | None = None) -
 def _read_table(path: str, options: IngestOptions) -> pd.DataFrame:
     import io
 
-    from hp115id.records.readers import _si, resolve
+    from hp115id.records.readers import resolve, to_si
     from hp115id.records.units import split_header
     from hp115id.records.validate import numeric_columns
 
@@ -203,7 +203,7 @@ def _read_table(path: str, options: IngestOptions) -> pd.DataFrame:
     for header in table.columns:
         base, unit = split_header(str(header))
         name, unit = resolve(base, unit, options.mapping, options.units, path)
-        values, _ = _si(numeric[header].to_numpy(), unit, name, path)
+        values, _ = to_si(numeric[header].to_numpy(), unit, name, path)
         out[name] = values
     return pd.DataFrame(out)
 

@@ -70,7 +70,9 @@ def resolve(column: str, default_unit: str | None, mapping: dict[str, str],
     return name, unit
 
 
-def _si(values: FloatArray, unit: str | None, name: str, where: str) -> tuple[FloatArray, str]:
+def to_si(values: FloatArray, unit: str | None, name: str, where: str) -> tuple[FloatArray, str]:
+    """A raw column in SI units (and the SI unit's name), checked against the channel's
+    dimension; the message names the column and where it is."""
     if unit is None:
         if CHANNELS.get(name) == "dimensionless":
             return values, "1"
@@ -121,13 +123,13 @@ def read_unit_csv(path: str, mapping: dict[str, str], units: dict[str, str]) -> 
         raise InputFileError(f"{path}, line 1: no time column (a header 'time[s]' or "
                              "--map COL=time)")
     t_header = seen["time"]
-    t, _ = _si(numeric[t_header].to_numpy(), next(u for h, n, u in parsed if n == "time"),
+    t, _ = to_si(numeric[t_header].to_numpy(), next(u for h, n, u in parsed if n == "time"),
                "time", path)
     check_time(t, path, first_line=2, column=t_header)
     for header, name, unit in parsed:
         if name == "time":
             continue
-        values, unit_si = _si(numeric[header].to_numpy(), unit, name, path)
+        values, unit_si = to_si(numeric[header].to_numpy(), unit, name, path)
         out.channels[name] = RawChannel(t, values, unit_si, header, first_line=2)
     out.channels["time"] = RawChannel(t, t, "s", t_header, first_line=2)
     return out
@@ -175,14 +177,14 @@ def _indexed(path: str, matrix: FloatArray, mapping: dict[str, str], units: dict
         raise InputFileError(f"{path}: no time column in the map (--map COL=time)")
     t_col = named["time"]
     t_unit = _lookup_option(units, str(t_col), "time") or "s"
-    t, _ = _si(matrix[:, t_col - 1], t_unit, "time", path)
+    t, _ = to_si(matrix[:, t_col - 1], t_unit, "time", path)
     check_time(t, path, first_line=first_line, column=f"column {t_col}")
     out.channels["time"] = RawChannel(t, t, "s", f"column {t_col}", first_line)
     for name, col in named.items():
         if name == "time":
             continue
         unit = _lookup_option(units, str(col), name)
-        values, unit_si = _si(matrix[:, col - 1], unit, name, f"{path}, column {col}")
+        values, unit_si = to_si(matrix[:, col - 1], unit, name, f"{path}, column {col}")
         out.channels[name] = RawChannel(t, values, unit_si, f"column {col}", first_line)
     return out
 
@@ -248,13 +250,13 @@ def read_mat(path: str, mapping: dict[str, str], units: dict[str, str]) -> RawCh
         raise InputFileError(f"{path}: no time vector (variables: {sorted(variables)}); "
                              "map one with --map NAME=time")
     t_key = next(k for k, n in names.items() if n == "time")
-    t, _ = _si(vectors[t_key], _lookup_option(units, t_key, "time") or "s", "time", path)
+    t, _ = to_si(vectors[t_key], _lookup_option(units, t_key, "time") or "s", "time", path)
     check_time(t, path, first_line=1, column=t_key)
     for key, name in names.items():
         if len(vectors[key]) != len(t) or name == "time":
             continue
         unit = _lookup_option(units, key, name)
-        values, unit_si = _si(vectors[key], unit, name, path)
+        values, unit_si = to_si(vectors[key], unit, name, path)
         out.channels[name] = RawChannel(t, values, unit_si, key)
     out.channels["time"] = RawChannel(t, t, "s", t_key)
     return out

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from hp115id.errors import InputFileError
-from hp115id.records.readers import RawChannel, RawChannels, _si, resolve
+from hp115id.records.readers import RawChannel, RawChannels, resolve, to_si
 from hp115id.records.units import split_header
 from hp115id.records.validate import is_number, read_text
 
@@ -153,7 +153,7 @@ def _add_digitized(out: RawChannels, name_raw: str, t: np.ndarray, x: np.ndarray
     if np.any(np.diff(t) == 0):
         i = int(np.argmax(np.diff(t) == 0)) + 1
         raise InputFileError(f"{where}: two points at the same time t = {t[i]:g}")
-    values, unit_si = _si(x, unit, name, where)
+    values, unit_si = to_si(x, unit, name, where)
     if name in out.channels:
         raise InputFileError(f"{where}: channel {name!r} appears twice")
     out.channels[name] = RawChannel(t, values, unit_si, name_raw)
