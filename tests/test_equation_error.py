@@ -210,3 +210,32 @@ def test_paper_model_equation_error_recovers_the_truth() -> None:
             p = result.estimates[name]
             assert abs(p["value"] - value) < 3 * p["se_corrected"], (alpha, name)
         assert "l_da" not in result.estimates  # the aileron did not move
+
+
+def test_every_registered_method_is_a_section_a_cli_choice_and_an_api_method() -> None:
+    """Adding an estimation method is its module and one registry entry
+    (docs/architecture.md): the pipeline schema, the CLI and the API read the registry."""
+    from hp115id.cli.estimate import EstimationMethod
+    from hp115id.estimation.methods import METHODS, REGISTRY
+    from hp115id.estimation.settings import EstimateConfig
+
+    sections = set(EstimateConfig.model_fields)
+    for method in REGISTRY.values():
+        assert {method.name, *method.more_sections} <= sections
+    assert tuple(m.value for m in EstimationMethod) == METHODS
+
+
+def test_run_estimate_dispatches_through_the_registry(monkeypatch: pytest.MonkeyPatch) -> None:
+    from hp115id.estimation import methods, run
+
+    seen: list[str | None] = []
+
+    def runner(cfg: object, record: str | None, progress: bool, earlier: dict) -> str:
+        seen.append(record)
+        return "ran"
+
+    monkeypatch.setattr(run, "toy_runner", runner, raising=False)
+    monkeypatch.setitem(methods.REGISTRY, "toy", methods.Method(
+        "toy", methods.TimeVectorConfig, "hp115id.estimation.run:toy_runner", "toy"))
+    setup = PipelineConfig(name="t")
+    assert run.run_estimate(setup, "toy", "rec") == "ran" and seen == ["rec"]

@@ -13,9 +13,9 @@ from scipy.io import savemat
 
 from hp115id.errors import InputFileError
 from hp115id.records.compat import check_lateral
+from hp115id.records.formats import detect_format
 from hp115id.records.ingest import (
     IngestOptions,
-    detect_format,
     ingest_config,
     ingest_static_table,
     ingest_time_history,
@@ -326,3 +326,27 @@ def test_attas_ingests_to_si() -> None:
     assert th.frame.time.iloc[-1] == pytest.approx(60.04)
     assert th.frame.V.mean() == pytest.approx(131, abs=3)
     assert th.frame.p.iloc[0] == pytest.approx(0.55356 * DEG)
+
+
+def test_a_format_registered_once_is_known_everywhere(tmp_path: Path,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """Adding a record format is a reader and one registry entry (docs/architecture.md)."""
+    import hp115id
+    from hp115id.records import formats
+    from hp115id.records.readers import RawChannel, RawChannels
+
+    def read_two_columns(path: str, mapping: dict[str, str], units: dict[str, str]
+                         ) -> RawChannels:
+        t, b = np.loadtxt(path, unpack=True)
+        raw = RawChannels(path=path, reader="two-columns")
+        raw.channels["time"] = RawChannel(t, t, "s", "col1")
+        raw.channels["beta"] = RawChannel(t, np.radians(b), "rad", "col2")
+        return raw
+
+    entry = formats.RecordFormat("two-columns", read_two_columns, (".tc",), "t, beta[deg]")
+    monkeypatch.setitem(formats.REGISTRY, "two-columns", entry)
+    path = tmp_path / "r.tc"
+    np.savetxt(path, np.column_stack([np.arange(20) * 0.1, np.linspace(0, 2, 20)]))
+    assert formats.detect_format(str(path)) == "two-columns"
+    record = hp115id.read_record(path)
+    assert record.frame["beta"].iloc[-1] == pytest.approx(np.radians(2.0))

@@ -26,7 +26,8 @@ import numpy as np
 
 from hp115id.aircraft import Aircraft, FlightCondition
 from hp115id.errors import ParameterError
-from hp115id.estimation.result import METHODS, EstimationResult
+from hp115id.estimation.methods import METHODS
+from hp115id.estimation.result import EstimationResult
 from hp115id.limitcycle.envelope import Extrapolation
 from hp115id.limitcycle.lateral import LimitCycles
 from hp115id.limitcycle.sweep import AlphaSweep

@@ -13,7 +13,8 @@ def estimate(config: str | Path, method: str = "ee", record: str | None = None,
              out: str | Path | None = None, use: list[str] | None = None,
              quiet: bool = False) -> Outcome:
     """Estimate aerodynamic derivatives from a pipeline's records; writes the full result."""
-    from hp115id.estimation.result import METHODS, EstimationResult
+    from hp115id.estimation.methods import METHODS
+    from hp115id.estimation.result import EstimationResult
     from hp115id.estimation.run import run_estimate
     from hp115id.pipeline_config import PipelineConfig
 

@@ -12,7 +12,7 @@ import typer
 from hp115id.app import estimate_tasks, fit_tasks
 from hp115id.cli.common import AircraftOpt, JsonOpt, JsonOutOpt, QuietOpt, VariantOpt, app, emit
 from hp115id.cli.limitcycle import Method
-from hp115id.estimation.result import METHODS
+from hp115id.estimation.methods import METHODS
 
 EstimationMethod = StrEnum("EstimationMethod", {m: m for m in METHODS})  # type: ignore[misc]
 

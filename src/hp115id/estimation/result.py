@@ -123,12 +123,6 @@ class EstimationResult(Result):
         return f"EstimationResult({self.method}: {shown}{more}{state})"
 
 
-#: every estimation method ``estimate`` knows, by the name the CLI and pipeline files use
-METHODS = ("ee", "oe", "ekf", "fem", "timevector")
-#: the methods the derivatives-over-alpha study runs on every record
-DERIVATIVE_METHODS = ("ee", "oe", "ekf", "timevector")
-
-
 def fit_statistics(outputs: Sequence[str], residuals: Sequence[np.ndarray],
                    measured: Sequence[np.ndarray] | None) -> dict[str, dict[str, float]]:
     """RMS residual and coefficient of determination of each output over all records

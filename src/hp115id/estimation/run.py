@@ -1,7 +1,11 @@
-"""Run an estimation method as a pipeline configuration describes it."""
+"""Run an estimation method as a pipeline configuration (an :class:`EstimationSetup`)
+describes it: the dispatch by name through :data:`hp115id.estimation.methods.REGISTRY`, the
+runners of the built-in methods, and the helpers a runner uses (records, windows, flight
+conditions, start values from earlier methods)."""
 
 from __future__ import annotations
 
+import importlib
 import math
 from typing import Any
 
@@ -14,9 +18,10 @@ from hp115id.estimation.ekf import ExtendedKalmanEstimator
 from hp115id.estimation.equation_error import EquationError
 from hp115id.estimation.filter_error import FilterError
 from hp115id.estimation.hp115_model import hp115_spec
+from hp115id.estimation.methods import METHODS, REGISTRY
 from hp115id.estimation.output_error import OutputError
 from hp115id.estimation.paper_equation_error import paper_equation_error
-from hp115id.estimation.result import METHODS, EstimationResult
+from hp115id.estimation.result import EstimationResult
 from hp115id.estimation.settings import EstimationSetup
 from hp115id.estimation.state_space import StateSpaceSpec
 from hp115id.estimation.state_space_oe import StateSpaceOutputError
@@ -43,7 +48,7 @@ def load_record(cfg: EstimationSetup, name: str) -> TimeHistory:
                                                    units=rec.units))
 
 
-def _window(th: TimeHistory, t_start: float | None, t_end: float | None) -> pd.DataFrame:
+def window(th: TimeHistory, t_start: float | None, t_end: float | None) -> pd.DataFrame:
     frame = th.frame
     if t_start is not None:
         frame = frame[frame["time"] >= t_start]
@@ -72,55 +77,58 @@ def run_estimate(cfg: EstimationSetup, method: str, record: str | None = None,
     """The configured method on the configured (or named) record. ``earlier`` holds results
     of other methods that this one starts from (``start_from``, measurement or process noise
     from another method); a method not in it is run first (and added)."""
-    earlier = {} if earlier is None else earlier
-    if method == "ee":
-        return _equation_error(cfg, record)
-    if method == "oe":
-        return _output_error(cfg, record, progress, earlier)
-    if method == "timevector":
-        tv = cfg.estimate.timevector
-        df = cfg.estimate.describing_function
-        if tv is not None and (record is None or record == tv.record):
-            th = load_record(cfg, tv.record)
-            result = time_vector(_window(th, tv.t_start, tv.t_end),
-                                 record_condition(cfg, tv.record), tv.assumed, tv.assumed_sd)
-            result.extra["record"] = th.provenance["source"]
-            return result
-        if df is not None:
-            return _describing_function(cfg, df, record or df.record)
-        raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.timevector] section")
-    if method == "ekf":
-        return _ekf(cfg, record, progress, earlier)
-    if method == "fem":
-        return _filter_error(cfg, record, progress, earlier)
-    raise ParameterError(f"unknown method {method!r} ({', '.join(METHODS)})")
+    if method not in REGISTRY:
+        raise ParameterError(f"unknown method {method!r} ({', '.join(METHODS)})")
+    module, _, function = REGISTRY[method].runner.partition(":")
+    runner = getattr(importlib.import_module(module), function)
+    result: EstimationResult = runner(cfg, record, progress, {} if earlier is None else earlier)
+    return result
 
 
-def _section(cfg: EstimationSetup, method: str) -> Any:
+def run_time_vector(cfg: EstimationSetup, record: str | None, progress: bool,
+                    earlier: dict[str, EstimationResult]) -> EstimationResult:
+    """The time-vector method on a free oscillation, or window by window on a growing record
+    (the describing-function route to n3) when ``record`` is that section's."""
+    tv = getattr(cfg.estimate, "timevector", None)
+    df = getattr(cfg.estimate, "describing_function", None)
+    if tv is not None and (record is None or record == tv.record):
+        th = load_record(cfg, tv.record)
+        result = time_vector(window(th, tv.t_start, tv.t_end),
+                             record_condition(cfg, tv.record), tv.assumed, tv.assumed_sd)
+        result.extra["record"] = th.provenance["source"]
+        return result
+    if df is not None:
+        return _describing_function(cfg, df, record or df.record)
+    raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.timevector] section")
+
+
+def section(cfg: EstimationSetup, method: str) -> Any:
     """The pipeline's ``[estimate.METHOD]`` section, or a clear error."""
-    section = getattr(cfg.estimate, method)
-    if section is None:
+    found = getattr(cfg.estimate, method)
+    if found is None:
         raise ParameterError(f"pipeline {cfg.name!r} has no [estimate.{method}] section")
-    return section
+    return found
 
 
-def _earlier(cfg: EstimationSetup, method: str, earlier: dict[str, EstimationResult]
-             ) -> EstimationResult:
+def earlier_result(cfg: EstimationSetup, method: str, earlier: dict[str, EstimationResult]
+                   ) -> EstimationResult:
+    """Another method's result: from ``earlier``, else run now (and kept there)."""
     if method not in earlier:
         earlier[method] = run_estimate(cfg, method, earlier=earlier)
     return earlier[method]
 
 
-def _ekf(cfg: EstimationSetup, record: str | None, progress: bool,
-         earlier: dict[str, EstimationResult]) -> EstimationResult:
-    ek = _section(cfg, "ekf")
+def run_ekf(cfg: EstimationSetup, record: str | None, progress: bool,
+            earlier: dict[str, EstimationResult]) -> EstimationResult:
+    """The extended Kalman filter with the parameters as augmented states."""
+    ek = section(cfg, "ekf")
     name = record or ek.record
     frame = load_record(cfg, name).frame
-    spec = _spec(cfg, ek, name, "estimate.ekf.model")
+    spec = model_for(cfg, ek, name, "estimate.ekf.model")
     def estimate(method: str) -> EstimationResult:  # each earlier method runs once
-        return _earlier(cfg, method, earlier)
+        return earlier_result(cfg, method, earlier)
 
-    start = _start(cfg, ek.start_from, ek.free, ek.start, estimate)
+    start = start_values(cfg, ek.start_from, ek.free, ek.start, estimate)
     process = ek.process_noise
     if process == "fem":
         fem = estimate("fem")
@@ -136,8 +144,8 @@ def _ekf(cfg: EstimationSetup, record: str | None, progress: bool,
     return result
 
 
-def _start(cfg: EstimationSetup, method: str | None, free: list[str],
-           given: dict[str, float], estimate: Any) -> dict[str, float]:
+def start_values(cfg: EstimationSetup, method: str | None, free: list[str],
+                 given: dict[str, float], estimate: Any) -> dict[str, float]:
     """Start values: another method's estimates of the free parameters (of all its
     parameters when every one is free), then those given in the file."""
     start: dict[str, float] = {}
@@ -147,20 +155,21 @@ def _start(cfg: EstimationSetup, method: str | None, free: list[str],
     return {**start, **given}
 
 
-def _spec(cfg: EstimationSetup, section: Any, record: str, where: str) -> StateSpaceSpec:
+def model_for(cfg: EstimationSetup, section: Any, record: str, where: str) -> StateSpaceSpec:
     """The section's model, or the paper's at the record's alpha."""
     if section.model is None:
         return hp115_spec(record_condition(cfg, record), section.linear, section.gust_length_m)
     return cfg.model_spec(section.model, where)
 
 
-def _filter_error(cfg: EstimationSetup, record: str | None, progress: bool,
-                  earlier: dict[str, EstimationResult]) -> EstimationResult:
-    fe = _section(cfg, "fem")
+def run_filter_error(cfg: EstimationSetup, record: str | None, progress: bool,
+                     earlier: dict[str, EstimationResult]) -> EstimationResult:
+    """Filter error: a steady-state Kalman filter's innovations, process noise estimated."""
+    fe = section(cfg, "fem")
     name = record or fe.record
-    spec = _spec(cfg, fe, name, "estimate.fem.model")
-    start = _start(cfg, fe.start_from, fe.free, fe.start,
-                   lambda m: _earlier(cfg, m, earlier))
+    spec = model_for(cfg, fe, name, "estimate.fem.model")
+    start = start_values(cfg, fe.start_from, fe.free, fe.start,
+                   lambda m: earlier_result(cfg, m, earlier))
     est = FilterError(spec, fe.free or None, fe.process_noise, start, fe.bounds,
                       fe.measurement_sd, progress=progress)
     result = est.fit(load_record(cfg, name).frame).result()
@@ -168,8 +177,12 @@ def _filter_error(cfg: EstimationSetup, record: str | None, progress: bool,
     return result
 
 
-def _equation_error(cfg: EstimationSetup, record: str | None) -> EstimationResult:
-    ee = _section(cfg, "ee")
+def run_equation_error(cfg: EstimationSetup, record: str | None, progress: bool = False,
+                       earlier: dict[str, EstimationResult] | None = None
+                       ) -> EstimationResult:
+    """Equation error: the paper's model (``model = "paper"``) or named regressors, with
+    optional structure selection."""
+    ee = section(cfg, "ee")
     name = record or ee.record
     th = load_record(cfg, name)
     if ee.model == "paper":
@@ -196,13 +209,15 @@ def _equation_error(cfg: EstimationSetup, record: str | None) -> EstimationResul
     return result
 
 
-def _output_error(cfg: EstimationSetup, record: str | None, progress: bool,
-                  earlier: dict[str, EstimationResult]) -> EstimationResult:
-    oe_cfg = _section(cfg, "oe")
+def run_output_error(cfg: EstimationSetup, record: str | None, progress: bool,
+                     earlier: dict[str, EstimationResult]) -> EstimationResult:
+    """Output error on the paper's model or a state-space model, several records at once,
+    with predictions on others."""
+    oe_cfg = section(cfg, "oe")
     names = [record] if record else [oe_cfg.record, *oe_cfg.records]
-    frames = {n: _window(load_record(cfg, n), oe_cfg.t_start, oe_cfg.t_end) for n in names}
-    start = _start(cfg, oe_cfg.start_from, oe_cfg.free, oe_cfg.start,
-                   lambda m: _earlier(cfg, m, earlier))
+    frames = {n: window(load_record(cfg, n), oe_cfg.t_start, oe_cfg.t_end) for n in names}
+    start = start_values(cfg, oe_cfg.start_from, oe_cfg.free, oe_cfg.start,
+                   lambda m: earlier_result(cfg, m, earlier))
     if oe_cfg.model is None:
         if len(frames) > 1:
             raise ParameterError("estimate.oe.records: several records need a state-space "
@@ -221,7 +236,7 @@ def _output_error(cfg: EstimationSetup, record: str | None, progress: bool,
     result.extra["records"] = names
     predictions = {}
     for name in ([] if record else oe_cfg.predict):
-        frame = _window(load_record(cfg, name), oe_cfg.t_start, oe_cfg.t_end)
+        frame = window(load_record(cfg, name), oe_cfg.t_start, oe_cfg.t_end)
         prediction = fitted.predict(frame, name)
         predictions[name] = prediction.fit
         result.extra["histories"].update(prediction.extra["histories"])
@@ -248,13 +263,13 @@ def _describing_function(cfg: EstimationSetup, df: Any, name: str) -> Estimation
     """Window-by-window time vectors on a growing record -> n1, n3 (describing function)."""
     th = load_record(cfg, name)
     fc = record_condition(cfg, name)
-    frame = _window(th, df.t_start, df.t_end)
+    frame = window(th, df.t_start, df.t_end)
     amplitudes, n_eq, sd = [], [], []
     t0, t_last = float(frame["time"].iloc[0]), float(frame["time"].iloc[-1])
     while t0 + df.window_s <= t_last:
-        window = frame[(frame["time"] >= t0) & (frame["time"] < t0 + df.window_s)]
+        piece = frame[(frame["time"] >= t0) & (frame["time"] < t0 + df.window_s)]
         try:
-            r = time_vector(window, fc)
+            r = time_vector(piece, fc)
         except (ParameterError, np.linalg.LinAlgError):
             t0 += df.step_s
             continue

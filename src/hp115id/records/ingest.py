@@ -17,15 +17,13 @@ import numpy as np
 import pandas as pd
 
 from hp115id._version import __version__
-from hp115id.errors import InputFileError, ParameterError
+from hp115id.errors import InputFileError
 from hp115id.io import sha256_of
 from hp115id.records import resample
-from hp115id.records.readers import RawChannels, read_asc, read_mat, read_unit_csv
+from hp115id.records.formats import read_raw_channels
+from hp115id.records.readers import RawChannels
 from hp115id.records.timehistory import StaticTable, TimeHistory
 from hp115id.records.validate import check_gaps, check_length, check_required, read_text
-from hp115id.records.wpd import read_wpd_csv, read_wpd_json
-
-FORMATS = ("auto", "csv", "wpd-json", "wpd-csv", "asc", "mat")
 
 
 @dataclass(frozen=True)
@@ -35,7 +33,7 @@ class IngestOptions:
     Attributes
     ----------
     format : str
-        One of :data:`FORMATS`.
+        One of :data:`hp115id.records.formats.FORMATS`.
     mapping : dict
         Raw column (header name, 1-based column number or dataset name) -> standard channel.
     units : dict
@@ -66,37 +64,9 @@ class IngestOptions:
                 "min_samples": self.min_samples}
 
 
-def detect_format(path: str) -> str:
-    """The reader for ``path`` from its extension (and, for .csv/.json, its first line)."""
-    suffix = Path(path).suffix.lower()
-    if suffix == ".mat":
-        return "mat"
-    if suffix in (".asc", ".dat", ".txt"):
-        return "asc"
-    if suffix == ".json":
-        return "wpd-json"
-    from hp115id.records.validate import sniff_text
-
-    sniff_text(path)
-    with open(path, encoding="utf-8-sig", errors="replace") as handle:
-        first, second = handle.readline(), handle.readline()
-    if {c.strip().upper() for c in second.split(",")} <= {"X", "Y", ""} and second.strip():
-        return "wpd-csv"
-    try:
-        [float(c) for c in first.split(",")]
-    except ValueError:
-        return "csv"
-    return "wpd-csv"
-
-
 def read_raw(path: str, options: IngestOptions) -> RawChannels:
-    """Dispatch to the reader."""
-    fmt = detect_format(path) if options.format == "auto" else options.format
-    if fmt not in FORMATS:
-        raise ParameterError(f"unknown format {fmt!r}; use one of {FORMATS}")
-    readers = {"csv": read_unit_csv, "wpd-json": read_wpd_json, "wpd-csv": read_wpd_csv,
-               "asc": read_asc, "mat": read_mat}
-    return readers[fmt](path, options.mapping, options.units)
+    """Dispatch to the reader of the options' format (:mod:`hp115id.records.formats`)."""
+    return read_raw_channels(path, options.format, options.mapping, options.units)
 
 
 def ingest_time_history(src: str | Path, options: IngestOptions | None = None) -> TimeHistory:
