@@ -12,7 +12,7 @@ import pytest
 
 from hp115id.aircraft import Aircraft
 from hp115id.errors import ParameterError
-from hp115id.linear_sweep import divergence_alpha_fast, divergence_alpha_rad
+from hp115id.modes_over_alpha import divergence_alpha_fast, divergence_alpha_rad
 from hp115id.parallel import JoblibBackend
 from hp115id.uncertainty import (
     RelativeCovariance,

@@ -28,8 +28,8 @@ _EXPORTS = {
     "propagate_uncertainty": "hp115id.api", "bundled_aircraft_path": "hp115id.api",
     "Aircraft": "hp115id.aircraft", "FlightCondition": "hp115id.aircraft",
     "LimitCycles": "hp115id.limitcycle.lateral", "LateralCycle": "hp115id.limitcycle.lateral",
-    "AlphaSweep": "hp115id.limitcycle.sweep", "Branch": "hp115id.limitcycle.continuation",
-    "ModeSweep": "hp115id.linear_sweep", "ModeSet": "hp115id.modes",
+    "AlphaSweep": "hp115id.limitcycle.over_alpha", "Branch": "hp115id.limitcycle.continuation",
+    "ModeSweep": "hp115id.modes_over_alpha", "ModeSet": "hp115id.modes",
     "TimeHistory": "hp115id.records.timehistory", "StaticTable": "hp115id.records.timehistory",
     "EstimationResult": "hp115id.estimation.result", "StaticFits": "hp115id.nonlinear.table_fits",
     "Extrapolation": "hp115id.limitcycle.envelope",
@@ -66,9 +66,9 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from hp115id.limitcycle.continuation import Branch
     from hp115id.limitcycle.envelope import Extrapolation
     from hp115id.limitcycle.lateral import LateralCycle, LimitCycles
-    from hp115id.limitcycle.sweep import AlphaSweep
-    from hp115id.linear_sweep import ModeSweep
+    from hp115id.limitcycle.over_alpha import AlphaSweep
     from hp115id.modes import ModeSet
+    from hp115id.modes_over_alpha import ModeSweep
     from hp115id.nonlinear.table_fits import StaticFits
     from hp115id.records.timehistory import StaticTable, TimeHistory
     from hp115id.uncertainty import UncertaintyResult

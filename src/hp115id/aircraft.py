@@ -33,6 +33,25 @@ AlphaPolynomial = list[float]
 
 ROTARY_NAMES = ("yp", "yr", "lp", "lr", "np", "nr")
 CONTROL_NAMES = ("y_da", "y_dr", "l_da", "l_dr", "n_da", "n_dr")
+SIDESLIP_KEYS = ("y", "l", "n")
+#: other names of the linear sideslip derivatives
+DERIVATIVE_ALIASES = {"yv": "y1", "lv": "l1", "nv": "n1", "y_v": "y1", "l_v": "l1", "n_v": "n1"}
+
+
+def sideslip_name(key: str, k: int) -> str:
+    """The name of entry ``k`` of the odd polynomial ``key`` (``y``, ``l``, ``n``): the
+    coefficient of beta^(2k+1), so ``sideslip_name("n", 1) == "n3"``."""
+    return f"{key}{2 * k + 1}"
+
+
+def sideslip_entry(name: str) -> tuple[str, int] | None:
+    """``"n3"`` -> ``("n", 1)`` (polynomial and entry); ``None`` for any other name. The one
+    place the parameter names of the sideslip polynomials meet their array entries."""
+    name = DERIVATIVE_ALIASES.get(name, name)
+    key, power = name[:1], name[1:]
+    if key in SIDESLIP_KEYS and power.isdigit() and int(power) % 2 == 1:
+        return key, (int(power) - 1) // 2
+    return None
 
 
 def eval_alpha_polynomial(coefficients: AlphaPolynomial, alpha_rad: float) -> float:
@@ -174,20 +193,19 @@ class Aircraft(_Strict):
         Used by the uncertainty propagation and the parameter sweeps (a relative change
         carried over the whole alpha range).
         """
-        aliases = {"yv": "y1", "lv": "l1", "nv": "n1", "y_v": "y1", "l_v": "l1", "n_v": "n1"}
         rotary = {k: list(v) for k, v in self.rotary.items()}
-        side = {k: [list(c) for c in getattr(self.sideslip, k)] for k in ("y", "l", "n")}
+        side = {k: [list(c) for c in getattr(self.sideslip, k)] for k in SIDESLIP_KEYS}
         for raw, factor in factors.items():
-            name = aliases.get(raw, raw)
-            if name in rotary:
-                rotary[name] = [factor * c for c in rotary[name]]
+            if raw in rotary:
+                rotary[raw] = [factor * c for c in rotary[raw]]
                 continue
-            key, power = name[:1], name[1:]
-            if key in side and power.isdigit() and int(power) % 2 == 1:
-                k = (int(power) - 1) // 2
+            entry = sideslip_entry(raw)
+            if entry is not None:
+                key, k = entry
                 if k >= len(side[key]):
-                    raise ParameterError(f"{raw}: the model's {key}(beta) has no beta^{power} "
-                                         f"term (it has {2 * len(side[key]) - 1} as highest)")
+                    raise ParameterError(f"{raw}: the model's {key}(beta) has no "
+                                         f"beta^{2 * k + 1} term (it has "
+                                         f"{2 * len(side[key]) - 1} as highest)")
                 side[key][k] = [factor * c for c in side[key][k]]
                 continue
             raise ParameterError(f"unknown derivative {raw!r} (sideslip y1, l1, n1, n3, ...; "
@@ -369,6 +387,38 @@ class FlightCondition:
     def alpha_deg(self) -> float:
         """Trimmed angle of attack (deg)."""
         return math.degrees(self.alpha_rad)
+
+    def derivatives(self) -> dict[str, float]:
+        """Every derivative by its name: ``y1, y3, ..., l1, ..., n1, n3, ...`` (the sideslip
+        polynomials), ``yp, yr, lp, lr, np, nr`` and the control derivatives."""
+        out = {sideslip_name(key, k): float(value) for key in SIDESLIP_KEYS
+               for k, value in enumerate(getattr(self, key))}
+        out.update({name: float(getattr(self, name)) for name in ROTARY_NAMES})
+        out.update({name: float(v) for name, v in self.controls.items()})
+        return out
+
+    def with_derivatives(self, values: dict[str, float]) -> FlightCondition:
+        """A copy with derivatives replaced by name (``{"n1": 0.02, "n3": 0.8}``); a sideslip
+        term beyond the polynomial's degree extends it."""
+        changes: dict[str, Any] = {}
+        controls = dict(self.controls)
+        for name, value in values.items():
+            entry = sideslip_entry(name)
+            if entry is not None:
+                key, k = entry
+                coeffs = list(changes.get(key, getattr(self, key)))
+                coeffs += [0.0] * (k + 1 - len(coeffs))
+                coeffs[k] = float(value)
+                changes[key] = coeffs
+            elif name in ROTARY_NAMES:
+                changes[name] = float(value)
+            elif name in CONTROL_NAMES:
+                controls[name] = float(value)
+            else:
+                raise ParameterError(f"unknown derivative {name!r} (sideslip y1, l1, n1, n3, "
+                                     f"...; rotary {', '.join(ROTARY_NAMES)}; controls "
+                                     f"{', '.join(CONTROL_NAMES)})")
+        return self.replace(**changes, controls=controls)
 
     def dynamics(self) -> Any:
         """The lateral equations (1a)-(1e) at this condition

@@ -30,7 +30,7 @@ from hp115id.estimation.methods import METHODS
 from hp115id.estimation.result import EstimationResult
 from hp115id.limitcycle.envelope import Extrapolation
 from hp115id.limitcycle.lateral import LimitCycles
-from hp115id.limitcycle.sweep import AlphaSweep
+from hp115id.limitcycle.over_alpha import AlphaSweep
 from hp115id.nonlinear.table_fits import StaticFits
 from hp115id.records.timehistory import StaticTable, TimeHistory
 from hp115id.uncertainty import UncertaintyResult
@@ -124,7 +124,7 @@ def sweep_alpha(aircraft: Aircraft, alpha_deg: Sequence[float] | np.ndarray,
     AlphaSweep
         One row per (alpha, cycle).
     """
-    from hp115id.limitcycle.sweep import alpha_sweep
+    from hp115id.limitcycle.over_alpha import alpha_sweep
 
     alphas = np.radians(np.asarray(alpha_deg, dtype=float).ravel())
     if alphas.size == 0:

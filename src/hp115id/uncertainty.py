@@ -40,7 +40,7 @@ from hp115id.dynamics import LateralDynamics
 from hp115id.errors import InputFileError, ParameterError
 from hp115id.io import atomic_write
 from hp115id.limitcycle.batch import average_many, quartic_over_alpha
-from hp115id.linear_sweep import divergence_alpha_fast
+from hp115id.modes_over_alpha import divergence_alpha_fast
 from hp115id.parallel import MapResult, rng_from, run_tasks, spawn_seeds
 from hp115id.results import Result, figure_of
 

@@ -128,4 +128,22 @@ def write_json(obj: Any, out: str | Path | None) -> list[Path]:
     return [Path(out)]
 
 
+def write_table_result(result: Any, out: str | Path) -> list[Path]:
+    """A tabular result: its exact JSON beside (``.json``, written first), then its CSV
+    (``result.write``), the file the pipeline and the user name."""
+    target = Path(out)
+    if target.suffix.lower() == ".json":
+        raise ParameterError(f"{target}: give a .csv name (the JSON beside it is written too)")
+    beside = target.with_suffix(".json")
+    result.to_json(beside)
+    result.write(target)
+    return [target, beside]
+
+
+def read_result(cls: Any, path: str | Path) -> Any:
+    """A result written by a task: ``cls.read`` of the file, or of the JSON beside a CSV."""
+    source = Path(path)
+    return cls.read(source.with_suffix(".json") if source.suffix.lower() == ".csv" else source)
+
+
 DEG = 3.141592653589793 / 180

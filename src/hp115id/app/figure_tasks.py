@@ -5,8 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from hp115id.app import Outcome, aircraft_from, labelled
-from hp115id.errors import ParameterError
+from hp115id.app import Outcome, aircraft_from, labelled, read_result
+from hp115id.errors import InputFileError, ParameterError
 
 FIGURE_KINDS = ("amplitude", "branch", "envelope", "table2", "extrapolation-table",
                 "n3-comparison", "derivatives", "responses", "uncertainty", "residuals",
@@ -63,6 +63,18 @@ def figure(kind: str, out: str | Path, sweep_files: list[str] | None = None,
     return Outcome(None, written, [f"wrote {w}" for w in written])
 
 
+def _extrapolations(paths: list[Path]) -> list[Any]:
+    from hp115id.limitcycle.envelope import Extrapolation
+
+    return [read_result(Extrapolation, p) for p in paths]
+
+
+def _estimates(items: list[str] | None) -> dict[str, Any]:
+    from hp115id.estimation.result import EstimationResult
+
+    return {label: EstimationResult.read(p) for label, p in labelled(items).items()}
+
+
 def _table(kind: str, aircraft: str | Path | None, alpha_deg: float, variant: str,
            extrapolations: list[Path], approx: Path | None, exact: Path | None,
            joint_fit: str | Path | None, estimate_files: list[str] | None,
@@ -71,24 +83,41 @@ def _table(kind: str, aircraft: str | Path | None, alpha_deg: float, variant: st
     from hp115id.report import limitcycle_figures as lf
 
     if kind == "model-table":
-        return comparison.model_table(aircraft_from(aircraft), alpha_deg, variant)
+        from hp115id.model_summary import model_table
+
+        return model_table(aircraft_from(aircraft), alpha_deg, variant)
     if kind == "estimates-table":
-        return comparison.estimates_table(labelled(estimate_files),
-                                          Path(reference) if reference else None)
+        return comparison.estimates_table(_estimates(estimate_files), _reference(reference))
     if kind == "n3-comparison":
+        from hp115id.nonlinear.n3_sources import n3_sources
+        from hp115id.nonlinear.table_fits import read_fits
+
         if joint_fit is None:
             raise ParameterError("figure n3-comparison needs --joint-fit")
-        return comparison.n3_comparison(aircraft_from(aircraft), alpha_deg, variant,
-                                        Path(joint_fit), labelled(estimate_files))
+        return n3_sources(aircraft_from(aircraft), alpha_deg, variant, read_fits(joint_fit),
+                          _estimates(estimate_files))
     if kind == "extrapolation-table":
         if not extrapolations:
             raise ParameterError("figure extrapolation-table needs --extrapolation files")
-        return lf.extrapolation_table(extrapolations)
+        return lf.extrapolation_table(_extrapolations(extrapolations))
     if kind == "table2":
+        from hp115id.limitcycle.lateral import LimitCycles
+
         if approx is None or exact is None:
             raise ParameterError("figure table2 needs --approx and --exact")
-        return lf.table2(approx, exact)
+        return lf.table2(LimitCycles.read(approx), LimitCycles.read(exact))
     return None
+
+
+def _reference(path: str | Path | None) -> Any:
+    """A published-estimates table (CSV), or None."""
+    if path is None:
+        return None
+    import pandas as pd
+
+    if not Path(path).is_file():
+        raise InputFileError(f"{path}: not found (reference data: set HP115ID_REFERENCE_DATA)")
+    return pd.read_csv(path)
 
 
 def _figure(kind: str, sweeps: dict[str, Path], branches: dict[str, Path],
@@ -100,26 +129,65 @@ def _figure(kind: str, sweeps: dict[str, Path], branches: dict[str, Path],
     from hp115id.report import study_figures as sf
 
     if kind == "amplitude":
-        return lf.amplitude_figure(sweeps, branches, extrapolations, title, predictions)
+        from hp115id.config_files import read_json
+        from hp115id.limitcycle.continuation import Branch
+        from hp115id.limitcycle.over_alpha import AlphaSweep
+
+        return lf.amplitude_figure(
+            {k: read_result(AlphaSweep, p) for k, p in sweeps.items()},
+            {k: read_result(Branch, p) for k, p in branches.items()},
+            _extrapolations(extrapolations), title,
+            {k: read_json(p, "predictions") for k, p in predictions.items()})
     if kind == "branch":
-        return lf.branch_figure(branches)
+        from hp115id.limitcycle.continuation import Branch
+
+        return lf.branch_figure({k: read_result(Branch, p) for k, p in branches.items()})
     if kind == "envelope":
+        from hp115id.api import read_record
+
         if record is None or not extrapolations:
             raise ParameterError("figure envelope needs --record and --extrapolation")
-        return lf.envelope_figure(Path(record), extrapolations[0])
+        return lf.envelope_figure(read_record(record), _extrapolations(extrapolations)[0])
     if kind == "derivatives":
-        if approx is None:
-            raise ParameterError("figure derivatives needs --approx DERIVATIVES.csv")
-        return sf.derivatives_figure(approx, aircraft_from(aircraft), variant)
+        return _derivatives_figure(approx, sweeps, aircraft, variant)
     if kind == "responses":
+        from hp115id.api import read_record
+
         if not record_files:
             raise ParameterError("figure responses needs --records LABEL=CSV ...")
-        return sf.responses_figure(labelled(record_files))
+        return sf.responses_figure({k: read_record(p) for k, p in
+                                    labelled(record_files).items()})
     if kind == "uncertainty":
+        from hp115id.uncertainty import UncertaintyResult
+
         if approx is None:
             raise ParameterError("figure uncertainty needs --approx summary_approx.csv")
-        return sf.uncertainty_figure(approx, exact)
-    estimates = list(labelled(estimate_files).values())
+        return sf.uncertainty_figure(read_result(UncertaintyResult, approx),
+                                     read_result(UncertaintyResult, exact) if exact else None)
+    estimates = list(_estimates(estimate_files).values())
     if not estimates:
         raise ParameterError("figure residuals needs --estimate LABEL=JSON")
     return sf.residuals_figure(estimates[0])
+
+
+def _derivatives_figure(table: Path | None, sweeps: dict[str, Path],
+                        aircraft: str | Path | None, variant: str) -> Any:
+    """Estimates against alpha beside the model's derivatives: from a ``modes`` stage's
+    result (``--sweep model=MODES.csv``), or computed here from ``--aircraft``."""
+    import numpy as np
+    import pandas as pd
+
+    from hp115id.modes_over_alpha import ModeSweep, mode_sweep
+    from hp115id.report import study_figures as sf
+
+    if table is None:
+        raise ParameterError("figure derivatives needs --approx DERIVATIVES.csv")
+    if not Path(table).is_file():
+        raise InputFileError(f"{table}: not found (run the derivatives stage first)")
+    estimates = pd.read_csv(table)
+    if sweeps:
+        model = read_result(ModeSweep, next(iter(sweeps.values())))
+    else:
+        lo, hi = estimates.alpha_deg.min() - 2, estimates.alpha_deg.max() + 2
+        model = mode_sweep(aircraft_from(aircraft), variant, np.radians(np.linspace(lo, hi, 100)))
+    return sf.derivatives_figure(estimates, model)

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from hp115id.app import DEG, Outcome, aircraft_from, write_json
+from hp115id.app import DEG, Outcome, aircraft_from, write_json, write_table_result
 from hp115id.errors import ParameterError
 
 
@@ -73,13 +73,12 @@ def sweep(out: str | Path, aircraft: str | Path | None = None, variant: str = "f
                            scheduler, quiet)
     result = sweep_alpha(aircraft_from(aircraft), alpha_deg=alphas_deg, variant=variant,
                          method=method, progress=not quiet)
-    result.write(out)
-    written = [Path(out)]
+    written = write_table_result(result, out)
     if plot is not None:
         from hp115id.report.figures import save_figure
         from hp115id.report.limitcycle_figures import amplitude_figure
 
-        written += save_figure(amplitude_figure({f"{variant}, {method}": Path(out)}), plot)
+        written += save_figure(amplitude_figure({f"{variant}, {method}": result}), plot)
     return Outcome(result, written, [f"wrote {out} ({len(result.frame)} rows)"])
 
 
@@ -114,17 +113,15 @@ def branch(out: str | Path, aircraft: str | Path | None = None, variant: str = "
            alpha_deg_to: float | None = None, points: int = 100, step: float = 0.02,
            quiet: bool = False) -> Outcome:
     """Continuation of the limit cycles in alpha from the Hopf point (bifurcation diagram)."""
-    from hp115id.io import atomic_write
     from hp115id.limitcycle.continuation import continue_branch
 
     if points < 2:
         raise ParameterError(f"--points must be >= 2, got {points}")
     result = continue_branch(aircraft_from(aircraft), variant, alpha_deg_to, points, step,
                              progress=not quiet)
-    with atomic_write(out) as handle:
-        result.frame.to_csv(handle, index=False, float_format="%.10g", lineterminator="\n")
+    written = write_table_result(result, out)
     folds = ", ".join(f"{f:.2f}" for f in result.folds_deg) or "none"
-    return Outcome(result, [Path(out)],
+    return Outcome(result, written,
                    [f"wrote {out}: {len(result.frame)} orbits from the Hopf point at "
                     f"{result.hopf_alpha_deg:.2f} deg; folds at {folds} deg"])
 

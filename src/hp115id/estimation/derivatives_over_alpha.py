@@ -28,8 +28,8 @@ LINEAR = ("y1", "l1", "n1", "lp", "lr", "np", "nr")
 
 
 def _truth(fc: Any) -> dict[str, float]:
-    return {"y1": fc.y[0], "l1": fc.l[0], "n1": fc.n[0], "lp": fc.lp, "lr": fc.lr,
-            "np": fc.np, "nr": fc.nr}
+    named = fc.derivatives()
+    return {name: named[name] for name in LINEAR}
 
 
 def estimates_over_alpha(cfg: EstimationSetup, progress: bool = False) -> pd.DataFrame:

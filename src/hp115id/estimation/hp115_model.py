@@ -10,7 +10,7 @@ start values are the condition's.
 
 from __future__ import annotations
 
-from hp115id.aircraft import FlightCondition
+from hp115id.aircraft import FlightCondition, sideslip_name
 from hp115id.estimation.state_space import StateSpaceSpec
 
 
@@ -55,7 +55,7 @@ def hp115_spec(fc: FlightCondition, linear: bool = False,
     for key, coeffs, term, scale in (("y", fc.y, side, ""), ("l", fc.l, roll, "roll*"),
                                      ("n", fc.n, yaw, "yaw*")):
         for k, value in enumerate(coeffs[:1] if linear else coeffs):
-            name = f"{key}{2 * k + 1}"
+            name = sideslip_name(key, k)
             term[beta_air if k == 0 else f"beta^{2 * k + 1}"] = f"{scale}{name}"
             start[name] = float(value)
     for name in ("y_da", "y_dr", "l_da", "l_dr", "n_da", "n_dr"):

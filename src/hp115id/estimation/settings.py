@@ -92,9 +92,10 @@ class EstimationSetup(_Strict):
         path taken against the file's folder (normalised, so ``pipelines/../data/x`` is
         ``data/x``)."""
         path = Path(os.path.normpath(self._base / expand(value)))
-        here = Path.cwd()
-        if path.is_absolute() and path.is_relative_to(here):
-            return path.relative_to(here) if path != here else Path(".")
+        if path.is_absolute():  # shown from the working folder when near it
+            relative = Path(os.path.relpath(path))
+            if relative.parts[:2].count("..") <= 1:
+                return relative
         return path
 
     def with_records(self, loaded: dict[str, Any]) -> EstimationSetup:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -24,7 +25,7 @@ from hp115id.dynamics import LateralDynamics
 from hp115id.errors import HP115Error, ParameterError
 from hp115id.limitcycle.exact import ShootingError, flow_with_monodromy, sample_orbit
 from hp115id.limitcycle.lateral import exact_orbit, predict_approx, reduced_field
-from hp115id.linear_sweep import divergence_alpha_rad
+from hp115id.modes_over_alpha import divergence_alpha_rad
 from hp115id.results import Result, figure_of
 
 #: Weight of alpha (rad) against the orbit unknowns in the arclength norm.
@@ -47,6 +48,13 @@ class Branch(Result):
     def to_frame(self) -> pd.DataFrame:
         """The orbits (a copy)."""
         return self.frame.copy()
+
+    def write(self, path: str | Path) -> None:
+        """The orbits as CSV, atomically."""
+        from hp115id.io import atomic_write
+
+        with atomic_write(path) as handle:
+            self.frame.to_csv(handle, index=False, float_format="%.10g", lineterminator="\n")
 
     def to_dict(self) -> dict[str, Any]:
         """``{"variant", "hopf_alpha_deg", "folds_deg", "rows"}``."""

@@ -109,6 +109,11 @@ class Extrapolation(Result):
         Fitted small-amplitude growth rate (1/s).
     growth_law : list of float
         Richards parameters ``[sigma_s, k, nu, t0]`` (lambda0 = k / nu).
+    meta : dict
+        The record, channel, low-pass and (simulated records) the true terminal amplitude.
+    theory : dict or None
+        For a simulated record, the averaging theory's envelope of its model from the
+        envelope at ``t_1_s``: ``sigma_rad`` and the times of Eqs. (13) and (14).
     """
 
     sigma_i: float
@@ -125,6 +130,7 @@ class Extrapolation(Result):
     smooth_time_s: FloatArray = field(repr=False)
     smooth_amplitude: FloatArray = field(repr=False)
     meta: dict[str, Any] = field(default_factory=dict)
+    theory: dict[str, Any] | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON form (the CLI contract keys first)."""

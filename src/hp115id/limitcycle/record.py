@@ -1,8 +1,8 @@
 """Extrapolating a record file: read one channel (SI), extrapolate, and compare with the true
 terminal amplitude when the record came from the simulator (its JSON sidecar names the model).
 
-The full ingest stage (units, validation, provenance) is ``hp115id.records``; this module reads
-only what it needs: a CSV whose headers carry units (``beta[rad]`` or ``beta[deg]``).
+Records are read by ``hp115id.records`` (a CSV whose headers carry units, ``beta[rad]`` or
+``beta[deg]``).
 """
 
 from __future__ import annotations
@@ -14,41 +14,24 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from hp115id.errors import InputFileError
 from hp115id.limitcycle.envelope import Extrapolation, extrapolate
 
-ANGLE_SCALE = {"rad": 1.0, "deg": math.pi / 180, "rad/s": 1.0, "dps": math.pi / 180,
-               "deg/s": math.pi / 180}
-
 
 def read_channel(path: Path, channel: str) -> tuple[np.ndarray, np.ndarray]:
-    """Time (s) and one channel in SI units from a CSV with unit headers."""
-    try:
-        frame = pd.read_csv(path)
-    except FileNotFoundError:
-        raise InputFileError(f"{path}: record not found") from None
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise InputFileError(f"{path}: not a readable CSV ({exc})") from None
-    columns = {str(c).split("[")[0].strip(): str(c) for c in frame.columns}
-    if "time" not in columns:
-        raise InputFileError(f"{path}: no 'time[s]' column (columns: {list(frame.columns)})")
-    if channel not in columns:
-        raise InputFileError(f"{path}: no column for channel {channel!r} "
-                             f"(columns: {list(frame.columns)})")
-    header = columns[channel]
-    unit = header[header.find("[") + 1:header.rfind("]")] if "[" in header else ""
-    if unit not in ANGLE_SCALE:
-        raise InputFileError(f"{path}: column {header!r}: unit {unit!r} not one of "
-                             f"{sorted(ANGLE_SCALE)}")
-    t = pd.to_numeric(frame[columns["time"]], errors="coerce").to_numpy(float)
-    x = pd.to_numeric(frame[header], errors="coerce").to_numpy(float) * ANGLE_SCALE[unit]
-    bad = ~(np.isfinite(t) & np.isfinite(x))
-    if bad.any():
-        row = int(np.argmax(bad)) + 2
-        raise InputFileError(f"{path}, line {row}: non-numeric, NaN or infinite value")
-    return t, x
+    """Time (s) and one channel in SI units from a CSV with unit headers (read by the records
+    layer's reader: its errors name the file, line and column)."""
+    from hp115id.records.readers import read_unit_csv
+
+    if not Path(path).is_file():
+        raise InputFileError(f"{path}: record not found")
+    raw = read_unit_csv(str(path), {}, {})
+    if channel not in raw.channels:
+        raise InputFileError(f"{path}: no column for channel {channel!r} (channels: "
+                             f"{', '.join(raw.channels)})")
+    found = raw.channels[channel]
+    return np.asarray(found.time_s, dtype=float), np.asarray(found.values, dtype=float)
 
 
 def dominant_frequency_hz(t: np.ndarray, x: np.ndarray) -> float:
@@ -76,7 +59,8 @@ def extrapolate_record(path: Path, channel: str = "beta",
         "variant": sidecar.get("variant")}
     if sidecar.get("alpha_deg") is not None:
         meta["alpha_deg"] = sidecar["alpha_deg"]
-    return dataclasses.replace(result, meta=meta)
+    theory = theory_envelope(sidecar, result, float(t[-1])) if channel == "beta" else None
+    return dataclasses.replace(result, meta=meta, theory=theory)
 
 
 def _sidecar(path: Path) -> dict[str, Any]:
@@ -87,19 +71,50 @@ def _sidecar(path: Path) -> dict[str, Any]:
         return {}
 
 
-def true_terminal_amplitude(meta: dict[str, Any]) -> float | None:
-    """First-harmonic sideslip amplitude of the exact stable orbit for a simulated record's
-    model (from its sidecar ``meta``), or ``None`` (no model file, not a constant-alpha record,
-    no cycle)."""
+def _record_model(meta: dict[str, Any]) -> Any:
+    """The lateral dynamics of a simulated record's model (from its sidecar), or ``None``
+    (no model file, not a constant-alpha record)."""
     model_file = meta.get("aircraft_file")
     if not model_file or meta.get("alpha_schedule") or not Path(model_file).is_file():
         return None
     from hp115id.aircraft import Aircraft
-    from hp115id.dynamics import LateralDynamics
-    from hp115id.limitcycle.lateral import predict_exact
 
     aircraft = Aircraft.from_toml(model_file)
-    dyn = LateralDynamics.from_condition(aircraft.at(math.radians(meta["alpha_deg"]),
-                                                     meta["variant"]))
+    return aircraft.at(math.radians(meta["alpha_deg"]), meta["variant"]).dynamics()
+
+
+def theory_envelope(meta: dict[str, Any], result: Extrapolation, t_end_s: float
+                    ) -> dict[str, Any] | None:
+    """The averaging theory's envelope (Eqs. 13, 14) of a simulated record's model, from the
+    record's envelope at a tenth of its length up to 98.5 % of the stable cycle (Fig. 11)."""
+    from hp115id.limitcycle.averaging import average, envelope
+    from hp115id.limitcycle.operator import OddOperator
+
+    dyn = _record_model(meta)
+    if dyn is None:
+        return None
+    averaged = average(OddOperator.from_quartic(dyn.quartic()))
+    stable = [c.sigma_s for c in averaged.cycles if c.stable]
+    times, amps = result.samples.time_s, result.samples.amplitude
+    if not stable or len(times) == 0:
+        return None
+    start = int(np.argmax(times > 0.1 * t_end_s))
+    sigma_1, t_1 = float(amps[start]), float(times[start])
+    if not 0 < sigma_1 < 0.985 * stable[0]:
+        return None
+    env = envelope(averaged, sigma_1, 0.985 * stable[0])
+    return {"t_1_s": t_1, "sigma_rad": env.sigma.tolist(),
+            "time_eq13_s": env.time_eq13_s.tolist(), "time_eq14_s": env.time_eq14_s.tolist()}
+
+
+def true_terminal_amplitude(meta: dict[str, Any]) -> float | None:
+    """First-harmonic sideslip amplitude of the exact stable orbit for a simulated record's
+    model (from its sidecar ``meta``), or ``None`` (no model file, not a constant-alpha record,
+    no cycle)."""
+    from hp115id.limitcycle.lateral import predict_exact
+
+    dyn = _record_model(meta)
+    if dyn is None:
+        return None
     stable = predict_exact(dyn).stable
     return stable.sigma_s_rad if stable else None

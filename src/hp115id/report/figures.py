@@ -1,19 +1,21 @@
 """Figures for people: labelled axes with units, legends, the paper figure they match.
 
-Each function takes result objects (or the files the stages wrote) and returns a matplotlib
-``Figure``; :func:`save_figure` writes it as PNG and SVG atomically.
+Each function takes result objects (read back from the files the stages wrote) and returns
+a matplotlib ``Figure``; :func:`save_figure` writes it as PNG and SVG atomically.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import matplotlib.pyplot as plt
-import pandas as pd
 from matplotlib.figure import Figure
 
 from hp115id.io import atomic_write
+
+if TYPE_CHECKING:
+    from hp115id.modes_over_alpha import ModeSweep
 
 
 def save_figure(fig: Figure, stem: str | Path) -> list[Path]:
@@ -30,16 +32,17 @@ def save_figure(fig: Figure, stem: str | Path) -> list[Path]:
     return written
 
 
-def mode_sweep_figure(sweeps: dict[str, pd.DataFrame]) -> Figure:
+def mode_sweep_figure(sweeps: dict[str, ModeSweep]) -> Figure:
     """Dutch-roll frequency and real part against alpha, one line per variant (paper Fig. 12).
 
     Parameters
     ----------
     sweeps : dict
-        Label -> frame as written by ``hp115id modes`` (``alpha_deg, dr_frequency_hz, dr_re``).
+        Label -> the modes against alpha (``hp115id modes``).
     """
     fig, ax = plt.subplots(2, 1, sharex=True, figsize=(6.5, 5.5))
-    for label, frame in sweeps.items():
+    for label, sweep in sweeps.items():
+        frame = sweep.frame
         ax[0].plot(frame["alpha_deg"], frame["dr_frequency_hz"], label=label)
         ax[1].plot(frame["alpha_deg"], frame["dr_re"], label=label)
     ax[0].set_ylabel("frequency [Hz]")
@@ -51,12 +54,3 @@ def mode_sweep_figure(sweeps: dict[str, pd.DataFrame]) -> Figure:
         a.legend(title="model variant")
     fig.suptitle("Dutch roll at small amplitude: frequency and damping (cf. paper Fig. 12)")
     return fig
-
-
-def figure_from_files(kind: str, files: dict[str, Path]) -> Any:
-    """Build a figure of ``kind`` from CSV result files (label -> path)."""
-    frames = {label: pd.read_csv(path) for label, path in files.items()}
-    if kind == "modes":
-        return mode_sweep_figure(frames)
-    raise ValueError(f"unknown figure kind {kind!r}")
-

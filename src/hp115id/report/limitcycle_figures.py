@@ -1,4 +1,5 @@
-"""Figures of the limit-cycle analysis, built from files the pipeline stages wrote.
+"""Figures of the limit-cycle analysis, drawn from the result objects the stages wrote
+(read back with ``ClassName.read``); nothing here computes.
 
 - :func:`amplitude_figure`: amplitude and frequency against alpha, averaging against exact
   (paper Fig. 10), with continuation branches and sqrt(3)-extrapolated records (Fig. 13);
@@ -9,10 +10,9 @@
 
 from __future__ import annotations
 
-import json
 import math
-from pathlib import Path
-from typing import Any
+from pathlib import PurePath
+from typing import TYPE_CHECKING, Any
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -21,38 +21,33 @@ from matplotlib.figure import Figure
 
 from hp115id.errors import InputFileError
 
-
-def _read_csv(path: Path) -> pd.DataFrame:
-    if not path.is_file():
-        raise InputFileError(f"{path}: result file not found (run its stage first)")
-    return pd.read_csv(path)
-
-
-def _read_json(path: Path) -> dict[str, Any]:
-    if not path.is_file():
-        raise InputFileError(f"{path}: result file not found (run its stage first)")
-    return dict(json.loads(path.read_text(encoding="utf-8")))
+if TYPE_CHECKING:
+    from hp115id.limitcycle.continuation import Branch
+    from hp115id.limitcycle.envelope import Extrapolation
+    from hp115id.limitcycle.lateral import LimitCycles
+    from hp115id.limitcycle.over_alpha import AlphaSweep
+    from hp115id.records.timehistory import TimeHistory
 
 
-def amplitude_figure(sweeps: dict[str, Path], branches: dict[str, Path] | None = None,
-                     extrapolations: list[Path] | None = None, title: str = "",
-                     predictions: dict[str, Path] | None = None) -> Figure:
+def amplitude_figure(sweeps: dict[str, AlphaSweep], branches: dict[str, Branch] | None = None,
+                     extrapolations: list[Extrapolation] | None = None, title: str = "",
+                     predictions: dict[str, dict[str, Any]] | None = None) -> Figure:
     """Limit-cycle sideslip amplitude (deg) and frequency (Hz) against alpha.
 
     Parameters
     ----------
     sweeps : dict
-        Label -> CSV of ``hp115id sweep`` (solid: stable; dashed: unstable).
+        Label -> limit cycles against alpha (solid: stable; dashed: unstable).
     branches : dict, optional
-        Label -> CSV of ``hp115id branch`` (drawn as thin lines).
-    extrapolations : list of paths, optional
-        JSON of ``hp115id extrapolate --json`` for growth records; each point is placed at its
-        record's alpha (from the record's sidecar): sqrt(3) rule (with 2-sd bars), refined.
+        Label -> continuation branch (drawn as thin lines).
+    extrapolations : list of Extrapolation, optional
+        Growth records' extrapolations; each point is placed at its record's alpha (from the
+        record's sidecar): sqrt(3) rule (with 2-sd bars), refined.
     predictions : dict, optional
-        Label -> JSON of ``hp115id predict-from-fits --json`` (amplitude from fitted
+        Label -> the JSON object of ``hp115id predict-from-fits`` (amplitude from fitted
         polynomials, e.g. tunnel tables), drawn as diamonds.
     """
-    frames = {label: _read_csv(path) for label, path in sweeps.items()}
+    frames = {label: sweep.frame for label, sweep in sweeps.items()}
     methods = {str(f["method"].iloc[0]) for f in frames.values() if len(f)}
     compare = {"approx", "exact"} <= methods
     fig, axes = plt.subplots(3 if compare else 2, 1, sharex=True,
@@ -73,20 +68,20 @@ def amplitude_figure(sweeps: dict[str, Path], branches: dict[str, Path] | None =
                            label=tag, **kw)
     if compare:
         _difference_panel(ax[2], frames)
-    for j, (label, path) in enumerate((branches or {}).items()):
-        b = _read_csv(path)
+    for j, (label, branch) in enumerate((branches or {}).items()):
+        b = branch.frame
         ax[0].plot(b["alpha_deg"], np.degrees(b["sigma_s_rad"]), ":", color=f"C{j + 5}",
                    label=f"{label} (continuation)")
-    for j, (label, path) in enumerate((predictions or {}).items()):
-        rows = [r for r in _read_json(path)["predictions"] if r["exists"]]
+    for j, (label, prediction) in enumerate((predictions or {}).items()):
+        rows = [r for r in prediction["predictions"] if r["exists"]]
         ax[0].plot([r["alpha_deg"] for r in rows], [math.degrees(r["sigma_s_rad"]) for r in rows],
                    "D", color=f"C{j + 3}", mfc="none", label=label)
         ax[1].plot([r["alpha_deg"] for r in rows],
                    [r["omega_s"] / (2 * math.pi) for r in rows], "D", color=f"C{j + 3}",
                    mfc="none", label=label)
     first = True
-    for path in extrapolations or []:
-        e = _read_json(path)
+    for extrapolation in extrapolations or []:
+        e = extrapolation.to_dict()
         alpha = e.get("alpha_deg")
         if alpha is None:
             continue
@@ -129,12 +124,12 @@ def _difference_panel(ax: Any, frames: dict[str, pd.DataFrame]) -> None:
     ax.set_ylabel("averaging - exact [%]")
 
 
-def branch_figure(branches: dict[str, Path]) -> Figure:
+def branch_figure(branches: dict[str, Branch]) -> Figure:
     """Bifurcation diagram: first-harmonic sideslip amplitude against alpha from continuation,
     stable solid and unstable dashed, folds as dotted verticals."""
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    for i, (label, path) in enumerate(branches.items()):
-        b = _read_csv(path)
+    for i, (label, branch) in enumerate(branches.items()):
+        b = branch.frame
         amp, alpha = np.degrees(b["sigma_s_rad"].to_numpy()), b["alpha_deg"].to_numpy()
         stable = b["stable"].astype(bool).to_numpy()
         ax.plot(np.where(stable, alpha, np.nan), np.where(stable, amp, np.nan), "-",
@@ -142,8 +137,8 @@ def branch_figure(branches: dict[str, Path]) -> Figure:
         if (~stable).any():
             ax.plot(np.where(~stable, alpha, np.nan), np.where(~stable, amp, np.nan), "--",
                     color=f"C{i}", label=f"{label}: unstable")
-        if "hopf_alpha_deg" in b:
-            hopf = float(b["hopf_alpha_deg"].iloc[0])
+        if len(b):
+            hopf = branch.hopf_alpha_deg
             ax.plot([hopf, alpha[0]], [0.0, amp[0]], ":", color=f"C{i}")
             ax.plot([hopf], [0.0], "o", color=f"C{i}", label=f"{label}: Hopf point "
                     f"{hopf:.2f} deg (linear divergence)")
@@ -155,59 +150,49 @@ def branch_figure(branches: dict[str, Path]) -> Figure:
     return fig
 
 
-def envelope_figure(record: Path, extrapolation: Path) -> Figure:
-    """A growing record's sideslip envelope against Eq. (13) and Eq. (14) (paper Fig. 11)."""
-    from hp115id.aircraft import Aircraft
-    from hp115id.dynamics import LateralDynamics
-    from hp115id.limitcycle.averaging import average, envelope
-    from hp115id.limitcycle.envelope import extrema_envelope, richards
-    from hp115id.limitcycle.operator import OddOperator
-    from hp115id.limitcycle.record import read_channel
-
-    t, beta = read_channel(record, "beta")
-    e = _read_json(extrapolation)
-    meta = _read_json(record.with_suffix(".json"))
-    samples = extrema_envelope(t, beta, e["lowpass_hz"])
+def envelope_figure(record: TimeHistory, extrapolation: Extrapolation) -> Figure:
+    """A growing record's sideslip envelope against the averaging theory's Eqs. (13) and
+    (14) (paper Fig. 11): the theory is the extrapolation's ``theory`` (computed by the
+    extrapolate stage for the record's model)."""
+    t = record.frame["time"].to_numpy()
+    beta = record.frame["beta"].to_numpy()
+    e = extrapolation
+    meta = e.meta
     fig, ax = plt.subplots(figsize=(7, 4.2))
     ax.plot(t, np.degrees(beta), color="0.8", lw=0.5, label="record: sideslip")
-    ax.plot(samples.time_s, np.degrees(samples.amplitude), ".", ms=3, color="C0",
+    ax.plot(e.samples.time_s, np.degrees(e.samples.amplitude), ".", ms=3, color="C0",
             label="record: envelope")
-    ax.plot(samples.time_s, np.degrees(richards(samples.time_s, *e["growth_law"])), "-",
-            color="C1", label="fitted growth law (Richards)")
-    aircraft = Aircraft.from_toml(meta["aircraft_file"])
-    dyn = LateralDynamics.from_condition(aircraft.at(math.radians(meta["alpha_deg"]),
-                                                     meta["variant"]))
-    result = average(OddOperator.from_quartic(dyn.quartic()))
-    stable = [c.sigma_s for c in result.cycles if c.stable]
-    if stable:
-        start = int(np.argmax(samples.time_s > 0.1 * t[-1]))
-        sigma_1, t_1 = float(samples.amplitude[start]), float(samples.time_s[start])
-        env = envelope(result, sigma_1, 0.985 * stable[0])
-        ax.plot(t_1 + env.time_eq13_s, np.degrees(env.sigma), "--", color="C2",
-                label="theory: Eq. (13)")
-        ax.plot(t_1 + env.time_eq14_s, np.degrees(env.sigma), ":", color="C3",
-                label="theory: Eq. (14)")
-    ax.plot([e["t_i"]], [math.degrees(e["sigma_i"])], "ko", label="inflection")
-    ax.axhline(math.degrees(e["sigma_s_sqrt3"]), color="k", ls="-.", lw=0.8,
+    ax.plot(e.smooth_time_s, np.degrees(e.smooth_amplitude), "-", color="C1",
+            label="fitted growth law (Richards)")
+    if e.theory:
+        t_1 = e.theory["t_1_s"]
+        sigma = np.asarray(e.theory["sigma_rad"])
+        ax.plot(t_1 + np.asarray(e.theory["time_eq13_s"]), np.degrees(sigma), "--",
+                color="C2", label="theory: Eq. (13)")
+        ax.plot(t_1 + np.asarray(e.theory["time_eq14_s"]), np.degrees(sigma), ":",
+                color="C3", label="theory: Eq. (14)")
+    ax.plot([e.t_i], [math.degrees(e.sigma_i)], "ko", label="inflection")
+    ax.axhline(math.degrees(e.sigma_s_sqrt3), color="k", ls="-.", lw=0.8,
                label="sqrt(3) x inflection")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("sideslip [deg]")
-    ax.set_title(f"Envelope of a growing oscillation, {meta['variant']} at "
-                 f"{meta['alpha_deg']:g} deg (cf. paper Fig. 11)")
+    where = (f", {meta.get('variant')} at {meta['alpha_deg']:g} deg"
+             if meta.get("alpha_deg") is not None else "")
+    ax.set_title(f"Envelope of a growing oscillation{where} (cf. paper Fig. 11)")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7, loc="lower right")
     return fig
 
 
-def extrapolation_table(extrapolations: list[Path]) -> pd.DataFrame:
+def extrapolation_table(extrapolations: list[Extrapolation]) -> pd.DataFrame:
     """One row per growth record: sqrt(3) rule and refined estimate (deg, with 1 sd) against
     the true terminal amplitude, and their errors in per cent."""
     rows = []
-    for path in extrapolations:
-        e = _read_json(path)
+    for extrapolation in extrapolations:
+        e = extrapolation.to_dict()
         true = e.get("sigma_s_true")
         row = {
-            "record": Path(e["record"]).stem, "alpha_deg": e.get("alpha_deg"),
+            "record": PurePath(str(e["record"])).stem, "alpha_deg": e.get("alpha_deg"),
             "sqrt3_deg": math.degrees(e["sigma_s_sqrt3"]),
             "sqrt3_sd_deg": math.degrees(e["sigma_s_sqrt3_sd"]),
             "refined_deg": math.degrees(e["sigma_s_refined"]),
@@ -221,14 +206,13 @@ def extrapolation_table(extrapolations: list[Path]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def table2(approx: Path, exact: Path) -> pd.DataFrame:
-    """Amplitudes (rad/s, deg) and phases (deg, relative to beta) of the stable cycle, from the
-    JSON of ``hp115id limit-cycle --json`` by both methods (the paper's Table 2)."""
-    a, e = _read_json(approx), _read_json(exact)
-    if not (a["cycles"] and e["cycles"]):
-        raise InputFileError(f"{approx}: no limit cycle to tabulate")
-    ca = next(c for c in a["cycles"] if c["stable"])
-    ce = next(c for c in e["cycles"] if c["stable"])
+def table2(approx: LimitCycles, exact: LimitCycles) -> pd.DataFrame:
+    """Amplitudes (rad/s, deg) and phases (deg, relative to beta) of the stable cycle by both
+    methods (the paper's Table 2)."""
+    if approx.stable is None or exact.stable is None:
+        raise InputFileError("table2: no stable limit cycle to tabulate (approx: "
+                             f"{approx.reason}; exact: {exact.reason})")
+    ca, ce = approx.stable.to_dict(), exact.stable.to_dict()
     rows = [
         ("amplitude in sideslip [deg]", math.degrees(ca["sigma_s_rad"]),
          math.degrees(ce["sigma_s_rad"])),

@@ -1,22 +1,25 @@
-"""Figures of the estimation and uncertainty stages, from the files those stages wrote:
+"""Figures of the estimation and uncertainty stages, from the results those stages wrote
+(nothing here computes):
 derivatives against alpha (cf. paper Figs. 3-5), simulated responses below, at and above
 divergence and a recovery (cf. Figs. 7-9), the sigma_s uncertainty band, and output-error
 residuals on a flight maneuver."""
 
 from __future__ import annotations
 
-import json
-import math
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from hp115id.aircraft import Aircraft
 from hp115id.errors import InputFileError
+
+if TYPE_CHECKING:
+    from hp115id.estimation.result import EstimationResult
+    from hp115id.modes_over_alpha import ModeSweep
+    from hp115id.records.timehistory import TimeHistory
+    from hp115id.uncertainty import UncertaintyResult
 
 PANELS = (("n1", "n_v = n1 (yawing moment / sideslip)"), ("nr", "n_r (yaw damping)"),
           ("l1", "l_v = l1 (rolling moment / sideslip)"), ("lp", "l_p (roll damping)"),
@@ -26,29 +29,25 @@ LABELS = {"ee": "equation error", "oe": "output error", "ekf": "EKF",
           "timevector": "time vector"}
 
 
-def _csv(path: Path) -> pd.DataFrame:
-    if not Path(path).is_file():
-        raise InputFileError(f"{path}: not found (run the stage that writes it first)")
-    return pd.read_csv(path)
+def derivatives_figure(estimates: pd.DataFrame, model: ModeSweep) -> Figure:
+    """Estimates (±2 se, corrected) by method against the model's truth over alpha.
 
-
-def derivatives_figure(estimates: Path, aircraft: Aircraft, variant: str = "flight"
-                       ) -> Figure:
-    """Estimates (±2 se, corrected) by method against the model's truth over alpha."""
-    frame = _csv(estimates)
-    frame = frame[frame["error"].fillna("") == ""]
-    alphas = np.linspace(frame.alpha_deg.min() - 2, frame.alpha_deg.max() + 2, 100)
-    truth = {p: [] for p, _ in PANELS}  # type: dict[str, list[float]]
-    for a in alphas:
-        fc = aircraft.at(math.radians(a), variant)
-        values = {"n1": fc.n[0], "nr": fc.nr, "l1": fc.l[0], "lp": fc.lp, "np": fc.np,
-                  "y1": fc.y[0]}
-        for p in truth:
-            truth[p].append(values[p])
+    Parameters
+    ----------
+    estimates : pandas.DataFrame
+        The table of ``hp115id derivatives`` (record, alpha_deg, method, parameter, value,
+        se_corrected, error).
+    model : ModeSweep
+        The model against alpha (``hp115id modes``), whose derivative columns are the truth.
+    """
+    frame = estimates[estimates["error"].fillna("") == ""]
+    lo, hi = frame.alpha_deg.min() - 2, frame.alpha_deg.max() + 2
+    truth = model.frame[(model.frame.alpha_deg >= lo) & (model.frame.alpha_deg <= hi)]
+    alphas = truth["alpha_deg"]
     fig, axes = plt.subplots(3, 2, figsize=(9, 9), sharex=True)
     methods = [m for m in MARKERS if m in set(frame.method)]
     for ax, (param, title) in zip(axes.flat, PANELS, strict=True):
-        ax.plot(alphas, truth[param], "k-", lw=1.2, label="model (truth)")
+        ax.plot(alphas, truth[param], "k-", lw=1.2, label=f"model (truth, {model.variant})")
         for k, method in enumerate(methods):
             sub = frame[(frame.method == method) & (frame.parameter == param)]
             if sub.empty:
@@ -68,13 +67,12 @@ def derivatives_figure(estimates: Path, aircraft: Aircraft, variant: str = "flig
     return fig
 
 
-def responses_figure(records: dict[str, Path]) -> Figure:
+def responses_figure(records: dict[str, TimeHistory]) -> Figure:
     """Sideslip and bank angle of records below, at and above divergence, and a recovery."""
     fig, axes = plt.subplots(len(records), 1, figsize=(8, 2.2 * len(records)), sharex=False)
     axes = np.atleast_1d(axes)
-    for ax, (label, path) in zip(axes, records.items(), strict=True):
-        frame = _csv(path)
-        frame.columns = [c.split("[")[0] for c in frame.columns]
+    for ax, (label, record) in zip(axes, records.items(), strict=True):
+        frame = record.frame
         ax.plot(frame.time, np.degrees(frame.beta), lw=0.8, label="sideslip β")
         ax.plot(frame.time, np.degrees(frame.phi), lw=0.8, label="bank φ")
         ax.set_title(label, fontsize=9)
@@ -88,9 +86,10 @@ def responses_figure(records: dict[str, Path]) -> Figure:
     return fig
 
 
-def uncertainty_figure(approx: Path, exact: Path | None = None) -> Figure:
+def uncertainty_figure(approx: UncertaintyResult, exact: UncertaintyResult | None = None
+                       ) -> Figure:
     """sigma_s with its 95 % band against alpha: Monte Carlo and delta method; existence."""
-    f = _csv(approx)
+    f = approx.summary
     fig, (ax, bx) = plt.subplots(2, 1, figsize=(7.5, 6.5), sharex=True,
                                  gridspec_kw={"height_ratios": [3, 1]})
     deg = np.degrees
@@ -104,8 +103,8 @@ def uncertainty_figure(approx: Path, exact: Path | None = None) -> Figure:
     if not flagged.empty:
         ax.plot(flagged.alpha_deg, deg(flagged.sigma_s_nominal_rad), "rx", ms=5,
                 label="delta method and Monte Carlo disagree")
-    if exact is not None and Path(exact).is_file():
-        e = _csv(exact)
+    if exact is not None:
+        e = exact.summary
         ax.errorbar(e.alpha_deg, deg(e.sigma_s_mean_rad),
                     yerr=[deg(e.sigma_s_mean_rad - e.sigma_s_q025_rad),
                           deg(e.sigma_s_q975_rad - e.sigma_s_mean_rad)],
@@ -124,15 +123,12 @@ def uncertainty_figure(approx: Path, exact: Path | None = None) -> Figure:
     return fig
 
 
-def residuals_figure(estimate: Path) -> Figure:
+def residuals_figure(estimate: EstimationResult) -> Figure:
     """Measured against output-error model outputs, and the residuals, per output."""
-    if not Path(estimate).is_file():
-        raise InputFileError(f"{estimate}: not found (run the stage that writes it first)")
-    data: dict[str, Any] = json.loads(Path(estimate).read_text(encoding="utf-8"))
-    histories = data.get("extra", {}).get("histories")
+    histories = estimate.extra.get("histories")
     if not histories:
-        raise InputFileError(f"{estimate}: no time histories (an output-error result of "
-                             "a state-space model has them)")
+        raise InputFileError(f"{estimate.method} result: no time histories (an output-error "
+                             "result of a state-space model has them)")
     blocks = list(histories.items())
     outputs = list(blocks[0][1]["measured"])
     fig, axes = plt.subplots(len(outputs), len(blocks), figsize=(5 * len(blocks),

@@ -28,7 +28,7 @@ class ModeSweep(Result):
 
     def to_frame(self) -> pd.DataFrame:
         """Columns ``alpha_deg, V_mps, dr_re, dr_im, dr_frequency_hz, dr_damping_ratio,
-        roll_re, spiral_re``."""
+        roll_re, spiral_re`` and the model's derivatives by name (``n1, n3, lp, ...``)."""
         return self.frame.copy()
 
     def to_dict(self) -> dict[str, Any]:
@@ -146,7 +146,8 @@ def _first_upward_crossing(grid: NDArray[np.float64], values: NDArray[np.float64
 
 def mode_sweep(aircraft: Aircraft, variant: str, alphas_rad: NDArray[np.float64],
                progress: bool = False) -> ModeSweep:
-    """Linear modes at each alpha."""
+    """Linear modes at each alpha, beside the model's derivatives there (``y1, l1, n1, n3,
+    ..., yp, ..., nr`` and the controls, by name)."""
     rows = []
     for alpha in tqdm(alphas_rad, desc=f"modes ({variant})", disable=not progress, leave=False):
         fc = aircraft.at(float(alpha), variant)
@@ -161,6 +162,7 @@ def mode_sweep(aircraft: Aircraft, variant: str, alphas_rad: NDArray[np.float64]
             "dr_damping_ratio": dr.damping_ratio,
             "roll_re": _real_or_nan(modes, "roll"),
             "spiral_re": _real_or_nan(modes, "spiral"),
+            **fc.derivatives(),
         })
     return ModeSweep(variant, pd.DataFrame(rows))
 
