@@ -16,8 +16,8 @@ import pytest
 
 from hp115id.aircraft import Aircraft
 from hp115id.dynamics import LateralDynamics
-from hp115id.modes_over_alpha import divergence_alpha_rad, mode_sweep
 from hp115id.modes import lateral_modes
+from hp115id.modes_over_alpha import divergence_alpha_rad, mode_sweep
 from hp115id.simulate import simulate
 from tests.conftest import DEG
 
