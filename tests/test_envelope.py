@@ -63,3 +63,20 @@ def test_errors_for_records_that_cannot_be_extrapolated() -> None:
         extrapolate(t[:100], np.cos(2 * t[:100]))
     with pytest.raises(ExtrapolationError, match="NaN"):
         extrapolate(t, np.full_like(t, np.nan))
+
+
+@pytest.mark.parametrize("nu", [0.7, 1.0, 2.0, 3.5])
+def test_inflection_time_is_where_the_growth_law_reaches_sigma_i(nu: float) -> None:
+    """t_i is where the fitted Richards curve is at sigma_i and bends (sigma'' = 0)."""
+    from hp115id.limitcycle.envelope import richards
+
+    t = np.linspace(0.0, 400.0, 4001)
+    sigma_s, k, t0 = 0.2, 0.04, 180.0
+    x = richards(t, sigma_s, k, nu, t0) * np.sin(2.6 * t)
+    result = extrapolate(t, x, lowpass_hz=1.5, bootstrap=0)
+    law = result.growth_law
+    assert richards(np.array([result.t_i]), *law)[0] == pytest.approx(result.sigma_i, rel=1e-6)
+    curve = richards(t, *law)
+    second = np.gradient(np.gradient(curve, t), t)
+    bend = t[np.argmin(np.abs(second[200:-200])) + 200]
+    assert result.t_i == pytest.approx(bend, abs=2.0)

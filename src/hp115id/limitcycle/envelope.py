@@ -267,7 +267,7 @@ def _estimate(times: FloatArray, amps: FloatArray, guess: np.ndarray | None = No
     params = _fit_richards(times, amps, _initial_guess(times, amps) if guess is None else guess)
     sigma_s, k, nu, t0 = (float(v) for v in params)
     sigma_i = sigma_s * (1.0 + nu) ** (-1.0 / nu)
-    t_i = t0 + math.log(nu) / k  # where sigma'' = 0
+    t_i = t0 - math.log(nu) / k  # where sigma = sigma_i and sigma'' = 0
     margin = 0.02 * (times[-1] - times[0])
     if not (times[0] + margin < t_i < times[-1] - margin):
         raise ExtrapolationError("the envelope grows without an inflection inside the record "
