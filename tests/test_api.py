@@ -137,3 +137,32 @@ def test_a_result_file_naming_a_foreign_class_is_refused(tmp_path: Path) -> None
                     '"fields": {}}}}')
     with pytest.raises(hp115id.InputFileError, match="not a class of hp115id"):
         hp115id.LimitCycles.read(path)
+
+
+def test_keys_with_units_are_aliases_of_the_contract_keys() -> None:
+    aircraft = hp115id.load_aircraft()
+    cycle = hp115id.limit_cycles(aircraft, alpha_deg=22.0).to_dict()["cycles"][0]
+    assert cycle["omega_s_rad_s"] == cycle["omega_s"]
+    for old, new in (("p_amp", "p_amp_rad_s"), ("r_amp", "r_amp_rad_s"),
+                     ("phi_amp", "phi_amp_rad"), ("psi_amp", "psi_amp_rad")):
+        assert cycle[new] == cycle[old]
+    frame = hp115id.sweep_alpha(aircraft, alpha_deg=[21.0, 24.0]).to_frame()
+    assert (frame["omega_s_rad_s"] == frame["omega_s"]).all()
+    assert (frame["phi_amp_rad"] == frame["phi_amp"]).all()
+
+
+def test_branch_and_mode_sweep_round_trip(tmp_path: Path) -> None:
+    from hp115id.limitcycle.continuation import continue_branch
+    from hp115id.modes_over_alpha import mode_sweep
+
+    aircraft = hp115id.load_aircraft()
+    branch = continue_branch(aircraft, "flight", alpha_max_deg=22.0, points=6)
+    branch.to_json(tmp_path / "b.json")
+    assert same_state(hp115id.Branch.read(tmp_path / "b.json"), branch)
+    assert isinstance(branch.plot(), Figure) and "Hopf" in repr(branch)
+    modes = mode_sweep(aircraft, "flight", np.radians(np.linspace(10, 25, 16)))
+    modes.to_json(tmp_path / "m.json")
+    back = hp115id.ModeSweep.read(tmp_path / "m.json")
+    assert same_state(back, modes) and back.divergence_alpha_deg() == pytest.approx(19.0, abs=0.1)
+    assert modes.frame["n3"].iloc[0] == aircraft.at(alpha_deg=10.0).derivatives()["n3"]
+    assert isinstance(modes.plot(), Figure)

@@ -322,12 +322,15 @@ class UncertaintyStudy:
                             "sigma_s_sd_rad": float(s.std(ddof=1)),
                             "sigma_s_q025_rad": float(np.quantile(s, 0.025)),
                             "sigma_s_q975_rad": float(np.quantile(s, 0.975)),
-                            "omega_s_mean": float(o.mean()), "omega_s_sd": float(o.std(ddof=1))})
+                            "omega_s_mean": float(o.mean()), "omega_s_sd": float(o.std(ddof=1)),
+                            "omega_s_mean_rad_s": float(o.mean()),
+                            "omega_s_sd_rad_s": float(o.std(ddof=1))})
             d = float(delta["sigma_s_rad"][j])
             row.update({"sigma_s_delta_sd_rad": d,
                         "sigma_s_delta_lo_rad": nominal_sigma - 1.96 * d,
                         "sigma_s_delta_hi_rad": nominal_sigma + 1.96 * d,
-                        "omega_s_delta_sd": float(delta["omega_s"][j])})
+                        "omega_s_delta_sd": float(delta["omega_s"][j]),
+                        "omega_s_delta_sd_rad_s": float(delta["omega_s"][j])})
             mc = row.get("sigma_s_sd_rad", math.nan)
             row["disagree"] = bool(row["p_exists"] < 0.99 or not math.isfinite(d)
                                    or not math.isfinite(mc) or abs(d / mc - 1) > DISAGREE)

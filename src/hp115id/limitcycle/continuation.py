@@ -37,7 +37,8 @@ class Branch(Result):
     """A branch of limit cycles against alpha (the bifurcation diagram).
 
     ``frame`` columns: ``alpha_deg, sigma_s_rad`` (first harmonic of beta), ``beta_peak_rad,
-    omega_s, period_s, stable, max_multiplier``; ``folds_deg`` lists the alphas of folds.
+    omega_s (also omega_s_rad_s), period_s, stable, max_multiplier``; ``folds_deg`` lists the
+    alphas of folds.
     """
 
     variant: str
@@ -247,6 +248,7 @@ def _describe(aircraft: Aircraft, variant: str, y: np.ndarray) -> dict[str, floa
                                                        / len(beta))))
     return {"alpha_deg": math.degrees(alpha), "sigma_s_rad": float(first),
             "beta_peak_rad": float(np.max(np.abs(beta))), "omega_s": 2 * math.pi / T,
+            "omega_s_rad_s": 2 * math.pi / T,
             "period_s": T, "stable": bool(np.all(np.abs(nontrivial) < 1.0)),
             "max_multiplier": float(np.max(np.abs(nontrivial)))}
 

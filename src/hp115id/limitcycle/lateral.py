@@ -26,6 +26,8 @@ from hp115id.limitcycle.operator import OddOperator, harmonic_gain
 from hp115id.results import Result, figure_of
 
 CHANNELS = ("p", "r", "phi", "psi")
+#: the unit of each channel's amplitude, as a key suffix
+UNIT_SUFFIX = {"p": "rad_s", "r": "rad_s", "phi": "rad", "psi": "rad"}
 
 
 def _odd_scalar(coefficients: tuple[float, ...], x: float) -> tuple[float, float]:
@@ -132,12 +134,15 @@ class LateralCycle:
         return {n: _phase_deg(self.channel_phasors[n]) for n in CHANNELS}
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON form (keys are the CLI contract; ``omega_s_rad_s`` is ``omega_s``)."""
+        """The JSON form (keys are the CLI contract). Keys with units are aliases of the
+        older ones: ``omega_s_rad_s`` is ``omega_s``, ``p_amp_rad_s`` is ``p_amp``, ..."""
         out: dict[str, Any] = {"sigma_s_rad": self.sigma_s_rad, "omega_s": self.omega_s,
                                "omega_s_rad_s": self.omega_s, "stable": self.stable}
         amps = self.amplitudes
         for name in CHANNELS:
             out[f"{name}_amp"] = amps[name]
+        for name in CHANNELS:  # the same with their units in the key
+            out[f"{name}_amp_{UNIT_SUFFIX[name]}"] = amps[name]
         for name, phase in self.phases_deg.items():
             out[f"{name}_phase_deg"] = phase
         if self.method == "exact":

@@ -20,7 +20,9 @@ from hp115id.results import Result, figure_of
 
 COLUMNS = ("alpha_deg", "method", "exists", "cycle", "sigma_s_rad", "omega_s", "stable",
            "p_amp", "r_amp", "phi_amp", "psi_amp", "p_phase_deg", "r_phase_deg",
-           "phi_phase_deg", "psi_phase_deg", "beta_peak_rad", "period_s", "R0", "lambda0")
+           "phi_phase_deg", "psi_phase_deg", "beta_peak_rad", "period_s", "R0", "lambda0",
+           # the same with their units in the name (aliases of omega_s, p_amp, ...)
+           "omega_s_rad_s", "p_amp_rad_s", "r_amp_rad_s", "phi_amp_rad", "psi_amp_rad")
 
 
 @dataclass(frozen=True, repr=False)

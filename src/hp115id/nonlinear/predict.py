@@ -61,6 +61,7 @@ def predict_from_fits(aircraft: Aircraft, variant: str, fit_files: list[dict[str
             "alpha_deg": alpha_deg, "exists": stable is not None, "reason": fitted.reason,
             "sigma_s_rad": stable.sigma_s_rad if stable else None,
             "omega_s": stable.omega_s if stable else None,
+            "omega_s_rad_s": stable.omega_s if stable else None,
             "phi_amp": stable.amplitudes["phi"] if stable else None,
             "model_sigma_s_rad": stable_truth.sigma_s_rad if stable_truth else None,
             "fitted": {k: v[alpha_deg] for k, v in coeffs.items() if alpha_deg in v},
