@@ -323,6 +323,36 @@ class Aircraft(_Strict):
         return FlightCondition(**batch)
 
 
+@dataclass(frozen=True)
+class DimensionalFactors:
+    """The paper's coefficients to the dimensional equations, written once (arrays for a
+    batch condition).
+
+    Attributes
+    ----------
+    side : float
+        ``rho S V / m`` (1/s per unit y): Eq. (1a) is ``beta' = side * y(beta) + ...``.
+    roll, yaw : float
+        ``rho S V^2 s / Ix`` and ``... / Iz`` (1/s^2 per unit C_l, C_n).
+    rate : float
+        ``s / V`` (s): a rate's non-dimensional form is ``p * rate``.
+    ex, ez : float
+        ``-Ixz / Ix`` and ``-Ixz / Iz``: the inertia coupling of roll and yaw.
+    """
+
+    side: Any
+    roll: Any
+    yaw: Any
+    rate: Any
+    ex: float
+    ez: float
+
+    @property
+    def det(self) -> float:
+        """``1 - ex ez``, the determinant of the decoupling."""
+        return 1.0 - self.ex * self.ez
+
+
 def _one_alpha(alpha_rad: float | None, alpha_deg: float | None) -> float:
     if (alpha_rad is None) == (alpha_deg is None):
         raise ParameterError("give exactly one of alpha_rad and alpha_deg")
@@ -387,6 +417,14 @@ class FlightCondition:
     def alpha_deg(self) -> float:
         """Trimmed angle of attack (deg)."""
         return math.degrees(self.alpha_rad)
+
+    def factors(self) -> DimensionalFactors:
+        """The factors that turn the paper's coefficients into Eqs. (1a)-(1c)."""
+        return DimensionalFactors(
+            side=self.rho * self.S * self.V / self.m,
+            roll=self.rho * self.S * self.V**2 * self.s / self.Ix,
+            yaw=self.rho * self.S * self.V**2 * self.s / self.Iz,
+            rate=self.s / self.V, ex=-self.Ixz / self.Ix, ez=-self.Ixz / self.Iz)
 
     def derivatives(self) -> dict[str, float]:
         """Every derivative by its name: ``y1, y3, ..., l1, ..., n1, n3, ...`` (the sideslip

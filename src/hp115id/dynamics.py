@@ -96,12 +96,9 @@ class LateralDynamics:
     @classmethod
     def from_condition(cls, fc: FlightCondition) -> LateralDynamics:
         """Build the dimensional coefficients from a :class:`FlightCondition`."""
-        K = fc.rho * fc.S * fc.V / fc.m  # 1/s per unit coefficient (side force)
-        roll_force = fc.rho * fc.S * fc.V**2 * fc.s / fc.Ix  # 1/s^2 per unit C_l
-        yaw_force = fc.rho * fc.S * fc.V**2 * fc.s / fc.Iz
-        rate = fc.s / fc.V
-        ex, ez = -fc.Ixz / fc.Ix, -fc.Ixz / fc.Iz
-        det = 1.0 - ex * ez
+        f = fc.factors()
+        K, roll_force, yaw_force, rate = f.side, f.roll, f.yaw, f.rate
+        ex, ez, det = f.ex, f.ez, f.det
 
         def decouple(L: ArrayLike, N: ArrayLike) -> tuple[FloatArray, FloatArray]:
             L, N = np.asarray(L, dtype=float), np.asarray(N, dtype=float)
@@ -198,8 +195,8 @@ class LateralDynamics:
         x = np.asarray(x, dtype=float)
         u = np.asarray(u, dtype=float)
         beta_air = x[0] - np.asarray(v_gust) / fc.V
-        K = fc.rho * fc.S * fc.V / fc.m
-        rate = fc.s / fc.V
+        f = fc.factors()
+        K, rate = f.side, f.rate
         bracket = (
             odd_polynomial(self.Yb / K, beta_air) + fc.yp * rate * x[1] + fc.yr * rate * x[2]
             + fc.controls.get("y_da", 0.0) * u[0] + fc.controls.get("y_dr", 0.0) * u[1]

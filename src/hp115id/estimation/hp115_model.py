@@ -4,8 +4,8 @@ on the HP 115 records with the paper's parameter names (``y1, y3, l1, l3, n1, n3
 lp, lr, np, nr, y_da, y_dr, l_da, l_dr, n_da, n_dr``).
 
 The dimensional factors (``rho S V / m`` and so on, and the inertia decoupling) are the
-constants of the spec, computed exactly as :meth:`LateralDynamics.from_condition` does; the
-start values are the condition's.
+constants of the spec, from :meth:`FlightCondition.factors` as in
+:meth:`LateralDynamics.from_condition`; the start values are the condition's.
 """
 
 from __future__ import annotations
@@ -25,13 +25,10 @@ def hp115_spec(fc: FlightCondition, linear: bool = False,
     aerodynamic linear sideslip terms see ``beta - v_g / V`` with
     ``v_g = g1 + sqrt(3) tau g2``, ``tau = L / V`` (the powers of beta stay inertial).
     """
-    K = fc.rho * fc.S * fc.V / fc.m
-    ex, ez = -fc.Ixz / fc.Ix, -fc.Ixz / fc.Iz
+    f = fc.factors()
     constants: dict[str, float | str] = {
-        "K": K, "V": fc.V, "rate": fc.s / fc.V, "alpha": fc.alpha_rad,
-        "roll": fc.rho * fc.S * fc.V**2 * fc.s / fc.Ix,
-        "yaw": fc.rho * fc.S * fc.V**2 * fc.s / fc.Iz,
-        "ex": ex, "ez": ez, "det": 1.0 - ex * ez,
+        "K": f.side, "V": fc.V, "rate": f.rate, "alpha": fc.alpha_rad,
+        "roll": f.roll, "yaw": f.yaw, "ex": f.ex, "ez": f.ez, "det": f.det,
         "Gphi": fc.g1 / fc.V, "Gpsi": -fc.g2 / fc.V,
     }
     start: dict[str, float] = {

@@ -59,11 +59,8 @@ def _paper_map(fc: FlightCondition, names: list[str]) -> tuple[list[str], FloatA
                                                                 FloatArray]:
     """Paper names and the matrix ``T`` with ``paper = T @ dimensional`` (``c`` is zero:
     kept for maps with an offset)."""
-    K = fc.rho * fc.S * fc.V / fc.m
-    roll = fc.rho * fc.S * fc.V**2 * fc.s / fc.Ix
-    yaw = fc.rho * fc.S * fc.V**2 * fc.s / fc.Iz
-    rate = fc.s / fc.V
-    ex, ez = -fc.Ixz / fc.Ix, -fc.Ixz / fc.Iz
+    f = fc.factors()
+    K, roll, yaw, rate, ex, ez = f.side, f.roll, f.yaw, f.rate, f.ex, f.ez
     out = ["y1", "yp", "yr", "y_dr", "l1", "lp", "lr", "l_da", "l_dr",
            "n1", "np", "nr", "n_da", "n_dr"]
     T = np.zeros((len(out), len(names)))
