@@ -17,10 +17,10 @@ from hp115id.aircraft import Aircraft
 from hp115id.errors import HP115Error
 from hp115id.estimation.ekf import ExtendedKalmanEstimator
 from hp115id.estimation.hp115_model import hp115_spec
-from hp115id.estimation.output_error import OutputError
+from hp115id.estimation.output_error import StateSpaceOutputError
+from hp115id.estimation.paper_output_error import PaperOutputError
 from hp115id.estimation.run import load_record, run_estimate
 from hp115id.estimation.state_space import StateSpaceModel
-from hp115id.estimation.state_space_oe import StateSpaceOutputError
 from hp115id.pipeline_config import PipelineConfig
 from hp115id.records.ingest import ingest_time_history
 
@@ -74,7 +74,7 @@ def _hp115_nonlinear(aircraft: Aircraft) -> None:
     theta = np.array([[model.start.get(p, 0.0) for p in model.parameters]])
     x0 = np.array([[0.01, 0, 0, 0, 0]])
     one_s, _ = best_of(lambda: model.simulate(theta, t, w, x0, hold="zoh"), repeat=2)
-    oe_s, oe = best_of(lambda: OutputError(fc, ["n1", "n3", "beta0"],
+    oe_s, oe = best_of(lambda: PaperOutputError(fc, ["n1", "n3", "beta0"],
                                            start={"n1": 0.9 * fc.n[0], "n3": 1.3 * fc.n[1]},
                                            hold="zoh").fit(record), repeat=1)
     print(f"   one simulation of {len(t)} samples (integrating-factor RK4): {one_s:6.3f} s")

@@ -13,8 +13,8 @@ from hp115id.errors import ParameterError
 from hp115id.estimation.ekf import AugmentedStateEKF, ExtendedKalmanEstimator, white_noise_sd
 from hp115id.estimation.filter_error import FilterError
 from hp115id.estimation.hp115_model import hp115_spec
+from hp115id.estimation.output_error import StateSpaceOutputError
 from hp115id.estimation.state_space import StateSpaceModel
-from hp115id.estimation.state_space_oe import StateSpaceOutputError
 from hp115id.records.ingest import ingest_time_history
 from tests.conftest import ROOT
 

@@ -14,8 +14,8 @@ from hp115id.aircraft import Aircraft
 from hp115id.errors import ParameterError
 from hp115id.estimation.expressions import Expression, evaluate_constants
 from hp115id.estimation.hp115_model import hp115_spec
+from hp115id.estimation.output_error import StateSpaceOutputError
 from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
-from hp115id.estimation.state_space_oe import StateSpaceOutputError
 from hp115id.records.ingest import ingest_time_history
 from hp115id.simulate import simulate
 from tests.conftest import ROOT

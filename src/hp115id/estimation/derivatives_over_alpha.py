@@ -18,10 +18,10 @@ import pandas as pd
 from hp115id.errors import HP115Error
 from hp115id.estimation.ekf import ExtendedKalmanEstimator
 from hp115id.estimation.hp115_model import hp115_spec
+from hp115id.estimation.output_error import StateSpaceOutputError
 from hp115id.estimation.paper_equation_error import paper_equation_error
 from hp115id.estimation.result import EstimationResult
 from hp115id.estimation.settings import DERIVATIVE_METHODS, EstimationSetup
-from hp115id.estimation.state_space_oe import StateSpaceOutputError
 from hp115id.estimation.time_vector import time_vector
 
 LINEAR = ("y1", "l1", "n1", "lp", "lr", "np", "nr")

@@ -1,110 +1,207 @@
-"""Output error on the paper's lateral model at one flight condition (the HP 115 records).
+"""Output error on a state-space model from a pipeline file, one record or several at once,
+and prediction on a further record with only the per-record parameters re-estimated.
 
-The model is Eqs. (1a)-(1e) at the record's trim alpha written as a state-space spec
-(:func:`hp115id.estimation.hp115_model.hp115_spec`), fitted by
-:class:`~hp115id.estimation.state_space_oe.StateSpaceOutputError`. Parameters are addressed
-by the paper's names (``y1, y3, l1, l3, n1, n3, n5, yp, yr, lp, lr, np, nr`` and controls
-``y_da, l_da, n_dr, ...``), initial states (``beta0, p0, r0, phi0, psi0``; a measured one
-starts at its first sample) and output biases (``bias_beta, bias_p, ...``). Free parameters
-are estimated; every other one keeps its model value.
+Parameters are addressed by name: the model's (``CY_beta``, ``Lp``, ...) and the initial
+states ``<state>0`` (zero unless estimated). Names listed in ``per_record`` (biases, initial
+states) are estimated once per record and reported as ``NAME@RECORD`` when several records
+are fitted; every other free parameter is shared.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from hp115id.aircraft import FlightCondition
 from hp115id.errors import ParameterError
-from hp115id.estimation.hp115_model import hp115_spec
-from hp115id.estimation.result import EstimationResult
-from hp115id.estimation.state_space_oe import StateSpaceOutputError
+from hp115id.estimation.ml import MLFit, Problem, maximum_likelihood
+from hp115id.estimation.result import EstimationResult, fit_statistics
+from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
 
 FloatArray = NDArray[np.float64]
-OUTPUTS = ("beta", "p", "r", "phi", "ay")
+UNITS = {"beta": "rad", "p": "rad/s", "r": "rad/s", "phi": "rad", "psi": "rad", "ay": "m/s²",
+         "pdot": "rad/s²", "rdot": "rad/s²", "v": "m/s"}
 
 
 @dataclass
-class OutputError:
-    """Output-error estimator on one record of the paper's model.
+class _Layout:
+    """Where each global parameter goes in one record's (model theta, x0)."""
+
+    model: StateSpaceModel
+    t: FloatArray
+    w: FloatArray
+    z: FloatArray
+    base_theta: FloatArray
+    base_x0: FloatArray
+    theta_slots: list[tuple[int, int]]  # (global index, model parameter index)
+    x0_slots: list[tuple[int, int]]     # (global index, state index)
+
+    def predict(self, thetas: FloatArray, hold: str) -> FloatArray:
+        P = thetas.shape[0]
+        theta = np.tile(self.base_theta, (P, 1))
+        x0 = np.tile(self.base_x0, (P, 1))
+        for g, j in self.theta_slots:
+            theta[:, j] = thetas[:, g]
+        for g, j in self.x0_slots:
+            x0[:, j] = thetas[:, g]
+        return self.model.simulate(theta, self.t, self.w, x0, hold)
+
+
+@dataclass
+class StateSpaceOutputError:
+    """Maximum-likelihood output error on a :class:`StateSpaceSpec` model.
 
     Parameters
     ----------
-    condition : FlightCondition
-        The model at the record's trim alpha (start values of every parameter).
-    free : sequence of str
-        Names of the estimated parameters.
-    bounds : mapping, optional
-        Name -> (low, high).
-    start : mapping, optional
-        Start values overriding the model's (e.g. from equation error).
-    max_iter : int
-        Gauss-Newton iterations at most.
-    outputs : sequence of str
-        Which of ``beta, p, r, phi, ay`` are fitted.
-    hold : {"linear", "zoh"}
-        How controls vary between samples.
+    spec : StateSpaceSpec
+        The model.
+    free : sequence of str, optional
+        Estimated parameters (default: every model parameter).
+    per_record : sequence of str
+        Free parameters estimated separately for each record (biases, initial states).
+    start, bounds : mapping
+        Start values (over the model file's) and (low, high) bounds by name.
     noise_rule : {"full", "sidpac"}
-        How the noise covariance is re-estimated (:mod:`hp115id.estimation.ml`).
-    progress : bool
-        Show a tqdm bar of Gauss-Newton iterations.
+        Noise-covariance rule (:mod:`hp115id.estimation.ml`).
+    hold : {"linear", "zoh"}
+        Inputs between samples.
     """
 
-    condition: FlightCondition
-    free: Sequence[str]
-    bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    spec: StateSpaceSpec
+    free: Sequence[str] | None = None
+    per_record: Sequence[str] = ()
     start: Mapping[str, float] = field(default_factory=dict)
-    max_iter: int = 40
-    outputs: Sequence[str] = OUTPUTS
-    hold: str = "linear"
+    bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     noise_rule: str = "full"
+    hold: str = "linear"
+    max_iter: int = 50
     progress: bool = False
     params_: dict[str, float] = field(default_factory=dict, init=False)
     stderr_: dict[str, float] = field(default_factory=dict, init=False)
     stderr_corrected_: dict[str, float] = field(default_factory=dict, init=False)
     cov_: pd.DataFrame = field(default_factory=pd.DataFrame, init=False)
-    noise_cov_: FloatArray = field(default_factory=lambda: np.zeros(0), init=False)
-    iterations_: int = field(default=0, init=False)
-    converged_: bool = field(default=False, init=False)
-    simulations_: int = field(default=0, init=False)
-    residuals_: FloatArray = field(default_factory=lambda: np.zeros(0), init=False)
-    estimator_: StateSpaceOutputError | None = field(default=None, init=False)
+    fit_: MLFit | None = field(default=None, init=False)
+    outputs_: tuple[str, ...] = field(default=(), init=False)
+    measured_: list[FloatArray] = field(default_factory=list, init=False)
+    times_: dict[str, FloatArray] = field(default_factory=dict, init=False)
 
-    def fit(self, record: pd.DataFrame) -> OutputError:
-        """Estimate the free parameters from a record (channels time, beta, p, r, phi, ay, da,
-        dr in SI); returns ``self``."""
-        if not self.free:
-            raise ParameterError("output error needs at least one free parameter")
-        unknown = [o for o in self.outputs if o not in OUTPUTS]
+    def fit(self, records: pd.DataFrame | Mapping[str, pd.DataFrame]) -> StateSpaceOutputError:
+        """Fit one record (a frame) or several (name -> frame) at once; returns ``self``."""
+        named = {"record": records} if isinstance(records, pd.DataFrame) else dict(records)
+        models = {n: StateSpaceModel.build(self.spec, f, f"model ({n})") for n, f in named.items()}
+        first = next(iter(models.values()))
+        known = [*first.parameters, *(f"{s}0" for s in first.states)]
+        free = list(self.free) if self.free else list(first.parameters)
+        unknown = [n for n in [*free, *self.per_record] if n not in known]
         if unknown:
-            raise ParameterError(f"output error: outputs {unknown} are not of the model "
-                                 f"{list(OUTPUTS)}")
-        spec = hp115_spec(self.condition)
-        spec = spec.model_copy(update={"outputs": {o: spec.outputs[o] for o in self.outputs}})
-        frame = record.copy()
-        for channel in ("da", "dr"):
-            if channel not in frame:
-                frame[channel] = 0.0
-        est = StateSpaceOutputError(spec, list(self.free), (), self.start, self.bounds,
-                                    self.noise_rule, self.hold, self.max_iter,
-                                    self.progress).fit(frame)
-        assert est.fit_ is not None
-        self.estimator_ = est
-        self.params_, self.stderr_ = est.params_, est.stderr_
-        self.stderr_corrected_, self.cov_ = est.stderr_corrected_, est.cov_
-        self.noise_cov_ = np.diag(est.fit_.noise_cov)
-        self.residuals_ = est.fit_.residuals[0]
-        self.iterations_, self.converged_ = est.fit_.iterations, est.fit_.converged
-        self.simulations_ = est.fit_.simulations
+            raise ParameterError(f"output error: unknown parameter(s) {unknown} "
+                                 f"(the model has {known})")
+        shared = [n for n in free if n not in self.per_record]
+        names = list(shared)
+        several = len(named) > 1
+        for rec in named:
+            names.extend(f"{n}@{rec}" if several else n for n in self.per_record)
+        layouts = [self._layout(models[rec], frame, rec, names, several)
+                   for rec, frame in named.items()]
+        theta0 = np.array([self._initial(n, first, layouts, list(named)) for n in names])
+        lo = np.array([self.bounds.get(n.split("@")[0], (-np.inf, np.inf))[0] for n in names])
+        hi = np.array([self.bounds.get(n.split("@")[0], (-np.inf, np.inf))[1] for n in names])
+        problems = [Problem(rec, lay.z, partial(lay.predict, hold=self.hold))
+                    for rec, lay in zip(named, layouts, strict=True)]
+        fit = maximum_likelihood(problems, names, theta0, lo, hi, self.noise_rule,
+                                 self.max_iter, self.progress)
+        self.fit_, self.outputs_ = fit, first.outputs
+        self.measured_ = [lay.z for lay in layouts]
+        self.times_ = {rec: lay.t for rec, lay in zip(named, layouts, strict=True)}
+        self.params_ = dict(zip(names, fit.theta.tolist(), strict=True))
+        self.stderr_ = dict(zip(names, np.sqrt(np.diag(fit.cov)).tolist(), strict=True))
+        self.stderr_corrected_ = dict(zip(names, np.sqrt(np.diag(fit.cov_corrected)).tolist(),
+                                          strict=True))
+        self.cov_ = pd.DataFrame(fit.cov, index=names, columns=names)
         return self
 
-    def result(self) -> EstimationResult:
-        """As an :class:`EstimationResult` (se: Cramer-Rao bound; se_corrected: corrected
-        for coloured residuals)."""
-        if self.estimator_ is None:
-            raise ParameterError("output error: fit before asking for the result")
-        return self.estimator_.result()
+    def _initial(self, full: str, model: StateSpaceModel, layouts: list[_Layout],
+                 records: list[str]) -> float:
+        """Start value; an initial state not given starts at its first measured sample."""
+        name, _, owner = full.partition("@")
+        state = name[:-1]
+        if name in self.start or name in model.parameters or state not in model.outputs:
+            return self._start_value(name, model)
+        layout = layouts[records.index(owner)] if owner else layouts[0]
+        return float(layout.z[model.outputs.index(state), 0])
+
+    def _start_value(self, name: str, model: StateSpaceModel) -> float:
+        if name in self.start:
+            return float(self.start[name])
+        return float(model.start.get(name, 0.0))
+
+    def _layout(self, model: StateSpaceModel, frame: pd.DataFrame, rec: str,
+                names: list[str], several: bool) -> _Layout:
+        t, w, z = model.data(frame, f"record {rec}")
+        base_theta = np.array([self._start_value(n, model) for n in model.parameters])
+        base_x0 = np.array([self._start_value(f"{s}0", model) for s in model.states])
+        theta_slots, x0_slots = [], []
+        for g, full in enumerate(names):
+            name, _, owner = full.partition("@")
+            if owner and owner != rec:
+                continue
+            if name in model.parameters:
+                theta_slots.append((g, model.parameters.index(name)))
+            else:
+                x0_slots.append((g, model.states.index(name[:-1])))
+        return _Layout(model, t, w, z, base_theta, base_x0, theta_slots, x0_slots)
+
+    def predict(self, record: pd.DataFrame, name: str = "prediction") -> EstimationResult:
+        """Prediction on another record: every shared parameter fixed at its estimate, only
+        the ``per_record`` ones re-estimated. The result's ``fit`` is the prediction residual."""
+        if self.fit_ is None:
+            raise ParameterError("output error: fit before predicting")
+        fixed = {n: v for n, v in self.params_.items() if "@" not in n
+                 and n not in self.per_record}
+        if not self.per_record:
+            raise ParameterError("prediction needs per_record parameters (biases) to "
+                                 "re-estimate; the model has none listed")
+        start = {**self.start, **fixed}
+        pred = StateSpaceOutputError(self.spec, list(self.per_record), self.per_record,
+                                     start, self.bounds, self.noise_rule, self.hold,
+                                     self.max_iter).fit(record)
+        result = pred.result(kind="prediction", names=[name])
+        result.extra.update({"record": name, "fixed": fixed})
+        return EstimationResult("oe-prediction", result.estimates, result.fit,
+                                result.covariance, result.converged, result.iterations,
+                                result.extra)
+
+    def histories(self, kind: str = "fit", names: list[str] | None = None
+                  ) -> dict[str, dict[str, object]]:
+        """Measured and model outputs over time per record (perturbations if the model
+        uses them), for the residual figures."""
+        assert self.fit_ is not None
+        out: dict[str, dict[str, object]] = {}
+        records = names or list(self.times_)
+        for rec, t, z, v in zip(records, self.times_.values(), self.measured_,
+                                self.fit_.residuals, strict=True):
+            out[rec] = {"kind": kind, "time": t.tolist(),
+                        "measured": {o: z[i].tolist() for i, o in enumerate(self.outputs_)},
+                        "model": {o: (z[i] - v[i]).tolist()
+                                  for i, o in enumerate(self.outputs_)},
+                        "units": {o: UNITS.get(o, "") for o in self.outputs_}}
+        return out
+
+    def result(self, kind: str = "fit", names: list[str] | None = None) -> EstimationResult:
+        """As an :class:`EstimationResult` (se: Cramer-Rao bound, se_corrected: corrected for
+        coloured residuals); ``extra["histories"]`` holds the time histories."""
+        assert self.fit_ is not None
+        params = {n: {"value": self.params_[n], "se": self.stderr_[n],
+                      "se_corrected": self.stderr_corrected_[n]} for n in self.params_}
+        return EstimationResult(
+            "oe", params, fit_statistics(self.outputs_, self.fit_.residuals, self.measured_),
+            self.cov_, self.fit_.converged, self.fit_.iterations,
+            {"simulations": self.fit_.simulations, "noise_rule": self.noise_rule,
+             "noise_updates": self.fit_.noise_updates,
+             "noise_sd": dict(zip(self.outputs_, np.sqrt(self.fit_.noise_cov).tolist(),
+                                  strict=True)),
+             "histories": self.histories(kind, names)})

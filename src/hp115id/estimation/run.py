@@ -19,12 +19,12 @@ from hp115id.estimation.equation_error import EquationError
 from hp115id.estimation.filter_error import FilterError
 from hp115id.estimation.hp115_model import hp115_spec
 from hp115id.estimation.methods import METHODS, REGISTRY
-from hp115id.estimation.output_error import OutputError
+from hp115id.estimation.output_error import StateSpaceOutputError
 from hp115id.estimation.paper_equation_error import paper_equation_error
+from hp115id.estimation.paper_output_error import PaperOutputError
 from hp115id.estimation.result import EstimationResult
 from hp115id.estimation.settings import EstimationSetup
 from hp115id.estimation.state_space import StateSpaceSpec
-from hp115id.estimation.state_space_oe import StateSpaceOutputError
 from hp115id.estimation.structure import select_structure
 from hp115id.estimation.time_vector import describing_function_fit, time_vector
 from hp115id.records.ingest import IngestOptions, ingest_time_history
@@ -224,7 +224,7 @@ def run_output_error(cfg: EstimationSetup, record: str | None, progress: bool,
                                  "model (estimate.oe.model)")
         if not oe_cfg.free:
             raise ParameterError("estimate.oe.free: name the parameters to estimate")
-        oe = OutputError(record_condition(cfg, names[0]), oe_cfg.free, oe_cfg.bounds, start,
+        oe = PaperOutputError(record_condition(cfg, names[0]), oe_cfg.free, oe_cfg.bounds, start,
                          oe_cfg.max_iter, hold=oe_cfg.hold, noise_rule=oe_cfg.noise_rule,
                          progress=progress)
         result = oe.fit(frames[names[0]]).result()

@@ -8,7 +8,7 @@ import pytest
 
 from hp115id.aircraft import Aircraft
 from hp115id.errors import ParameterError
-from hp115id.estimation.output_error import OutputError
+from hp115id.estimation.paper_output_error import PaperOutputError
 from hp115id.records.ingest import ingest_time_history
 from tests.conftest import ROOT
 
@@ -22,7 +22,7 @@ def test_linear_derivatives_recovered_within_3_se(hp115: Aircraft) -> None:
     fc = hp115.at(math.radians(15), "flight")
     truth = {"y1": fc.y[0], "l1": fc.l[0], "n1": fc.n[0], "lp": fc.lp, "lr": fc.lr,
              "np": fc.np, "nr": fc.nr}
-    oe = OutputError(fc, list(truth), start={k: 1.05 * v for k, v in truth.items()},
+    oe = PaperOutputError(fc, list(truth), start={k: 1.05 * v for k, v in truth.items()},
                      hold="zoh").fit(record)
     assert oe.converged_
     for name, value in truth.items():
@@ -37,7 +37,7 @@ def test_cubic_yawing_moment_from_a_growth_record(hp115: Aircraft) -> None:
     """n3 from flight: the growing record at 21 deg (600 s into the limit cycle)."""
     record = ingest_time_history(RAW / "growth_flight_a21.csv").frame
     fc = hp115.at(math.radians(21), "flight")
-    oe = OutputError(fc, ["n1", "n3", "beta0"], start={"n1": 0.9 * fc.n[0],
+    oe = PaperOutputError(fc, ["n1", "n3", "beta0"], start={"n1": 0.9 * fc.n[0],
                                                       "n3": 1.3 * fc.n[1]},
                      hold="zoh").fit(record)
     assert oe.converged_
@@ -50,6 +50,6 @@ def test_errors(hp115: Aircraft) -> None:
     record = ingest_time_history(RAW / "dr_flight_a15.csv").frame
     fc = hp115.at(math.radians(15), "flight")
     with pytest.raises(ParameterError, match=r"unknown parameter.*q9"):
-        OutputError(fc, ["q9"]).fit(record)
+        PaperOutputError(fc, ["q9"]).fit(record)
     with pytest.raises(ParameterError, match="lacks channel"):
-        OutputError(fc, ["n1"]).fit(record.drop(columns=["ay"]))
+        PaperOutputError(fc, ["n1"]).fit(record.drop(columns=["ay"]))
