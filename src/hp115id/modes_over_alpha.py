@@ -68,7 +68,8 @@ class ModeSweep(Result):
         ax[1].plot(self.frame["alpha_deg"], self.frame["dr_re"], label=name)
         ax[0].set_ylabel("Dutch-roll frequency [Hz]")
         ax[1].set_ylabel("Dutch-roll real part [1/s]")
-        ax[1].axhline(0.0, color="k", lw=0.6)
+        if not any(line.get_label() == "_zero" for line in ax[1].lines):
+            ax[1].axhline(0.0, color="k", lw=0.6, label="_zero")
         ax[1].set_xlabel("trimmed angle of attack alpha [deg]")
         for a in ax:
             a.grid(True, alpha=0.3)

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from hp115id.io import write_many_atomic
-from hp115id.results import Result, figure_of
+from hp115id.results import Result, figure_of, json_default
 
 
 def _write(frame: pd.DataFrame, units: dict[str, str], meta: dict[str, Any],
@@ -29,18 +29,10 @@ def _write(frame: pd.DataFrame, units: dict[str, str], meta: dict[str, Any],
         table.to_csv(handle, index=False, float_format="%.10g", lineterminator="\n")
 
     def write_json(handle: IO[str]) -> None:
-        handle.write(json.dumps(meta, indent=2, sort_keys=True, default=_jsonable) + "\n")
+        handle.write(json.dumps(meta, indent=2, sort_keys=True, default=json_default) + "\n")
 
     write_many_atomic({csv_path: write_csv, json_path: write_json})
     return json_path
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"not JSON-serialisable: {type(value)}")
 
 
 @dataclass(frozen=True, repr=False)

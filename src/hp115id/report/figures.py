@@ -42,15 +42,11 @@ def mode_sweep_figure(sweeps: dict[str, ModeSweep]) -> Figure:
     """
     fig, ax = plt.subplots(2, 1, sharex=True, figsize=(6.5, 5.5))
     for label, sweep in sweeps.items():
-        frame = sweep.frame
-        ax[0].plot(frame["alpha_deg"], frame["dr_frequency_hz"], label=label)
-        ax[1].plot(frame["alpha_deg"], frame["dr_re"], label=label)
+        sweep.plot(ax=ax, label=label)
     ax[0].set_ylabel("frequency [Hz]")
     ax[1].set_ylabel("real part of root [1/s]\n(> 0: divergent)")
-    ax[1].axhline(0.0, color="k", lw=0.6)
     ax[1].set_xlabel("trimmed angle of attack [deg]")
     for a in ax:
-        a.grid(True, alpha=0.3)
         a.legend(title="model variant")
     fig.suptitle("Dutch roll at small amplitude: frequency and damping (cf. paper Fig. 12)")
     return fig
