@@ -166,3 +166,10 @@ def test_branch_and_mode_sweep_round_trip(tmp_path: Path) -> None:
     assert same_state(back, modes) and back.divergence_alpha_deg() == pytest.approx(19.0, abs=0.1)
     assert modes.frame["n3"].iloc[0] == aircraft.at(alpha_deg=10.0).derivatives()["n3"]
     assert isinstance(modes.plot(), Figure)
+
+
+def test_mode_set_round_trip(tmp_path: Path) -> None:
+    modes = hp115id.load_aircraft().at(alpha_deg=21.0).modes()
+    modes.to_json(tmp_path / "modes.json")
+    assert same_state(hp115id.ModeSet.read(tmp_path / "modes.json"), modes)
+    assert isinstance(modes.plot(), Figure) and "Dutch roll" in repr(modes)

@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from hp115id.dynamics import LateralDynamics
+from hp115id.results import Result, figure_of
 
 
 @dataclass(frozen=True)
@@ -75,8 +77,8 @@ class Mode:
         }
 
 
-@dataclass(frozen=True)
-class ModeSet:
+@dataclass(frozen=True, repr=False)
+class ModeSet(Result):
     """The modes of one flight condition; ``dutch_roll`` is always present."""
 
     modes: tuple[Mode, ...]
@@ -95,6 +97,34 @@ class ModeSet:
     def to_frame(self) -> pd.DataFrame:
         """One row per mode."""
         return pd.DataFrame([m.to_dict() for m in self.modes])
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"modes": [...]}``, each as in ``hp115id model --json``."""
+        return {"modes": [m.to_dict() for m in self.modes]}
+
+    def plot(self, ax: Any = None) -> Any:
+        """The roots in the complex plane (1/s), named."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(5.5, 4))
+        for i, m in enumerate(self.modes):
+            z = m.eigenvalue
+            xs, ys = ([z.real, z.real], [z.imag, -z.imag]) if z.imag else ([z.real], [0.0])
+            ax.plot(xs, ys, "x", ms=9, color=f"C{i}", label=f"{m.name}: {z.real:.3f}"
+                    + (f" +- {abs(z.imag):.3f}j" if z.imag else ""))
+        ax.axvline(0.0, color="k", lw=0.6)
+        ax.set_xlabel("real part [1/s]")
+        ax.set_ylabel("imaginary part [rad/s]")
+        ax.set_title("lateral modes")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        return figure_of(ax)
+
+    def __repr__(self) -> str:
+        dr = self.dutch_roll
+        return (f"ModeSet(Dutch roll {dr.frequency_hz:.3f} Hz, damping ratio "
+                f"{dr.damping_ratio:.4f}; {', '.join(m.name for m in self.modes)})")
 
 
 def lateral_modes(dynamics: LateralDynamics) -> ModeSet:
