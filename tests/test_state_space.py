@@ -247,5 +247,6 @@ def test_non_convergence_is_reported(tmp_path: Path, capsys: pytest.CaptureFixtu
     out = tmp_path / "oe.json"
     code, _, err = run(["estimate", str(tmp_path / "p.toml"), "--method", "oe", "--out",
                         str(out), "--quiet"], capsys)
-    assert code == 0 and "did not converge in 2 iterations" in err
+    # a computation that failed: exit code 1 (the library issue's convention), result kept
+    assert code == 1 and "did not converge in 2 iterations" in err
     assert json.loads(out.read_text())["converged"] is False

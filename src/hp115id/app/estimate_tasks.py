@@ -27,11 +27,11 @@ def estimate(config: str | Path, method: str = "ee", record: str | None = None,
         / f"estimate_{method}.json"
     result.to_json(target)
     outcome = Outcome(result, [target], json=result.to_dict())
-    if not result.converged:
-        outcome.warnings.append(
-            f"hp115id: warning: {result.method} did not converge in {result.iterations} "
-            "iterations (the result is written, marked converged: false); try other start "
-            "values, bounds or more iterations")
+    if not result.converged:  # a failed computation: exit code 1, the result kept
+        outcome.failures.append(
+            f"{result.method} did not converge in {result.iterations} iterations (the "
+            "result is written, marked converged: false); try other start values, bounds "
+            "or more iterations")
     for name, p in result.estimates.items():
         outcome.lines.append(f"{name:>10} = {p['value']: .5f}  se {p['se']:.5f}  "
                              f"corrected {p['se_corrected']:.5f}")

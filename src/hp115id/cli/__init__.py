@@ -1,9 +1,10 @@
 """The ``hp115id`` command line (typer): one module per command group, each command parses
 its flags, calls one task of :mod:`hp115id.app` and prints.
 
-Exit codes: 0 success; 1 a computation that failed (did not converge is a warning, but failed
-draws, grid points or stages are failures); 2 a user's mistake (bad flag, bad file, bad
-configuration), printed as one line ``hp115id: error: ...`` on stderr, never a traceback.
+Exit codes: 0 success; 1 a computation that failed (an estimate that did not converge, failed
+draws, grid points or stages; what was computed is still written); 2 a user's mistake (bad
+flag, bad file, bad configuration), printed as one line ``hp115id: error: ...`` on stderr,
+never a traceback.
 """
 
 from __future__ import annotations

@@ -148,6 +148,11 @@ class AveragingResult:
     first_approximation_sigma: float | None
     R: Polynomial = field(repr=False)
 
+    @property
+    def stable(self) -> AveragedCycle | None:
+        """The first stable cycle (the one a growing record settles onto), or ``None``."""
+        return next((c for c in self.cycles if c.stable), None)
+
     def damping_curve(self, sigmas: np.ndarray) -> pd.DataFrame:
         """lambda(sigma) and omega(sigma) from Eq. (9), continued from the linear root."""
         rows = []

@@ -94,15 +94,15 @@ def theory_envelope(meta: dict[str, Any], result: Extrapolation, t_end_s: float
     if dyn is None:
         return None
     averaged = average(OddOperator.from_quartic(dyn.quartic()))
-    stable = [c.sigma_s for c in averaged.cycles if c.stable]
     times, amps = result.samples.time_s, result.samples.amplitude
-    if not stable or len(times) == 0:
+    if averaged.stable is None or len(times) == 0:
         return None
+    top = 0.985 * averaged.stable.sigma_s
     start = int(np.argmax(times > 0.1 * t_end_s))
     sigma_1, t_1 = float(amps[start]), float(times[start])
-    if not 0 < sigma_1 < 0.985 * stable[0]:
+    if not 0 < sigma_1 < top:
         return None
-    env = envelope(averaged, sigma_1, 0.985 * stable[0])
+    env = envelope(averaged, sigma_1, top)
     return {"t_1_s": t_1, "sigma_rad": env.sigma.tolist(),
             "time_eq13_s": env.time_eq13_s.tolist(), "time_eq14_s": env.time_eq14_s.tolist()}
 
