@@ -15,8 +15,13 @@ from tests.conftest import HP115_TOML, ROOT
 
 
 def write_pipeline(tmp_path: Path, stages: str) -> Path:
+    """A pipeline file in a project folder with its own copy of the model (a stage's inputs
+    must be inside the project)."""
+    model = tmp_path / "data" / "raw" / "hp115" / "aircraft.toml"
+    model.parent.mkdir(parents=True, exist_ok=True)
+    model.write_bytes(HP115_TOML.read_bytes())
     path = tmp_path / "p.toml"
-    path.write_text(f'name = "t"\naircraft = "{HP115_TOML}"\n' + stages)
+    path.write_text('name = "t"\naircraft = "data/raw/hp115/aircraft.toml"\n' + stages)
     return path
 
 
@@ -51,10 +56,13 @@ def test_stages_run_once_and_again_only_when_something_changed(in_tmp: Path) -> 
     assert [r.status for r in first] == ["ran", "ran"]
     assert (in_tmp / "data/processed/t/stages/cycle.json").is_file()
     assert [r.status for r in pipe.run(run_stage_task, quiet=True)] == ["up to date", "up to date"]
-    # The first stage's output changes: only the second is out of date.
+    # The first stage's output is touched: nothing is out of date (contents decide) ...
     model = in_tmp / "data/processed/t/model.json"
     later = time.time() + 5
     os.utime(model, (later, later))
+    assert [r.status for r in pipe.run(run_stage_task, quiet=True)] == ["up to date"] * 2
+    # ... its contents change: only the second is out of date.
+    model.write_text(model.read_text().replace('"variant"', '"variant" ', 1))
     assert [r.status for r in pipe.run(run_stage_task, quiet=True)] == ["up to date", "ran"]
     # A changed command re-runs that stage.
     changed = Pipeline.load(write_pipeline(in_tmp, TWO_STAGES.replace(
@@ -74,7 +82,7 @@ def test_makefile_rules_have_real_prerequisites(in_tmp: Path) -> None:
     assert "src/hp115id/cli/" not in rule  # the command line is not part of a result
     assert "data/processed/t/stages/cycle.cmd" in rule  # its command
     assert "modes.py" not in rule.split("model.json")[1]
-    assert "run " in text and "--stage cycle --force --quiet" in text
+    assert "run " in text and "--stage cycle --quiet" in text  # the contents decide
     assert 'limit_cycle {"aircraft"' in pipe.stages["cycle"].command
     assert "pipeline-t: data/processed/t/model.json data/processed/t/cycle.json" in text
 
@@ -84,8 +92,8 @@ def test_makefile_rules_have_real_prerequisites(in_tmp: Path) -> None:
      "stages.a.out: unknown placeholder {nowhere}"),
     ('[stages.a]\ntask = "model"\nargs = { out = "{stage.b}" }\nout = "a.json"\n',
      "stages.a.args.out: {stage.b}: no stage 'b'"),
-    ('[stages.a]\ntask = "x"\nargs = { a = "{stage.b}" }\nout = "a"\n[stages.b]\ntask = "y"\n'
-     'args = { b = "{stage.a}" }\nout = "b"\n',
+    ('[stages.a]\ntask = "x"\nargs = { a = "{stage.b}" }\nout = "{proc}/a"\n[stages.b]\n'
+     'task = "y"\nargs = { b = "{stage.a}" }\nout = "{proc}/b"\n',
      "stages: a cycle a -> b -> a"),
     ('[stages.a]\ntask = "model"\nout = "a"\ncode = ["nothing_here"]\n',
      "stages.a.code: 'nothing_here' is neither a module"),
@@ -148,13 +156,13 @@ def test_config_mistakes_are_reported_with_the_key_path(in_tmp: Path) -> None:
 def test_a_stage_that_reads_the_pipeline_file_depends_on_it(in_tmp: Path) -> None:
     config = write_pipeline(in_tmp, TWO_STAGES + '''
 [stages.listing]
-task = "run"
-args = { config = "{config}", list_stages = true }
-out = "{proc}/listing.txt"
+task = "estimate"
+args = { config = "{config}", method = "ee", out = "{out}" }
+out = "{proc}/listing.json"
 ''')
     pipe = Pipeline.load(config)
     assert config in pipe.prerequisites(pipe.stages["listing"])
     assert config not in pipe.prerequisites(pipe.stages["model"])
     rule = next(line for line in pipe.makefile().splitlines()
-                if line.startswith("data/processed/t/listing.txt:"))
+                if line.startswith("data/processed/t/listing.json:"))
     assert str(config) in rule

@@ -24,8 +24,9 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import ConfigDict, Field, field_validator, model_validator
 
+from hp115id.config_files import StrictModel
 from hp115id.errors import ModelError, ParameterError
 
 AlphaPolynomial = list[float]
@@ -62,8 +63,8 @@ def eval_alpha_polynomial(coefficients: AlphaPolynomial, alpha_rad: float) -> fl
     return value
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class _Strict(StrictModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class Inertia(_Strict):
@@ -73,6 +74,14 @@ class Inertia(_Strict):
     Ix_kgm2: float = Field(gt=0)
     Iz_kgm2: float = Field(gt=0)
     Ixz_kgm2: float
+
+    @model_validator(mode="after")
+    def _positive_definite(self) -> Inertia:
+        if self.Ixz_kgm2**2 >= self.Ix_kgm2 * self.Iz_kgm2:
+            raise ValueError(f"the inertia matrix is not positive definite: Ixz^2 = "
+                             f"{self.Ixz_kgm2**2:g} >= Ix Iz = "
+                             f"{self.Ix_kgm2 * self.Iz_kgm2:g} kg^2 m^4")
+        return self
 
 
 class Geometry(_Strict):

@@ -42,7 +42,8 @@ def grid_point(task: dict[str, Any]) -> dict[str, Any]:
     """One combination of factors, every alpha (a task for :func:`run_tasks`)."""
     from hp115id.uncertainty import cached_aircraft, predict_cycles
 
-    aircraft = cached_aircraft(task["aircraft"]).scaled(task["factors"])
+    aircraft = cached_aircraft(task["aircraft"], task.get("aircraft_sha256")).scaled(
+        task["factors"])
     return predict_cycles(aircraft, task["variant"], task["alphas_deg"], task["method"])
 
 
@@ -51,7 +52,10 @@ def grid_tasks(aircraft: Path, variant: str, method: str, alphas_deg: Sequence[f
     names = [n for n, _ in axes]
     if len(set(names)) != len(names):
         raise ParameterError(f"--grid: each parameter once (got {names})")
-    base = {"aircraft": str(aircraft), "variant": variant, "method": method,
+    from hp115id.io import sha256_of
+
+    base = {"aircraft": str(aircraft), "aircraft_sha256": sha256_of(aircraft),
+            "variant": variant, "method": method,
             "alphas_deg": [float(a) for a in alphas_deg]}
     combos = itertools.product(*(values for _, values in axes)) if axes else [()]
     return [{**base, "factors": dict(zip(names, combo, strict=True))} for combo in combos]

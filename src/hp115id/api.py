@@ -304,6 +304,11 @@ def fit_static(table: StaticTable | str | Path, coefficient: str = "Cn",
     if joint_alpha_degree is not None:
         if degree == "auto":
             raise ParameterError("joint_alpha_degree needs degree 1, 3 or 5")
+        alphas = len(data.alphas_rad())
+        if not 0 <= joint_alpha_degree < alphas:
+            raise ParameterError(f"--joint-alpha-degree {joint_alpha_degree}: the table has "
+                                 f"{alphas} alphas, so the degree in alpha must be 0 to "
+                                 f"{alphas - 1}")
         fits = [fit_joint(data, coefficient, int(degree), joint_alpha_degree, cons, bootstrap,
                           seed)]
     else:

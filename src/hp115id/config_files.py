@@ -4,12 +4,47 @@ from __future__ import annotations
 
 import json
 import tomllib
+import typing
 from pathlib import Path
 from typing import Any, TypeVar
 
-from pydantic import BaseModel, ValidationError
+from pydantic import BaseModel, ConfigDict, ValidationError, ValidationInfo, field_validator
 
 from hp115id.errors import InputFileError
+
+
+def _allows_bool(annotation: Any) -> bool:
+    """Whether a field's type admits a boolean anywhere (``bool``, ``bool | None``, ...)."""
+    if annotation is bool or annotation is Any:
+        return True
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return True  # a nested model checks its own fields
+    return any(_allows_bool(arg) for arg in typing.get_args(annotation))
+
+
+def _has_bool(value: Any) -> bool:
+    if isinstance(value, bool):
+        return True
+    if isinstance(value, dict):
+        return any(_has_bool(v) for v in value.values())
+    if isinstance(value, list | tuple):
+        return any(_has_bool(v) for v in value)
+    return False
+
+
+class StrictModel(BaseModel):
+    """Base of every configuration model: unknown keys refused, numbers finite (no inf or
+    NaN), and a boolean never taken for a number (``S = true`` is not 1.0)."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_booleans_as_numbers(cls, value: Any, info: ValidationInfo) -> Any:
+        field = cls.model_fields.get(info.field_name or "")
+        if field is not None and not _allows_bool(field.annotation) and _has_bool(value):
+            raise ValueError("a boolean (true/false) where a number or text is expected")
+        return value
 
 
 def _text(source: Path, what: str) -> str:

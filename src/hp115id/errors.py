@@ -20,5 +20,10 @@ class ParameterError(HP115Error, ValueError):
     """A parameter is outside its valid range or of the wrong form; the message names it."""
 
 
+class OutputFileError(HP115Error):
+    """An output cannot be written where it was asked to (a folder, a missing or read-only
+    parent, a full disk, a protected place); the message names the path."""
+
+
 class ModelError(HP115Error):
     """The aircraft model cannot be evaluated as asked (e.g. alpha outside its range)."""

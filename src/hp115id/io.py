@@ -14,6 +14,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
 
+from hp115id.errors import OutputFileError
+
 
 @contextmanager
 def atomic_write(path: str | Path, mode: str = "w") -> Iterator[IO[Any]]:
@@ -27,9 +29,7 @@ def atomic_write(path: str | Path, mode: str = "w") -> Iterator[IO[Any]]:
         Text (UTF-8, ``\\n`` newlines) or binary.
     """
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    _make_readable(tmp_name)
+    fd, tmp_name = _temporary_beside(target)
     try:
         if "b" in mode:
             handle: IO[Any] = os.fdopen(fd, mode)
@@ -37,10 +37,33 @@ def atomic_write(path: str | Path, mode: str = "w") -> Iterator[IO[Any]]:
             handle = os.fdopen(fd, mode, encoding="utf-8", newline="\n")
         with handle:
             yield handle
-        os.replace(tmp_name, target)
+        _replace(tmp_name, target)
     except BaseException:
         Path(tmp_name).unlink(missing_ok=True)
         raise
+
+
+def _temporary_beside(target: Path) -> tuple[int, str]:
+    """A temporary file in the target's folder (made if missing); an OS error names the path."""
+    if target.is_dir():
+        raise OutputFileError(f"{target}: is a folder; give a file name")
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp",
+                                        dir=target.parent)
+    except OSError as exc:
+        raise OutputFileError(f"{target}: cannot write there ({exc.strerror or exc})") \
+            from None
+    _make_readable(tmp_name)
+    return fd, tmp_name
+
+
+def _replace(tmp_name: str, target: Path) -> None:
+    try:
+        os.replace(tmp_name, target)
+    except OSError as exc:
+        raise OutputFileError(f"{target}: cannot write there ({exc.strerror or exc})") \
+            from None
 
 
 def write_text_atomic(path: str | Path, text: str) -> None:
@@ -63,16 +86,16 @@ def write_many_atomic(writers: dict[Path, Callable[[IO[Any]], None]]) -> None:
     temps: list[tuple[str, Path]] = []
     try:
         for target, writer in writers.items():
-            target.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp_name = tempfile.mkstemp(
-                prefix=f".{target.name}.", suffix=".tmp", dir=target.parent
-            )
+            fd, tmp_name = _temporary_beside(target)
             temps.append((tmp_name, target))
-            _make_readable(tmp_name)
-            with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
-                writer(handle)
+            try:
+                with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
+                    writer(handle)
+            except OSError as exc:
+                raise OutputFileError(f"{target}: cannot write there "
+                                      f"({exc.strerror or exc})") from None
         for tmp_name, target in temps:
-            os.replace(tmp_name, target)
+            _replace(tmp_name, target)
     finally:
         for tmp_name, _ in temps:
             Path(tmp_name).unlink(missing_ok=True)

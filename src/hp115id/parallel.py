@@ -222,6 +222,17 @@ def _read_store(path: Path, stamp: str) -> dict[int, dict[str, Any]]:
     return done
 
 
+def _cut_torn_line(store: Path) -> None:
+    """Cut a last line without its newline (a run killed mid-write), so that what is
+    appended next starts a line of its own."""
+    if not store.is_file():
+        return
+    data = store.read_bytes()
+    if data and not data.endswith(b"\n"):
+        with store.open("r+b") as handle:
+            handle.truncate(data.rfind(b"\n") + 1)
+
+
 def run_tasks(fn: TaskFunction, tasks: Sequence[Task], backend: Any = None,
               chunk_size: int = 1, store: Path | None = None, progress: bool = False,
               desc: str = "tasks", name: str = "sweep") -> MapResult:
@@ -254,6 +265,7 @@ def run_tasks(fn: TaskFunction, tasks: Sequence[Task], backend: Any = None,
     handle = None
     if store is not None:
         store.parent.mkdir(parents=True, exist_ok=True)
+        _cut_torn_line(store)
         fresh = not store.exists() or store.stat().st_size == 0
         handle = store.open("a", encoding="utf-8")
         if fresh:

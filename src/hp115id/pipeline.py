@@ -19,9 +19,12 @@ Placeholders: ``{aircraft}`` (the pipeline's model file), ``{proc}``
 ``code`` names modules or subpackages of ``src/hp115id``; the core (model, dynamics, CLI,
 I/O, configuration) is always included.
 
-A stage is out of date when its output is missing, when anything it reads or depends on is
-newer (the pipeline file too, for a task that reads it through ``{config}``), or when its
-task or arguments changed (``{proc}/stages/NAME.cmd`` holds those it last ran with).
+A stage is out of date when its output is missing, when the contents of anything it reads or
+depends on changed since its last run (sha256 of each file, recorded in
+``{proc}/stages/NAME.json``; the pipeline file too, for a task that reads it through
+``{config}``), or when its task or arguments changed. Time stamps decide nothing: Make, which
+looks at them, only asks ``hp115id run --stage NAME``, which runs the stage or, when its
+inputs' contents are unchanged, touches its output so that Make agrees.
 ``hp115id run CONFIG`` runs the out-of-date stages in order, each in this process by calling
 its task function (given to :meth:`Pipeline.run` by the application layer), and writes
 ``{proc}/stages/NAME.json`` (command, seconds, outputs with their sha256).
@@ -34,6 +37,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -41,8 +45,13 @@ from pathlib import Path
 from typing import Any
 
 from hp115id.errors import HP115Error, ParameterError
-from hp115id.io import write_json_atomic, write_text_atomic
+from hp115id.io import sha256_of, write_json_atomic, write_text_atomic
 from hp115id.pipeline_config import PipelineConfig, expand
+
+#: a stage's name: it becomes a file name and a Make target
+STAGE_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]*")
+#: what a path written into a Makefile may hold (placeholders before they are filled)
+SAFE_PATH = re.compile(r"[A-Za-z0-9_.,+=@%/{}-]+")
 
 #: how a stage is run: ``run_task(task_name, arguments, quiet)``
 TaskRunner = Callable[[str, dict[str, Any], bool], object]
@@ -123,7 +132,42 @@ class Pipeline:
         filled = _fill(text, values, outs, where, after)
         return Path(filled) if text.startswith("{") else self.config.resolve(filled)
 
+    def _check_stage(self, name: str, spec: Any) -> None:
+        if not STAGE_NAME.fullmatch(name):
+            raise ParameterError(f"stages: stage name {name!r} is not a plain name (letters, "
+                                 "digits, _ and -, starting with a letter)")
+        for key, texts in (("out", [spec.out]), ("needs", spec.needs)):
+            for text in texts:
+                if not SAFE_PATH.fullmatch(text) or ".." in Path(text).parts:
+                    raise ParameterError(f"stages.{name}.{key}: {text!r} is not a plain "
+                                         "relative path (letters, digits, _ . - / and "
+                                         "placeholders; no '..', '$', quotes, spaces or "
+                                         "newlines)")
+        if spec.task == "run":
+            config = str(spec.args.get("config", ""))
+            if "{config}" in config or Path(config).resolve() == self.config_path.resolve():
+                raise ParameterError(f"stages.{name}: a stage cannot run its own pipeline "
+                                     "(it would run itself again and again)")
+
+    def _check_paths(self, stage: Stage) -> None:
+        """Outputs inside the project's data/processed or reports, inputs inside the
+        project, every path plain (they reach a Makefile)."""
+        project = self.project.resolve()
+        places = (project / "data" / "processed", project / "reports")
+        out = stage.out.resolve()
+        if not any(out.is_relative_to(p) for p in places) or not SAFE_PATH.fullmatch(
+                str(stage.out)):
+            raise ParameterError(f"stages.{stage.name}.out: {stage.out} is not under "
+                                 f"{places[0]} or {places[1]}")
+        for need in stage.needs:
+            if not need.resolve().is_relative_to(project) or not SAFE_PATH.fullmatch(
+                    str(need)):
+                raise ParameterError(f"stages.{stage.name}.needs: {need} is outside the "
+                                     f"project {project} or not a plain path")
+
     def _resolve(self) -> dict[str, Stage]:
+        for name, spec in self.config.stages.items():
+            self._check_stage(name, spec)
         values = self._values()
         outs = {name: self._path(s.out, values, {}, f"stages.{name}.out")
                 for name, s in self.config.stages.items()}
@@ -141,6 +185,8 @@ class Pipeline:
                                    tuple(dict.fromkeys(inputs)), code,
                                    tuple(dict.fromkeys(after)), spec.needs_reference_data,
                                    reads_config)
+        for stage in resolved.values():
+            self._check_paths(stage)
         return {n: resolved[n] for n in _topological(resolved)}
 
     # ---------------------------------------------------------------- state
@@ -155,17 +201,28 @@ class Pipeline:
             if not path.is_file() or path.read_text(encoding="utf-8") != text:
                 write_text_atomic(path, text)
 
+    def record_file(self, stage: Stage) -> Path:
+        """``{proc}/stages/NAME.json``: the stage's last run."""
+        return self.proc / "stages" / f"{stage.name}.json"
+
+    def input_hashes(self, stage: Stage) -> dict[str, str]:
+        """sha256 of every prerequisite (``missing`` for one that does not exist)."""
+        return {str(p): sha256_of(p) if p.is_file() else "missing"
+                for p in self.prerequisites(stage)}
+
     def out_of_date(self, stage: Stage) -> bool:
-        if not stage.out.exists():
+        """Whether a stage must run: its output is missing, or its task, its arguments or
+        the contents of anything it depends on differ from its last run (sha256 of each
+        input file, as ``stages/NAME.json`` recorded them; time stamps are not looked at)."""
+        record = self.record_file(stage)
+        if not stage.out.exists() or not record.is_file():
             return True
-        cmd = self.command_file(stage)
-        if not cmd.is_file() or cmd.read_text(encoding="utf-8") != stage.command + "\n":
+        try:
+            last = json.loads(record.read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError):
             return True
-        built = stage.out.stat().st_mtime
-        for path in self.prerequisites(stage):
-            if path.exists() and path.stat().st_mtime > built:
-                return True
-        return False
+        return bool(last.get("command") != stage.command
+                    or last.get("inputs") != self.input_hashes(stage))
 
     def prerequisites(self, stage: Stage) -> tuple[Path, ...]:
         """What a stage's output depends on: the files it reads, its code, and the pipeline
@@ -191,6 +248,7 @@ class Pipeline:
                                            "not found (set HP115ID_REFERENCE_DATA)"))
                 continue
             if not force and not self.out_of_date(stage):
+                stage.out.touch()  # Make, which looks at time stamps, agrees from now on
                 reports.append(StageReport(stage.name, "up to date", out=stage.out))
                 continue
             reports.append(self._run_one(stage, run_task, quiet))
@@ -200,6 +258,7 @@ class Pipeline:
 
     def _run_one(self, stage: Stage, run_task: TaskRunner, quiet: bool) -> StageReport:
         stage.out.parent.mkdir(parents=True, exist_ok=True)
+        inputs = self.input_hashes(stage)  # what the output is made from
         start = time.perf_counter()
         try:
             run_task(stage.task, stage.args, quiet)
@@ -211,8 +270,9 @@ class Pipeline:
                          if p.is_file() and p.suffix in (stage.out.suffix, ".svg", ".png",
                                                          ".csv", ".md", ".json", ".pdf",
                                                          ".html"))
-        write_json_atomic(self.proc / "stages" / f"{stage.name}.json", {
-            "stage": stage.name, "command": stage.command, "seconds": round(seconds, 3),
+        write_json_atomic(self.record_file(stage), {
+            "stage": stage.name, "command": stage.command, "inputs": inputs,
+            "seconds": round(seconds, 3),
             "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),
             "outputs": [{"path": str(p), "bytes": p.stat().st_size,
                          "sha256": hashlib.sha256(p.read_bytes()).hexdigest()}
@@ -224,7 +284,7 @@ class Pipeline:
         summary)."""
         reports = []
         for stage in self.stages.values():
-            record = self.proc / "stages" / f"{stage.name}.json"
+            record = self.record_file(stage)
             if stage.reference and not _reference_available():
                 reports.append(StageReport(stage.name, "skipped", message="reference data "
                                            "not found (set HP115ID_REFERENCE_DATA)"))
@@ -240,6 +300,9 @@ class Pipeline:
     # ---------------------------------------------------------------- Make
     def makefile(self, hp: str = "$(HP)", deps: str = "$(STAMP)") -> str:
         """Make rules: one per stage output, with its real prerequisites."""
+        if not SAFE_PATH.fullmatch(str(self.config_path)):
+            raise ParameterError(f"{self.config_path}: the pipeline file's path reaches a "
+                                 "Makefile; give it a plain name (letters, digits, _ . - /)")
         self.write_command_files()
         target = f"pipeline-{self.config.name}"
         lines = [f"# Generated by: hp115id run {self.config_path} --makefile (do not edit)",
@@ -248,7 +311,7 @@ class Pipeline:
         for s in self.stages.values():
             prereqs = [str(p) for p in (*self.prerequisites(s), self.command_file(s))]
             lines.append(f"{s.out}: {deps} " + " ".join(prereqs))
-            lines.append(f"\t{hp} run {self.config_path} --stage {s.name} --force --quiet")
+            lines.append(f"\t{hp} run {self.config_path} --stage {s.name} --quiet")
             lines.append("")
         return "\n".join(lines)
 

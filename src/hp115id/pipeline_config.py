@@ -13,9 +13,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
-from hp115id.config_files import read_toml, validate
+from hp115id.config_files import StrictModel, read_toml, validate
 from hp115id.estimation.settings import (
     DEFAULT_REFERENCE,
     EstimationSetup,
@@ -25,8 +25,8 @@ from hp115id.estimation.settings import (
 __all__ = ["DEFAULT_REFERENCE", "PipelineConfig", "expand"]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+class _Strict(StrictModel):
+    pass
 
 
 class UncertaintySource(_Strict):

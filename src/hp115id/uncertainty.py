@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 from hp115id.aircraft import Aircraft
 from hp115id.dynamics import LateralDynamics
 from hp115id.errors import InputFileError, ParameterError
-from hp115id.io import atomic_write
+from hp115id.io import atomic_write, sha256_of
 from hp115id.limitcycle.batch import average_many, quartic_over_alpha
 from hp115id.modes_over_alpha import divergence_alpha_fast
 from hp115id.parallel import MapResult, rng_from, run_tasks, spawn_seeds
@@ -146,10 +146,20 @@ def _read_json(path: Path) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------- one draw (a task)
+def cached_aircraft(path: str, sha256: str | None = None) -> Aircraft:
+    """The aircraft file, read once per process and contents (every draw of a task chunk
+    scales it); ``sha256`` (of the file, as the task recorded it) keys the cache, so a file
+    changed under the same name is read again."""
+    return _aircraft_of(path, sha256 or sha256_of(path))
+
+
 @lru_cache(maxsize=8)
-def cached_aircraft(path: str) -> Aircraft:
-    """The aircraft file, read once per process (every draw of a task chunk scales it)."""
-    return Aircraft.from_toml(path)
+def _aircraft_of(path: str, sha256: str) -> Aircraft:
+    aircraft = Aircraft.from_toml(path)
+    if sha256_of(path) != sha256:
+        raise ParameterError(f"{path}: changed while the study ran (its sha256 is not the one "
+                             "the study started with); run it again")
+    return aircraft
 
 
 def predict_cycles(aircraft: Aircraft, variant: str, alphas_deg: Sequence[float],
@@ -183,8 +193,8 @@ def limit_cycle_draw(task: dict[str, Any]) -> dict[str, Any]:
     else:
         L = np.asarray(task["sqrt_cov"], dtype=float)
         eps = L @ rng_from(task["seed"]).standard_normal(L.shape[1])
-    aircraft = cached_aircraft(task["aircraft"]).scaled(dict(zip(names, (1 + eps).tolist(),
-                                                           strict=True)))
+    factors = dict(zip(names, (1 + eps).tolist(), strict=True))
+    aircraft = cached_aircraft(task["aircraft"], task.get("aircraft_sha256")).scaled(factors)
     out: dict[str, Any] = dict(predict_cycles(aircraft, task["variant"], task["alphas_deg"],
                                               task["method"]))
     divergence = divergence_alpha_fast(aircraft, task["variant"])
@@ -229,7 +239,8 @@ class UncertaintyStudy:
             raise ParameterError(f"--method must be approx or exact, not {self.method!r}")
         if draws < 2:
             raise ParameterError(f"--draws must be at least 2, got {draws}")
-        base = {"aircraft": str(self.aircraft_path), "variant": self.variant,
+        base = {"aircraft": str(self.aircraft_path),
+                "aircraft_sha256": sha256_of(self.aircraft_path), "variant": self.variant,
                 "alphas_deg": [float(a) for a in self.alphas_deg], "method": self.method,
                 "names": list(self.distribution.names),
                 "sqrt_cov": self.distribution.cholesky().tolist()}
@@ -268,7 +279,7 @@ class UncertaintyStudy:
 
     def _delta(self, step: float) -> dict[str, FloatArray]:
         names = list(self.distribution.names)
-        base = cached_aircraft(str(self.aircraft_path))
+        base = cached_aircraft(str(self.aircraft_path), sha256_of(self.aircraft_path))
 
         def evaluate(eps: FloatArray) -> tuple[FloatArray, FloatArray, float]:
             ac = base.scaled(dict(zip(names, (1 + eps).tolist(), strict=True)))

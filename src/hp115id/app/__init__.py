@@ -15,7 +15,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hp115id.errors import ParameterError
+from hp115id.errors import OutputFileError, ParameterError
+
+#: the largest number of samples or grid points a command makes at once
+MAX_ITEMS = 20_000_000
+#: the largest number of alphas or orbits of a sweep, a mode sweep or a branch
+MAX_POINTS = 100_000
 
 
 @dataclass
@@ -144,6 +149,64 @@ def read_result(cls: Any, path: str | Path) -> Any:
     """A result written by a task: ``cls.read`` of the file, or of the JSON beside a CSV."""
     source = Path(path)
     return cls.read(source.with_suffix(".json") if source.suffix.lower() == ".csv" else source)
+
+
+def output(path: str | Path, suffixes: tuple[str, ...], flag: str = "--out",
+           inputs: tuple[str | Path, ...] = (), allow_raw: bool = False) -> Path:
+    """An output path checked before anything is computed: its suffix says its format (one of
+    ``suffixes``), it is writable, not inside ``data/raw`` and not one of the ``inputs``."""
+    target = Path(path)
+    if target.suffix.lower() not in suffixes:
+        raise ParameterError(f"{flag} {target}: the suffix chooses the format, one of "
+                             f"{', '.join(suffixes)} (not {target.suffix or 'none'!r})")
+    return writable(target, inputs, allow_raw)
+
+
+def writable(target: Path, inputs: tuple[str | Path, ...] = (), allow_raw: bool = False
+             ) -> Path:
+    """``target`` if it can be written: not a folder, below folders (not files), not inside a
+    ``data/raw`` folder (raw data are never modified) and not one of the ``inputs``."""
+    resolved = target.resolve()
+    parts = resolved.parts
+    if not allow_raw and any(parts[i:i + 2] == ("data", "raw") for i in range(len(parts))):
+        raise OutputFileError(f"{target}: inside data/raw, where raw data are never written; "
+                              "write under data/processed or anywhere else")
+    for source in inputs:
+        if Path(source).resolve() in (resolved, resolved.with_suffix(".json")):
+            raise OutputFileError(f"{target}: would overwrite the input {source}; write "
+                                  "elsewhere")
+    if target.is_dir():
+        raise OutputFileError(f"{target}: is a folder; give a file name")
+    for parent in resolved.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise OutputFileError(f"{target}: {parent} is a file, not a folder")
+            break
+    return target
+
+
+def finite(value: float, flag: str) -> float:
+    """A finite number, or an error naming the flag."""
+    if isinstance(value, bool) or value != value or value in (float("inf"), float("-inf")):
+        raise ParameterError(f"{flag} must be a finite number, got {value!r}")
+    return value
+
+
+def positive(value: float, flag: str) -> float:
+    """A finite number > 0, or an error naming the flag."""
+    if finite(value, flag) <= 0:
+        raise ParameterError(f"{flag} must be a positive number, got {value!r}")
+    return value
+
+
+def count(value: int, flag: str, low: int, high: int = MAX_POINTS) -> int:
+    """A whole number in [low, high], or an error naming the flag (and the memory above)."""
+    if value < low:
+        raise ParameterError(f"{flag} must be >= {low}, got {value}")
+    if value > high:
+        raise ParameterError(f"{flag} {value} is more than {high} (about "
+                             f"{value * 8 * 20 / 1e9:.3g} GB of memory would be needed)")
+    return value
 
 
 DEG = 3.141592653589793 / 180

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from hp115id.app import Outcome, labelled
+from hp115id.app import Outcome, labelled, output
 from hp115id.errors import ParameterError
 
 
@@ -20,11 +20,14 @@ def estimate(config: str | Path, method: str = "ee", record: str | None = None,
 
     if method not in METHODS:
         raise ParameterError(f"--method must be one of {', '.join(METHODS)}, got {method!r}")
+    if out is not None:
+        output(out, (".json",))
     cfg = PipelineConfig.from_toml(config)
     earlier = {m: EstimationResult.read(path) for m, path in labelled(use).items()}
     result = run_estimate(cfg, method, record, progress=not quiet, earlier=earlier)
     target = Path(out) if out else cfg.resolve(cfg.project) / "data" / "processed" / cfg.name \
         / f"estimate_{method}.json"
+    output(target, (".json",))
     result.to_json(target)
     outcome = Outcome(result, [target], json=result.to_dict())
     if not result.converged:  # a failed computation: exit code 1, the result kept
@@ -46,6 +49,7 @@ def derivatives(config: str | Path, out: str | Path, quiet: bool = False) -> Out
     from hp115id.io import atomic_write
     from hp115id.pipeline_config import PipelineConfig
 
+    output(out, (".csv",))
     frame = estimates_over_alpha(PipelineConfig.from_toml(config), progress=not quiet)
     with atomic_write(out) as handle:
         frame.to_csv(handle, index=False, float_format="%.8g", lineterminator="\n")

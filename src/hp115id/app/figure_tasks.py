@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from hp115id.app import Outcome, aircraft_from, labelled, read_result
+from hp115id.app import Outcome, aircraft_from, labelled, read_result, writable
 from hp115id.errors import InputFileError, ParameterError
 
 FIGURE_KINDS = ("amplitude", "branch", "envelope", "table2", "extrapolation-table",
@@ -45,6 +45,7 @@ def figure(kind: str, out: str | Path, sweep_files: list[str] | None = None,
         raise ParameterError(f"figure kind must be one of {', '.join(FIGURE_KINDS)}, "
                              f"got {kind!r}")
     target = Path(out)
+    writable(target.with_suffix(".png"))
     extrapolations = [Path(p) for p in extrapolation_files or []]
     approx = Path(approx_file) if approx_file else None
     exact = Path(exact_file) if exact_file else None

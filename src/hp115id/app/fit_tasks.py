@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from hp115id.app import Outcome, aircraft_from, write_json
+from hp115id.app import Outcome, aircraft_from, count, output, write_json
 from hp115id.errors import ParameterError
 
 
@@ -19,13 +19,15 @@ def fit_static(table: str | Path, coefficient: str = "Cn", degree: str = "auto",
         raise ParameterError(f"--degree must be 1, 3, 5 or auto, got {degree!r}")
     if coefficient not in ("Cn", "CY", "Cl"):
         raise ParameterError(f"--coefficient must be Cn, CY or Cl, got {coefficient!r}")
+    count(bootstrap, "--bootstrap", 0, 100_000)
+    target = Path(out) if out else Path("data/processed/fits") / \
+        f"{Path(table).stem}_{coefficient}.json"
+    output(target, (".json",), inputs=(table,))
     if joint_alpha_degree is not None and degree == "auto":
         raise ParameterError("--joint-alpha-degree needs --degree 1, 3 or 5")
     result = fit(table, coefficient, degree if degree == "auto" else int(degree),
                  tuple(constraint or ()), joint_alpha_degree, bootstrap)
     result = type(result)(result.fits, result.source, {**result.options, "degree": degree})
-    target = Path(out) if out else Path("data/processed/fits") / \
-        f"{Path(table).stem}_{coefficient}.json"
     result.to_json(target)
     lines = []
     for f in result.fits:
@@ -44,6 +46,8 @@ def predict_from_fits(fits: list[str | Path], aircraft: str | Path | None = None
     from hp115id.nonlinear.predict import predict_from_fits as predict
     from hp115id.nonlinear.table_fits import read_fits
 
+    if out is not None:
+        output(out, (".json",), inputs=tuple(fits))
     rows = predict(aircraft_from(aircraft), variant, [read_fits(f) for f in fits], method)
     result = {"predictions": rows}
     lines = []

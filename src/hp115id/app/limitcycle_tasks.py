@@ -10,8 +10,18 @@ from typing import Any
 
 import numpy as np
 
-from hp115id.app import DEG, Outcome, aircraft_from, write_json, write_table_result
-from hp115id.errors import ParameterError
+from hp115id.app import (
+    DEG,
+    Outcome,
+    aircraft_from,
+    count,
+    finite,
+    output,
+    positive,
+    writable,
+    write_json,
+    write_table_result,
+)
 
 
 def _cycle_line(c: dict[str, Any]) -> str:
@@ -28,6 +38,8 @@ def limit_cycle(aircraft: str | Path | None = None, alpha_deg: float = 21.0,
     """Dutch-roll limit cycles at one alpha: amplitude, frequency, stability, Table 2."""
     from hp115id.api import limit_cycles
 
+    if out is not None:
+        output(out, (".json",))
     result = limit_cycles(aircraft_from(aircraft), alpha_deg=alpha_deg, variant=variant,
                           method=method)
     summary = result.to_dict()
@@ -43,6 +55,7 @@ def oscillator(file: str | Path, method: str = "approx", sigma_max: float = 10.0
     """Limit cycles of x'' + F(x, x') = 0 (Van der Pol, Rayleigh, wing rock, ...)."""
     from hp115id.limitcycle.oscillator import PolynomialOscillator
 
+    positive(sigma_max, "--sigma-max")
     osc = PolynomialOscillator.from_toml(file)
     if method == "exact":
         cycles = osc.exact_cycles(sigma_max)
@@ -65,20 +78,24 @@ def sweep(out: str | Path, aircraft: str | Path | None = None, variant: str = "f
     of alpha and model derivatives (``grid``: an amplitude map, resumable)."""
     from hp115id.api import sweep_alpha
 
-    if points < 2:
-        raise ParameterError(f"--points must be >= 2, got {points}")
-    alphas_deg = np.linspace(alpha_deg_from, alpha_deg_to, points)
+    output(out, (".csv",))
+    count(points, "--points", 2)
+    alphas_deg = np.linspace(finite(alpha_deg_from, "--alpha-deg-from"),
+                             finite(alpha_deg_to, "--alpha-deg-to"), points)
+    if plot is not None:
+        writable(Path(plot).with_suffix(".png"))
     if grid:
         return _grid_sweep(aircraft, variant, method, alphas_deg, grid, Path(out), jobs,
                            scheduler, quiet)
     result = sweep_alpha(aircraft_from(aircraft), alpha_deg=alphas_deg, variant=variant,
                          method=method, progress=not quiet)
-    written = write_table_result(result, out)
-    if plot is not None:
+    written: list[Path] = []
+    if plot is not None:  # the figure first: if it fails, no table is left behind
         from hp115id.report.figures import save_figure
         from hp115id.report.limitcycle_figures import amplitude_figure
 
         written += save_figure(amplitude_figure({f"{variant}, {method}": result}), plot)
+    written = write_table_result(result, out) + written
     return Outcome(result, written, [f"wrote {out} ({len(result.frame)} rows)"])
 
 
@@ -115,8 +132,11 @@ def branch(out: str | Path, aircraft: str | Path | None = None, variant: str = "
     """Continuation of the limit cycles in alpha from the Hopf point (bifurcation diagram)."""
     from hp115id.limitcycle.continuation import continue_branch
 
-    if points < 2:
-        raise ParameterError(f"--points must be >= 2, got {points}")
+    output(out, (".csv",))
+    count(points, "--points", 2)
+    positive(step, "--step")
+    if alpha_deg_to is not None:
+        finite(alpha_deg_to, "--alpha-deg-to")
     result = continue_branch(aircraft_from(aircraft), variant, alpha_deg_to, points, step,
                              progress=not quiet)
     written = write_table_result(result, out)
@@ -131,6 +151,10 @@ def extrapolate(record: str | Path, channel: str = "beta", lowpass_hz: float | N
     """Terminal amplitude of a growing oscillation: sqrt(3) x inflection, and a refined fit."""
     from hp115id.api import extrapolate as extrapolate_record
 
+    if out_file is not None:
+        output(out_file, (".json",), inputs=(record,))
+    if lowpass_hz is not None:
+        positive(lowpass_hz, "--lowpass-hz")
     result = extrapolate_record(Path(record), channel, lowpass_hz)
     out = result.to_dict()
     line = (f"{record} ({channel}): inflection {out['sigma_i']:.5g} at t = {out['t_i']:.1f} s;"

@@ -10,19 +10,25 @@ from hp115id.app import (
     DEG,
     Outcome,
     aircraft_from,
+    count,
+    finite,
     labelled,
+    output,
     read_result,
+    writable,
     write_json,
     write_table_result,
 )
-from hp115id.errors import ParameterError
 from hp115id.model_summary import format_summary, model_summary
 
 
 def model(aircraft: str | Path | None = None, alpha_deg: float = 19.0,
           variant: str = "flight", out: str | Path | None = None) -> Outcome:
     """The model at one alpha: the numbers of Eqs. (1a)-(1e), the quartic, the modes."""
-    summary = model_summary(aircraft_from(aircraft), alpha_deg * DEG, variant)
+    if out is not None:
+        output(out, (".json",))
+    summary = model_summary(aircraft_from(aircraft), finite(alpha_deg, "--alpha-deg") * DEG,
+                            variant)
     return Outcome(summary, write_json(summary, out), format_summary(summary), json=summary)
 
 
@@ -32,8 +38,10 @@ def modes(out: str | Path, aircraft: str | Path | None = None, variant: str = "f
     """Linear modes against alpha (the paper's Fig. 12), written as CSV."""
     from hp115id.modes_over_alpha import mode_sweep
 
-    if points < 2:
-        raise ParameterError(f"--points must be >= 2, got {points}")
+    output(out, (".csv",))
+    count(points, "--points", 2)
+    finite(alpha_deg_from, "--alpha-deg-from")
+    finite(alpha_deg_to, "--alpha-deg-to")
     sweep = mode_sweep(aircraft_from(aircraft), variant,
                        np.linspace(alpha_deg_from, alpha_deg_to, points) * DEG,
                        progress=not quiet)
@@ -49,6 +57,7 @@ def plot_modes(sweeps: list[str], out: str | Path) -> Outcome:
     from hp115id.modes_over_alpha import ModeSweep
     from hp115id.report.figures import mode_sweep_figure, save_figure
 
+    writable(Path(out).with_suffix(".png"))
     results = {label: read_result(ModeSweep, path) for label, path in labelled(sweeps).items()}
     written = save_figure(mode_sweep_figure(results), out)
     return Outcome(None, written, [f"wrote {w}" for w in written])

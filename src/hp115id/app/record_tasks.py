@@ -5,7 +5,17 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from hp115id.app import DEG, Outcome, aircraft_from, pairs
+from hp115id.app import (
+    DEG,
+    MAX_ITEMS,
+    Outcome,
+    aircraft_from,
+    finite,
+    output,
+    pairs,
+    positive,
+    writable,
+)
 from hp115id.errors import ParameterError
 
 INPUT_KINDS = ("none", "doublet", "3211", "multisine", "table")
@@ -90,6 +100,22 @@ def simulate(out: str | Path, aircraft: str | Path | None = None, alpha_deg: flo
     from hp115id.simulate import AlphaSchedule, Turbulence
     from hp115id.simulate import simulate as run
 
+    output(out, (".csv",))
+    positive(duration, "--duration")
+    positive(dt, "--dt")
+    samples = duration / dt
+    if samples > MAX_ITEMS:
+        raise ParameterError(f"--duration {duration:g} s at --dt {dt:g} s is {samples:.3g} "
+                             f"samples, more than {MAX_ITEMS:g} (about "
+                             f"{samples * 8 * 40 / 1e9:.3g} GB of memory would be needed)")
+    for flag, value in (("--alpha-deg", alpha_deg), ("--beta0-deg", beta0_deg),
+                        ("--p0-dps", p0_dps), ("--r0-dps", r0_dps), ("--phi0-deg", phi0_deg),
+                        ("--input-amplitude-deg", input_amplitude_deg),
+                        ("--input-start", input_start), ("--turbulence-sigma",
+                                                         turbulence_sigma)):
+        finite(value, flag)
+    positive(input_pulse, "--input-pulse")
+    positive(turbulence_length, "--turbulence-length")
     if input_channel not in CHANNELS:
         raise ParameterError(f"--input-channel must be aileron or rudder, got {input_channel!r}")
     model_path = Path(aircraft) if aircraft is not None else bundled_aircraft_path()
@@ -128,6 +154,11 @@ def ingest(src: str | Path, out: str | Path | None = None, fmt: str = "auto",
         return Outcome(None, written, [f"wrote {w}" for w in written])
     if out is None:
         raise ParameterError("--out FILE is required (or give a pipeline TOML)")
+    output(out, (".csv",), inputs=(source,))
+    if dt is not None:
+        positive(dt, "--dt")
+    if max_gap is not None:
+        positive(max_gap, "--max-gap")
     options = IngestOptions(format=fmt, mapping=pairs(mapping, "--map"),
                             units=pairs(units, "--units"), dt_s=dt, max_gap_s=max_gap,
                             require=tuple(require or ()))
@@ -144,6 +175,7 @@ def bundle_data(aircraft: str | Path | None = None, out: str | Path = Path("data
     from hp115id.datasets import write_bundle
 
     model_path = Path(aircraft) if aircraft is not None else bundled_aircraft_path()
+    writable(Path(out) / "MANIFEST.sha256", allow_raw=True)  # make data writes data/raw
     files = write_bundle(aircraft_from(model_path), model_path, Path(out), progress=not quiet)
     return Outcome(None, files,
                    [f"wrote {len(files)} files and {Path(out) / 'MANIFEST.sha256'}"])
@@ -159,6 +191,7 @@ def verify_data(folder: str | Path = Path("data/raw/hp115"),
     line = f"{folder}: {count} files match {folder / 'MANIFEST.sha256'}"
     written = []
     if out is not None:
+        writable(Path(out), inputs=(folder / "MANIFEST.sha256",))
         from hp115id.io import write_text_atomic
 
         write_text_atomic(out, line + "\n")

@@ -10,10 +10,13 @@ from hp115id.app import Outcome
 def report(config: str | Path, headline: str | Path | None = None,
            quiet: bool = False) -> Outcome:
     """Write the pipeline's self-contained HTML report (figures as SVG) and its PDF."""
+    from hp115id.app import output
     from hp115id.pipeline import Pipeline
     from hp115id.report.content import gather, headline_markdown
     from hp115id.report.render import render_html, render_pdf
 
+    if headline is not None:
+        output(headline, (".md",))
     pipe = Pipeline.load(Path(config))
     content = gather(pipe)
     assert pipe.config.report is not None

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hp115id.app import Outcome
+from hp115id.app import MAX_ITEMS, Outcome, count, writable
 from hp115id.errors import ParameterError
 
 
@@ -21,6 +21,11 @@ def uncertainty(config: str | Path, out: str | Path, draws: int | None = None,
     from hp115id.pipeline_config import PipelineConfig
     from hp115id.uncertainty import UncertaintyStudy, distribution_from
 
+    if draws is not None:
+        count(draws, "--draws", 2, MAX_ITEMS)
+    if jobs is not None:
+        count(jobs, "--jobs", 1, 1024)
+    writable(Path(out) / "summary_approx.csv")
     cfg = PipelineConfig.from_toml(config)
     if cfg.uncertainty is None or cfg.aircraft is None:
         raise ParameterError(f"{config}: needs 'aircraft' and an [uncertainty] section")

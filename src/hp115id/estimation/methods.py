@@ -10,15 +10,27 @@ pipeline files and ``hp115id.estimate(method=NAME)`` pick it up from this table.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, Field
 
+from hp115id.config_files import StrictModel
 from hp115id.estimation.model_spec import StateSpaceSpec
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+class _Strict(StrictModel):
+    pass
+
+
+Bounds = dict[str, tuple[float, float]]
+
+
+def check_bounds(bounds: Bounds) -> Bounds:
+    """Each ``[low, high]`` with low < high."""
+    for name, (low, high) in bounds.items():
+        if not low < high:
+            raise ValueError(f"bounds of {name}: low {low:g} must be below high {high:g}")
+    return bounds
 
 
 class EquationErrorConfig(_Strict):
@@ -50,7 +62,7 @@ class OutputErrorConfig(_Strict):
     per_record: list[str] = Field(default_factory=list)
     start: dict[str, float] = Field(default_factory=dict)
     start_from: Literal["ee"] | None = None
-    bounds: dict[str, tuple[float, float]] = Field(default_factory=dict)
+    bounds: Annotated[Bounds, AfterValidator(check_bounds)] = Field(default_factory=dict)
     hold: Literal["linear", "zoh"] = "linear"
     noise_rule: Literal["full", "sidpac"] = "full"
     compare_noise_rules: bool = False
@@ -96,7 +108,7 @@ class FilterErrorConfig(_Strict):
     process_noise: list[str] = Field(default_factory=list)
     start: dict[str, float] = Field(default_factory=dict)
     start_from: Literal["ee", "oe"] | None = None
-    bounds: dict[str, tuple[float, float]] = Field(default_factory=dict)
+    bounds: Annotated[Bounds, AfterValidator(check_bounds)] = Field(default_factory=dict)
     measurement_sd: dict[str, float] = Field(default_factory=dict)
 
 

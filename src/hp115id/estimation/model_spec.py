@@ -5,15 +5,16 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
+
+from hp115id.config_files import StrictModel
 
 Combination = dict[str, float | str]
 
 
-class StateSpaceSpec(BaseModel):
+class StateSpaceSpec(StrictModel):
     """The model section of a pipeline file (see the module docstring)."""
 
-    model_config = ConfigDict(extra="forbid")
 
     states: list[str]
     inputs: list[str] = Field(default_factory=list)

@@ -12,8 +12,9 @@ import os
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, create_model
+from pydantic import BaseModel, Field, PrivateAttr, create_model
 
+from hp115id.config_files import StrictModel
 from hp115id.errors import ParameterError
 from hp115id.estimation.methods import REGISTRY
 from hp115id.estimation.model_spec import StateSpaceSpec
@@ -21,8 +22,8 @@ from hp115id.estimation.model_spec import StateSpaceSpec
 DEFAULT_REFERENCE = "../shared/reference-data"
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+class _Strict(StrictModel):
+    pass
 
 
 class RecordConfig(_Strict):
@@ -72,7 +73,8 @@ class EstimationSetup(_Strict):
     Records may also be given in memory (:meth:`with_records`), as ``hp115id.estimate`` does.
     """
 
-    name: str
+    name: str = Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$",
+                      description="a plain identifier: it names data/processed/<name>")
     aircraft: str | None = None
     records: dict[str, RecordConfig] = Field(default_factory=dict)
     models: dict[str, StateSpaceSpec] = Field(default_factory=dict)

@@ -60,8 +60,29 @@ class PolynomialOscillator:
                     from None
             if x_pow < 0 or v_pow < 0:
                 raise InputFileError(f"{source}: term {i}: powers must be >= 0")
+            if not (math.isfinite(coef) and x_pow <= 15 and v_pow <= 15):
+                raise InputFileError(f"{source}: term {i}: coef must be finite and the "
+                                     "powers at most 15")
             terms.append(Term(x_pow, v_pow, coef))
-        return cls(tuple(terms))
+        osc = cls(tuple(terms))
+        reason = osc.why_no_limit_cycle()
+        if reason:
+            raise InputFileError(f"{source}: {reason}")
+        return osc
+
+    def why_no_limit_cycle(self) -> str | None:
+        """Why this F can have no isolated limit cycle (``None`` when it can): a linear F
+        (no nonlinear term) or one without any term in x' (conservative: every amplitude is
+        a periodic orbit, none attracts)."""
+        active = [t for t in self.terms if t.coef != 0.0]
+        if all(t.x_power + t.v_power <= 1 for t in active):
+            return ("F has no nonlinear term: a linear oscillator has no limit cycle (its "
+                    "orbits grow, decay or, undamped, form a continuum)")
+        if not any(t.v_power for t in active):
+            return ("F has no nonlinear damping (no term in x'): the oscillator is "
+                    "conservative, every amplitude is a periodic orbit and none is a limit "
+                    "cycle")
+        return None
 
     @classmethod
     def van_der_pol(cls, mu: float) -> PolynomialOscillator:

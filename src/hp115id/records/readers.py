@@ -226,7 +226,7 @@ def read_mat(path: str, mapping: dict[str, str], units: dict[str, str]) -> RawCh
         raise InputFileError(f"{path}: file not found")
     try:
         content = loadmat(path, squeeze_me=False)
-    except (ValueError, TypeError, OSError, NotImplementedError) as exc:
+    except Exception as exc:  # scipy raises MatReadError, ValueError, ... for a bad file
         raise InputFileError(f"{path}: not a readable MATLAB file ({exc})") from None
     variables = {k: v for k, v in content.items() if not k.startswith("__")}
     if "fdata" in variables:

@@ -12,7 +12,10 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import PchipInterpolator
 
-from hp115id.errors import InputFileError
+from hp115id.errors import InputFileError, ParameterError
+
+#: the longest record a resampling makes
+MAX_SAMPLES = 20_000_000
 
 FloatArray = NDArray[np.float64]
 
@@ -30,6 +33,11 @@ def common_grid(spans: dict[str, tuple[float, float]], dt_s: float, path: str) -
     if not (dt_s > 0):
         raise InputFileError(f"{path}: time step must be positive, got {dt_s}")
     n = int(np.floor((end - start) / dt_s + 1e-9)) + 1
+    if n > MAX_SAMPLES:
+        raise ParameterError(f"{path}: --dt {dt_s:g} s over {end - start:g} s is {n:.3g} "
+                             f"samples per channel, more than {MAX_SAMPLES:g} (about "
+                             f"{n * 8 * (len(spans) + 1) * 3 / 1e9:.3g} GB of memory would be "
+                             "needed)")
     return start + dt_s * np.arange(n, dtype=float)
 
 
