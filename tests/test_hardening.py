@@ -304,10 +304,24 @@ def test_a_failed_sweep_plot_leaves_no_table(project: Path,
 
 
 def test_a_failed_uncertainty_run_leaves_no_store(project: Path,
-                                                  capsys: pytest.CaptureFixture[str]) -> None:
+                                                  capsys: pytest.CaptureFixture[str],
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
     (project / "u.toml").write_text(UNCERTAINTY.replace('"ee.json"', '"missing.json"'))
     user_error(["uncertainty", "u.toml", "--out", "unc"], capsys, "missing.json")
-    assert not any((project / "unc").glob("draws_*")) if (project / "unc").exists() else True
+    assert not (project / "unc").exists()
+    # every draw fails (the nominal model too): the run fails and leaves no store behind
+    from hp115id import uncertainty
+
+    def failing(task: dict[str, object]) -> dict[str, object]:
+        raise FloatingPointError("overflow")
+
+    assert run(["estimate", str(_ee_pipeline(project)), "--out", "ee.json", "--quiet"],
+               capsys)[0] == 0
+    (project / "u.toml").write_text(UNCERTAINTY)
+    monkeypatch.setattr(uncertainty, "limit_cycle_draw", failing)
+    code, _, err = run(["uncertainty", "u.toml", "--out", "unc", "--quiet"], capsys)
+    assert code in (1, 2) and "overflow" in err and "Traceback" not in err
+    assert not list((project / "unc").glob("draws_*"))
 
 
 def test_a_torn_last_line_of_a_store_is_cut_before_appending(tmp_path: Path) -> None:

@@ -77,10 +77,10 @@ class Inertia(_Strict):
 
     @model_validator(mode="after")
     def _positive_definite(self) -> Inertia:
-        if self.Ixz_kgm2**2 >= self.Ix_kgm2 * self.Iz_kgm2:
-            raise ValueError(f"the inertia matrix is not positive definite: Ixz^2 = "
-                             f"{self.Ixz_kgm2**2:g} >= Ix Iz = "
-                             f"{self.Ix_kgm2 * self.Iz_kgm2:g} kg^2 m^4")
+        if abs(self.Ixz_kgm2) >= math.sqrt(self.Ix_kgm2) * math.sqrt(self.Iz_kgm2):
+            raise ValueError(f"the inertia matrix is not positive definite: |Ixz| = "
+                             f"{abs(self.Ixz_kgm2):g} >= sqrt(Ix Iz) = "
+                             f"{math.sqrt(self.Ix_kgm2) * math.sqrt(self.Iz_kgm2):g} kg m^2")
         return self
 
 
@@ -277,7 +277,7 @@ class Aircraft(_Strict):
         rot = {k: eval_alpha_polynomial(self.rotary[k], alpha_rad) for k in ROTARY_NAMES}
         ctl = {k: eval_alpha_polynomial(self.controls.get(k, [0.0]), alpha_rad)
                for k in CONTROL_NAMES}
-        return FlightCondition(
+        return _finite(FlightCondition(
             alpha_rad=alpha_rad,
             variant=variant,
             V=self.trim_speed(alpha_rad),
@@ -295,7 +295,7 @@ class Aircraft(_Strict):
             n=odd(self.sideslip.n),
             yp=rot["yp"], yr=rot["yr"], lp=rot["lp"], lr=rot["lr"], np=rot["np"], nr=rot["nr"],
             controls=ctl,
-        )
+        ))
 
 
     def at_many(self, alphas_rad: np.ndarray, variant: str = "flight") -> FlightCondition:
@@ -360,6 +360,19 @@ class DimensionalFactors:
     def det(self) -> float:
         """``1 - ex ez``, the determinant of the decoupling."""
         return 1.0 - self.ex * self.ez
+
+
+def _finite(fc: FlightCondition) -> FlightCondition:
+    """``fc`` when its numbers and its dimensional factors are finite; else a ModelError that
+    names the first that is not."""
+    f = fc.factors()
+    values = {"V": fc.V, "side factor rho S V / m": f.side, "roll factor": f.roll,
+              "yaw factor": f.yaw, **fc.derivatives()}
+    for name, value in values.items():
+        if not np.all(np.isfinite(value)):
+            raise ModelError(f"at alpha = {fc.alpha_deg:g} deg the model's {name} is {value} "
+                             "(not finite): check the mass, inertias, area and density")
+    return fc
 
 
 def _one_alpha(alpha_rad: float | None, alpha_deg: float | None) -> float:

@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from hp115id.dynamics import LateralDynamics
+from hp115id.errors import ModelError
 from hp115id.results import Result, figure_of
 
 
@@ -136,7 +137,8 @@ def lateral_modes(dynamics: LateralDynamics) -> ModeSet:
     reals = sorted((float(e.real) for e in eig[~is_complex]), key=abs)
     modes: list[Mode] = []
     if not pairs:
-        raise ValueError("no oscillatory mode: the linear system has only real roots")
+        raise ModelError("no oscillatory mode: the linear system has only real roots (no "
+                         "Dutch roll at this condition)")
     modes.append(Mode("dutch_roll", complex(pairs[0])))
     if len(pairs) > 1:
         modes.append(Mode("roll-spiral", complex(pairs[1])))

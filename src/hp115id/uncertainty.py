@@ -365,6 +365,8 @@ class UncertaintyStudy:
         """The study's answer as a result object (after :meth:`run`)."""
         if self.result_ is None:
             raise ParameterError("run the study before asking for its result")
+        if self.result_.results[0] is None:
+            raise ParameterError(f"the nominal model failed: {self.result_.failures[0].error}")
         return UncertaintyResult(
             method=self.method, variant=self.variant, seed=self.seed,
             aircraft=str(self.aircraft_path), draws=len(self.result_.results) - 1,

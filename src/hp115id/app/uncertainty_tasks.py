@@ -49,6 +49,14 @@ def uncertainty(config: str | Path, out: str | Path, draws: int | None = None,
     backend = backend_for(jobs, scheduler)
     with backend if hasattr(backend, "__enter__") else nullcontext(backend):
         study.run(n, backend, store=store, progress=not quiet)
+    assert study.result_ is not None
+    if study.result_.results[0] is None:  # the nominal model failed: nothing to summarise
+        if all(r is None for r in study.result_.results):
+            store.unlink(missing_ok=True)  # no draw worth resuming from
+        first = study.result_.failures[0]
+        return Outcome(None, [], [], failures=[
+            f"the nominal model failed ({first.error}); "
+            f"{len(study.result_.failures)} of {n + 1} draws failed"])
     result = study.result()
     result.write(folder)
     d = result.divergence
