@@ -39,8 +39,9 @@ all: $(STAMP) pipeline ## Set up, then run the whole pipeline on the bundled dat
 
 # The stages of each pipeline file are Make rules generated from it (hp115id run --makefile):
 # one rule per stage output, with the files it reads, the package modules its result depends
-# on and its command as prerequisites, so `make all` after a change re-runs only what depends
-# on it. Twin Otter, ATTAS and the FVSysID turbulence case read HP115ID_REFERENCE_DATA (never
+# on it and its command as prerequisites. Make only asks: `hp115id run --stage NAME` compares
+# the sha256 of those files with the last run, runs the stage when they differ and otherwise
+# touches its output. Twin Otter, ATTAS and the FVSysID turbulence case read HP115ID_REFERENCE_DATA (never
 # copied); their stages say so and do nothing when it is absent.
 BUILD  := .build
 PIPES  := hp115 twin_otter

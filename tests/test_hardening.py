@@ -251,7 +251,8 @@ def test_nan_in_a_polynomial_is_refused(project: Path,
 
     text = HP115_TOML.read_text()
     model = project / "bad.toml"
-    model.write_text(re.sub(r"(\[lift\][^\[]*?Kp = )([-\d.e]+)", r"\1nan", text, count=1))
+    model.write_text(re.sub(r"(?m)^lp = \[[^\]]*\]", "lp = [-0.1, nan]", text, count=1))
+    assert "lp = [-0.1, nan]" in model.read_text()
     user_error(["model", "--aircraft", str(model)], capsys, "finite")
 
 

@@ -51,7 +51,7 @@ from hp115id.pipeline_config import PipelineConfig, expand
 #: a stage's name: it becomes a file name and a Make target
 STAGE_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]*")
 #: what a path written into a Makefile may hold (placeholders before they are filled)
-SAFE_PATH = re.compile(r"[A-Za-z0-9_.,+=@%/{}-]+")
+SAFE_PATH = re.compile(r"[A-Za-z0-9_.+/{}-]+")
 
 #: how a stage is run: ``run_task(task_name, arguments, quiet)``
 TaskRunner = Callable[[str, dict[str, Any], bool], object]
