@@ -23,6 +23,7 @@ from hypothesis import strategies as st
 
 from hp115id.cli import main
 from tests.conftest import HP115_TOML, ROOT
+from tests.test_hardening import STAGES
 
 RAW = ROOT / "data" / "raw" / "hp115"
 FUZZ = settings(max_examples=int(os.environ.get("HP115ID_FUZZ_EXAMPLES", "25")),
@@ -193,14 +194,6 @@ def test_fuzz_oscillator_file(capsys: pytest.CaptureFixture[str], x: str, v: str
         assert int(info.value.code or 0) in (0, 1, 2) and "Traceback" not in err, err
 
 
-STAGE = '''name = "t"
-aircraft = "data/raw/hp115/aircraft.toml"
-[stages.cycle]
-task = "limit_cycle"
-args = { aircraft = "{aircraft}", alpha_deg = 21, out = "{out}" }
-out = "{proc}/cycle.json"
-needs = ["{aircraft}"]
-'''
 
 
 @FUZZ
@@ -210,7 +203,7 @@ needs = ["{aircraft}"]
 def test_fuzz_pipeline_file(capsys: pytest.CaptureFixture[str], key: str,
                             value: str) -> None:
     with project() as folder:
-        (folder / "p.toml").write_text(_mutated(STAGE, key, value))
+        (folder / "p.toml").write_text(_mutated(STAGES, key, value))
         before = snapshot(folder)
         for args in (["run", "p.toml", "--makefile"], ["run", "p.toml", "--quiet"]):
             with pytest.raises(SystemExit) as info:
