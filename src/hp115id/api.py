@@ -136,8 +136,8 @@ def sweep_alpha(aircraft: Aircraft, alpha_deg: Sequence[float] | np.ndarray,
 
 def read_record(path: str | Path, format: str = "auto",
                 map: Mapping[str, str] | None = None,
-                units: Mapping[str, str] | None = None, dt_s: float | None = None
-                ) -> TimeHistory:
+                units: Mapping[str, str] | None = None, dt_s: float | None = None,
+                preset: str | None = None) -> TimeHistory:
     """Read a flight or simulator record into SI units on a uniform time base.
 
     Parameters
@@ -154,6 +154,9 @@ def read_record(path: str | Path, format: str = "auto",
         Raw column or channel -> unit, where the file does not say.
     dt_s : float, optional
         Resample onto this step (s).
+    preset : str, optional
+        A known layout: ``"sidpac"`` reads SIDPAC's ``fdata`` by its standard channel
+        numbering (no ``map`` needed). MATLAB v7.3 (HDF5) files are read too.
 
     Returns
     -------
@@ -162,7 +165,7 @@ def read_record(path: str | Path, format: str = "auto",
     from hp115id.records.ingest import IngestOptions, ingest_time_history
 
     options = IngestOptions(format=format, mapping=dict(map or {}), units=dict(units or {}),
-                            dt_s=dt_s)
+                            dt_s=dt_s, preset=preset)
     return ingest_time_history(path, options)
 
 

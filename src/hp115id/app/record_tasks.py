@@ -143,7 +143,8 @@ def ingest(src: str | Path, out: str | Path | None = None, fmt: str = "auto",
            mapping: list[str] | None = None, units: list[str] | None = None,
            dt: float | None = None, max_gap: float | None = None,
            require: list[str] | None = None, check: bool = False,
-           kinematics: str = "euler", quiet: bool = False) -> Outcome:
+           kinematics: str = "euler", quiet: bool = False, preset: str | None = None
+           ) -> Outcome:
     """Read a raw record into SI units on a uniform time base, with provenance (or every
     ``[[ingest]]`` entry of a pipeline file)."""
     from hp115id.records.ingest import IngestOptions, ingest_config, ingest_one
@@ -161,7 +162,7 @@ def ingest(src: str | Path, out: str | Path | None = None, fmt: str = "auto",
         positive(max_gap, "--max-gap")
     options = IngestOptions(format=fmt, mapping=pairs(mapping, "--map"),
                             units=pairs(units, "--units"), dt_s=dt, max_gap_s=max_gap,
-                            require=tuple(require or ()))
+                            require=tuple(require or ()), preset=preset)
     if kinematics not in ("euler", "paper"):
         raise ParameterError(f"--kinematics must be euler or paper, got {kinematics!r}")
     sidecar, report = ingest_one(source, out, options, compat=check, kinematics=kinematics)

@@ -98,10 +98,14 @@ def ingest(
         help="Kinematics of the check: euler, or paper (Eqs. 1a, 1d as the HP 115 "
         "simulator flies them).")] = "euler",
     quiet: QuietOpt = False,
+    preset: Annotated[str | None, typer.Option(
+        "--preset", help="A known layout, no --map needed: sidpac (SIDPAC's fdata by its "
+        "standard channel numbering).")] = None,
 ) -> None:
-    """Read a raw record into SI units on a uniform time base, with provenance."""
+    """Read a raw record into SI units on a uniform time base, with provenance (MATLAB v7.3
+    files included)."""
     outcome = tasks.ingest(src, out, fmt, mapping, units, dt, max_gap, require, check,
-                           kinematics, quiet)
+                           kinematics, quiet, preset)
     emit(outcome, quiet)
     if outcome.json is not None:
         typer.echo(json.dumps(outcome.json, indent=2))

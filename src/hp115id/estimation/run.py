@@ -45,7 +45,7 @@ def load_record(cfg: EstimationSetup, name: str) -> TimeHistory:
         raise InputFileError(f"{path}: reference data not found; set HP115ID_REFERENCE_DATA "
                              "to the folder that holds them (see README, Reference data)")
     return ingest_time_history(path, IngestOptions(format=rec.format, mapping=rec.map,
-                                                   units=rec.units))
+                                                   units=rec.units, preset=rec.preset))
 
 
 def window(th: TimeHistory, t_start: float | None, t_end: float | None) -> pd.DataFrame:

@@ -31,6 +31,7 @@ class RecordConfig(_Strict):
 
     src: str
     format: str = "auto"
+    preset: str | None = None
     map: dict[str, str] = Field(default_factory=dict)
     units: dict[str, str] = Field(default_factory=dict)
     needs_reference_data: bool = False

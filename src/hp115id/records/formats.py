@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hp115id.errors import ParameterError
+from hp115id.records.presets import preset_columns
 from hp115id.records.readers import RawChannels, read_asc, read_mat, read_unit_csv
 from hp115id.records.wpd import read_wpd_csv, read_wpd_json
 
@@ -63,9 +64,13 @@ def detect_format(path: str) -> str:
 
 
 def read_raw_channels(path: str, fmt: str, mapping: dict[str, str],
-                      units: dict[str, str]) -> RawChannels:
-    """Read ``path`` with the reader of ``fmt`` (``auto``: :func:`detect_format`)."""
+                      units: dict[str, str], preset: str | None = None) -> RawChannels:
+    """Read ``path`` with the reader of ``fmt`` (``auto``: :func:`detect_format`); a
+    ``preset``'s column map and units come under those given."""
     name = detect_format(path) if fmt == "auto" else fmt
     if name not in REGISTRY:
         raise ParameterError(f"unknown format {name!r}; use one of {FORMATS}")
-    return REGISTRY[name].reader(path, mapping, units)
+    preset_map, preset_units = preset_columns(preset)
+    given = set(mapping.values())
+    mapping = {**{k: c for k, c in preset_map.items() if c not in given}, **mapping}
+    return REGISTRY[name].reader(path, mapping, {**preset_units, **units})

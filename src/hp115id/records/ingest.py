@@ -47,6 +47,9 @@ class IngestOptions:
         Channels that must be present (e.g. ``beta, p, r, phi`` for a lateral record).
     min_samples : int
         Shortest record accepted.
+    preset : str, optional
+        A known file layout (:mod:`hp115id.records.presets`: ``sidpac``), under ``mapping``
+        and ``units``.
     """
 
     format: str = "auto"
@@ -56,9 +59,11 @@ class IngestOptions:
     max_gap_s: float | None = None
     require: tuple[str, ...] = ()
     min_samples: int = 10
+    preset: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        return {"format": self.format, "map": dict(sorted(self.mapping.items())),
+        return {"format": self.format, "preset": self.preset,
+                "map": dict(sorted(self.mapping.items())),
                 "units": dict(sorted(self.units.items())), "dt_s": self.dt_s,
                 "max_gap_s": self.max_gap_s, "require": list(self.require),
                 "min_samples": self.min_samples}
@@ -66,7 +71,8 @@ class IngestOptions:
 
 def read_raw(path: str, options: IngestOptions) -> RawChannels:
     """Dispatch to the reader of the options' format (:mod:`hp115id.records.formats`)."""
-    return read_raw_channels(path, options.format, options.mapping, options.units)
+    return read_raw_channels(path, options.format, options.mapping, options.units,
+                             options.preset)
 
 
 def ingest_time_history(src: str | Path, options: IngestOptions | None = None) -> TimeHistory:

@@ -217,6 +217,24 @@ def read_asc(path: str, mapping: dict[str, str], units: dict[str, str]) -> RawCh
     return _indexed(path, matrix, mapping, units, "asc", first_line=1)
 
 
+def _read_mat73(path: str) -> dict[str, np.ndarray]:
+    """The numeric variables of a MATLAB v7.3 (HDF5) file, as MATLAB sees them (HDF5 holds
+    each matrix column-major, so transposed)."""
+    import h5py
+
+    out: dict[str, np.ndarray] = {}
+    try:
+        with h5py.File(path, "r") as f:
+            for name, item in f.items():
+                if isinstance(item, h5py.Dataset) and item.dtype.kind in "fiu":
+                    out[name] = np.asarray(item[()], dtype=float).T
+    except OSError as exc:
+        raise InputFileError(f"{path}: not a readable MATLAB v7.3 file ({exc})") from None
+    if not out:
+        raise InputFileError(f"{path}: a MATLAB v7.3 file without numeric matrices")
+    return out
+
+
 def read_mat(path: str, mapping: dict[str, str], units: dict[str, str]) -> RawChannels:
     """MATLAB file: SIDPAC-style ``fdata`` matrix (with ``t``, or time in a mapped column),
     or named vectors whose names are channels (``--map NAME=CHANNEL`` renames)."""
@@ -224,13 +242,27 @@ def read_mat(path: str, mapping: dict[str, str], units: dict[str, str]) -> RawCh
 
     if not Path(path).is_file():
         raise InputFileError(f"{path}: file not found")
+    with open(path, "rb") as handle:
+        hdf5 = handle.read(520)[512:520] == b"\x89HDF\r\n\x1a\n"  # v7.3: HDF5 after 512 bytes
     try:
-        content = loadmat(path, squeeze_me=False)
+        content = _read_mat73(path) if hdf5 else loadmat(path, squeeze_me=False)
+    except NotImplementedError:  # scipy's word for a v7.3 file it cannot read
+        content = _read_mat73(path)
+    except InputFileError:
+        raise
     except Exception as exc:  # scipy raises MatReadError, ValueError, ... for a bad file
         raise InputFileError(f"{path}: not a readable MATLAB file ({exc})") from None
     variables = {k: v for k, v in content.items() if not k.startswith("__")}
     if "fdata" in variables:
         matrix = np.asarray(variables["fdata"], dtype=float)
+        if matrix.ndim != 2:
+            raise InputFileError(f"{path}: fdata is not a matrix (shape {matrix.shape})")
+        mapping = {k: v for k, v in mapping.items() if not k.isdigit()
+                   or int(k) <= matrix.shape[1]}
+        if not mapping:
+            raise InputFileError(f"{path}: an fdata matrix has no channel names: give "
+                                 "--preset sidpac (SIDPAC's standard channel numbering) or "
+                                 "--map COL=CHANNEL with --units COL=UNIT")
         if "t" in variables and not any(v == "time" for v in mapping.values()):
             t = np.asarray(variables["t"], dtype=float).ravel()
             if len(t) != matrix.shape[0]:
