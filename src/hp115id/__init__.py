@@ -26,6 +26,7 @@ _EXPORTS = {
     "sweep_alpha": "hp115id.api", "read_record": "hp115id.api", "read_table": "hp115id.api",
     "estimate": "hp115id.api", "fit_static": "hp115id.api", "extrapolate": "hp115id.api",
     "propagate_uncertainty": "hp115id.api", "bundled_aircraft_path": "hp115id.api",
+    "design_input": "hp115id.api", "MultisineDesign": "hp115id.input_design",
     "Aircraft": "hp115id.aircraft", "FlightCondition": "hp115id.aircraft",
     "LimitCycles": "hp115id.limitcycle.lateral", "LateralCycle": "hp115id.limitcycle.lateral",
     "AlphaSweep": "hp115id.limitcycle.over_alpha", "Branch": "hp115id.limitcycle.continuation",
@@ -39,18 +40,44 @@ _EXPORTS = {
 }
 
 __all__ = [
-    "Aircraft", "AlphaSweep", "Branch", "EstimationResult", "Extrapolation", "FlightCondition",
-    "HP115Error", "InputFileError", "LateralCycle", "LimitCycles", "ModeSet", "ModeSweep",
-    "ModelError", "ParameterError", "StaticFits", "StaticTable", "TimeHistory",
-    "UncertaintyResult", "__version__", "bundled_aircraft_path", "estimate", "extrapolate",
-    "fit_static", "limit_cycles", "load_aircraft", "propagate_uncertainty", "read_record",
-    "read_table", "sweep_alpha",
+    "Aircraft",
+    "AlphaSweep",
+    "Branch",
+    "EstimationResult",
+    "Extrapolation",
+    "FlightCondition",
+    "HP115Error",
+    "InputFileError",
+    "LateralCycle",
+    "LimitCycles",
+    "ModeSet",
+    "ModeSweep",
+    "ModelError",
+    "MultisineDesign",
+    "ParameterError",
+    "StaticFits",
+    "StaticTable",
+    "TimeHistory",
+    "UncertaintyResult",
+    "__version__",
+    "bundled_aircraft_path",
+    "design_input",
+    "estimate",
+    "extrapolate",
+    "fit_static",
+    "limit_cycles",
+    "load_aircraft",
+    "propagate_uncertainty",
+    "read_record",
+    "read_table",
+    "sweep_alpha",
 ]
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from hp115id.aircraft import Aircraft, FlightCondition
     from hp115id.api import (
         bundled_aircraft_path,
+        design_input,
         estimate,
         extrapolate,
         fit_static,
@@ -63,6 +90,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     )
     from hp115id.errors import HP115Error, InputFileError, ModelError, ParameterError
     from hp115id.estimation.result import EstimationResult
+    from hp115id.input_design import MultisineDesign
     from hp115id.limitcycle.continuation import Branch
     from hp115id.limitcycle.envelope import Extrapolation
     from hp115id.limitcycle.lateral import LateralCycle, LimitCycles

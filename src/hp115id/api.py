@@ -359,6 +359,33 @@ def extrapolate(record: TimeHistory | str | Path, channel: str = "beta",
                                              "channel": channel, "lowpass_hz": cutoff})
 
 
+def design_input(controls: Sequence[str] = ("aileron", "rudder"),
+                 band_hz: tuple[float, float] = (0.1, 1.5), duration_s: float = 20.0,
+                 dt_s: float = 0.02, amplitude_deg: float | Sequence[float] = 2.0
+                 ) -> Any:
+    """Orthogonal phase-optimized multisine inputs, one per control (SIDPAC's ``mkmsswp``).
+
+    Parameters
+    ----------
+    controls : sequence of str
+        ``aileron``, ``rudder``, ``elevator``; each gets its own harmonics of 1/duration.
+    band_hz : (float, float)
+        Frequency band (Hz).
+    duration_s, dt_s : float
+        Record length and sample interval (s).
+    amplitude_deg : float or sequence of float
+        Largest deflection of each control (deg).
+
+    Returns
+    -------
+    MultisineDesign
+        ``.signals_rad``, ``.relative_peak_factors()``, ``.orthogonality()``, ``.write(csv)``.
+    """
+    from hp115id.input_design import design_multisine
+
+    return design_multisine(controls, band_hz, duration_s, dt_s, amplitude_deg)
+
+
 def propagate_uncertainty(aircraft: str | Path | None = None, *,
                           sources: Sequence[Mapping[str, Any]], alpha_deg: Sequence[float],
                           variant: str = "flight", method: str = "approx", draws: int = 2000,
@@ -409,6 +436,7 @@ def propagate_uncertainty(aircraft: str | Path | None = None, *,
     return study.result()
 
 
-__all__ = ["bundled_aircraft_path", "estimate", "extrapolate", "fit_static", "limit_cycles",
+__all__ = ["bundled_aircraft_path", "design_input", "estimate", "extrapolate", "fit_static",
+           "limit_cycles",
            "load_aircraft", "propagate_uncertainty", "read_record", "read_table",
            "sweep_alpha"]

@@ -64,6 +64,7 @@ TASKS: dict[str, str] = {
     "simulate": "hp115id.app.record_tasks:simulate",
     "ingest": "hp115id.app.record_tasks:ingest",
     "bundle_data": "hp115id.app.record_tasks:bundle_data",
+    "design_input": "hp115id.app.record_tasks:design_input",
     "verify_data": "hp115id.app.record_tasks:verify_data",
     "limit_cycle": "hp115id.app.limitcycle_tasks:limit_cycle",
     "oscillator": "hp115id.app.limitcycle_tasks:oscillator",

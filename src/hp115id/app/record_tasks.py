@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from hp115id.app import (
     DEG,
     MAX_ITEMS,
@@ -15,6 +17,7 @@ from hp115id.app import (
     pairs,
     positive,
     writable,
+    write_table_result,
 )
 from hp115id.errors import ParameterError
 
@@ -36,8 +39,10 @@ def parse_noise(items: list[str]) -> dict[str, float]:
     return noise
 
 
-def read_input_table(path: Path) -> Any:
-    """A control-input table ``time[s],VALUE[deg]`` (or ``[rad]``) as an input signal."""
+def read_input_table(path: Path) -> dict[str, Any]:
+    """A control-input table as input signals: ``time[s],VALUE[deg]`` (or ``[rad]``), one
+    signal for ``--input-channel``, or ``time[s],da[deg],dr[deg]`` (what ``design-input``
+    writes), one per named channel. Returns ``{"value": Table}`` or ``{"da": ..., "dr": ...}``."""
     from hp115id.inputs import Table
 
     try:
@@ -47,23 +52,30 @@ def read_input_table(path: Path) -> Any:
     if not lines:
         raise ParameterError(f"--input-table {path}: empty file")
     header = [h.strip() for h in lines[0].split(",")]
-    if len(header) != 2 or not header[0].startswith("time") or not header[1].endswith(
-            ("[deg]", "[rad]")):
+    names = [h.split("[")[0] for h in header[1:]]
+    if len(header) < 2 or not header[0].startswith("time") or not all(
+            h.endswith(("[deg]", "[rad]")) for h in header[1:]) or (
+            len(header) > 2 and not set(names) <= {"da", "dr"}):
         raise ParameterError(
-            f"--input-table {path}, line 1: expected header 'time[s],VALUE[deg]' or '...[rad]'")
-    scale = DEG if header[1].endswith("[deg]") else 1.0
-    times, values = [], []
+            f"--input-table {path}, line 1: expected header 'time[s],VALUE[deg]' (or [rad]), "
+            "or 'time[s],da[deg],dr[deg]'")
+    scales = [DEG if h.endswith("[deg]") else 1.0 for h in header[1:]]
+    rows: list[list[float]] = []
     for line_no, line in enumerate(lines[1:], 2):
         if not line.strip():
             continue
         cells = line.split(",")
         try:
-            times.append(float(cells[0]))
-            values.append(float(cells[1]) * scale)
-        except (ValueError, IndexError):
-            raise ParameterError(f"--input-table {path}, line {line_no}: two numbers "
-                                 "expected") from None
-    return Table(tuple(times), tuple(values), source=str(path))
+            rows.append([float(c) for c in cells[:len(header)]])
+        except ValueError:
+            rows.append([])
+        if len(rows[-1]) != len(header):
+            raise ParameterError(f"--input-table {path}, line {line_no}: {len(header)} "
+                                 "numbers expected") from None
+    data = np.array(rows, dtype=float).reshape(-1, len(header))
+    keys = ["value"] if len(header) == 2 else names
+    return {key: Table(tuple(data[:, 0]), tuple(data[:, i + 1] * scales[i]),
+                       source=f"{path}:{key}") for i, key in enumerate(keys)}
 
 
 def _input_signal(kind: str, amplitude_rad: float, start: float, pulse: float,
@@ -83,6 +95,15 @@ def _input_signal(kind: str, amplitude_rad: float, start: float, pulse: float,
             raise ParameterError("--input table needs --input-table FILE")
         return read_input_table(Path(table))
     return None
+
+
+def _surfaces(signal: Any, channel: str) -> tuple[Any, Any]:
+    """(aileron, rudder) signals from one signal for ``channel`` or a table of both."""
+    if isinstance(signal, dict) and "value" not in signal:
+        return signal.get("da"), signal.get("dr")
+    if isinstance(signal, dict):
+        signal = signal["value"]
+    return (signal, None) if channel == "aileron" else (None, signal)
 
 
 def simulate(out: str | Path, aircraft: str | Path | None = None, alpha_deg: float = 12.0,
@@ -126,11 +147,11 @@ def simulate(out: str | Path, aircraft: str | Path | None = None, alpha_deg: flo
     if alpha_final_deg is not None:
         schedule = AlphaSchedule(alpha_deg * DEG, alpha_final_deg * DEG, alpha_ramp_start,
                                  alpha_ramp_duration)
+    aileron, rudder = _surfaces(signal, input_channel)
     result = run(
         ac, alpha_deg * DEG, variant, duration, dt,
         x0=(beta0_deg * DEG, p0_dps * DEG, r0_dps * DEG, phi0_deg * DEG, 0.0),
-        aileron=signal if input_channel == "aileron" else None,
-        rudder=signal if input_channel == "rudder" else None,
+        aileron=aileron, rudder=rudder,
         turbulence=Turbulence(turbulence_sigma, turbulence_length) if turbulence_sigma else None,
         noise_std=parse_noise(noise or []),
         alpha_schedule=schedule, seed=seed, aircraft_path=model_path, progress=not quiet)
@@ -167,6 +188,33 @@ def ingest(src: str | Path, out: str | Path | None = None, fmt: str = "auto",
         raise ParameterError(f"--kinematics must be euler or paper, got {kinematics!r}")
     sidecar, report = ingest_one(source, out, options, compat=check, kinematics=kinematics)
     return Outcome(report, [Path(out), sidecar], [f"wrote {out} and {sidecar}"], json=report)
+
+
+def design_input(out: str | Path, channels: str = "aileron,rudder", band: str = "0.1:1.5",
+                 duration: float = 20.0, dt: float = 0.02, amplitude: str = "2",
+                 quiet: bool = False) -> Outcome:
+    """Orthogonal phase-optimized multisine inputs, written as a table ``simulate --input
+    table`` flies (and their exact JSON beside)."""
+    from hp115id.input_design import design_multisine
+
+    output(out, (".csv",))
+    try:
+        low, high = (float(v) for v in band.split(":"))
+        amplitudes = [float(v) for v in amplitude.split(",")]
+    except ValueError:
+        raise ParameterError(f"--band {band!r} (LOW:HIGH, Hz) and --amplitude {amplitude!r} "
+                             "(DEG or DEG,DEG,...) must be numbers") from None
+    controls = [c.strip() for c in channels.split(",") if c.strip()]
+    if len(amplitudes) not in (1, len(controls)):
+        raise ParameterError(f"--amplitude: one value, or one per channel ({len(controls)})")
+    design = design_multisine(controls, (low, high), positive(duration, "--duration"),
+                              positive(dt, "--dt"),
+                              amplitudes[0] if len(amplitudes) == 1 else amplitudes)
+    written = write_table_result(design, out)
+    rpf = ", ".join(f"{c} {v:.3f}" for c, v in design.relative_peak_factors().items())
+    return Outcome(design, written, [f"wrote {out}: relative peak factor {rpf}; largest "
+                                     f"normalised inner product {design.orthogonality():.1e}"],
+                   json=design.to_dict())
 
 
 def bundle_data(aircraft: str | Path | None = None, out: str | Path = Path("data/raw/hp115"),

@@ -111,6 +111,27 @@ def ingest(
         typer.echo(json.dumps(outcome.json, indent=2))
 
 
+@app.command("design-input")
+def design_input(
+    out: Annotated[Path, typer.Option("--out", help="Input table CSV (time[s],da[deg],"
+                                      "dr[deg]); its JSON design beside.")],
+    channels: Annotated[str, typer.Option(help="Controls, comma-separated: aileron, "
+                                          "rudder, elevator.")] = "aileron,rudder",
+    band: Annotated[str, typer.Option(help="Frequency band LOW:HIGH (Hz).")] = "0.1:1.5",
+    duration: Annotated[float, typer.Option(help="Record length (s).")] = 20.0,
+    dt: Annotated[float, typer.Option(help="Sample interval (s).")] = 0.02,
+    amplitude: Annotated[str, typer.Option(help="Largest deflection (deg), one or one per "
+                                           "channel.")] = "2",
+    as_json: Annotated[bool, typer.Option("--json", help="Print the design as JSON.")]
+    = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Orthogonal phase-optimized multisine inputs (SIDPAC's mkmsswp): each control its own
+    harmonics of 1/duration in the band, phases for a low relative peak factor."""
+    emit(tasks.design_input(out, channels, band, duration, dt, amplitude, quiet), quiet,
+         as_json)
+
+
 @app.command("bundle-data")
 def bundle_data(
     aircraft: AircraftOpt = Path("data/raw/hp115/aircraft.toml"),
