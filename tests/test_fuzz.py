@@ -214,3 +214,40 @@ def test_fuzz_pipeline_file(capsys: pytest.CaptureFixture[str], key: str,
         assert not (folder / "PWNED").exists() and not Path("/etc/x").exists()
         changed = {k for k, v in snapshot(folder).items() if before.get(k) != v}
         assert all(k.startswith(("data/processed/", "reports/")) for k in changed), changed
+
+
+@FUZZ
+@given(channels=st.sampled_from(["aileron,rudder", "rudder", "aileron,aileron", "x", ""]),
+       band=st.sampled_from(["0.1:1.5", "1.5:0.1", "0:1", "a:b", "0.1", "0.1:1e9"]),
+       duration=NUMBERS, amplitude=st.sampled_from(["2", "-1", "nan", "1,2", "1,2,3", "x"]),
+       out=PATHS)
+def test_fuzz_design_input(capsys: pytest.CaptureFixture[str], channels: str, band: str,
+                           duration: str, amplitude: str, out: str) -> None:
+    short = duration if duration not in ("21", "1e300", "1e11", "inf") else "20"
+    check(["design-input", "--channels", channels, "--band", band, "--duration", short,
+           "--amplitude", amplitude, "--out", out, "--quiet"], {out}, capsys)
+
+
+@FUZZ
+@given(kind=st.sampled_from(["amplitude", "branch", "envelope", "table2", "derivatives",
+                             "responses", "uncertainty", "residuals", "estimates-table",
+                             "model-table", "n3-comparison", "nope"]),
+       source=st.sampled_from(["data/raw/hp115/dr_flight_a15.csv", "a_file", "missing.json",
+                               "data/raw/hp115/aircraft.toml", "osc.toml"]),
+       draws=NUMBERS, out=PATHS)
+def test_fuzz_figures_estimates_and_studies(capsys: pytest.CaptureFixture[str], kind: str,
+                                            source: str, draws: str, out: str) -> None:
+    stem = str(Path(out).with_suffix(""))
+    check(["figure", kind, "--out", stem, "--sweep", f"x={source}", "--approx", source,
+           "--exact", source, "--extrapolation", source, "--record", source, "--records",
+           f"x={source}", "--estimate", f"x={source}", "--joint-fit", source], {stem},
+          capsys)
+    check(["plot-modes", f"x={source}", "--out", stem], {stem}, capsys)
+    check(["predict-from-fits", source, "--out", out], {out}, capsys)
+    for config in (source, "osc.toml"):
+        check(["estimate", config, "--method", "ee", "--out", out, "--quiet"], {out}, capsys)
+        check(["derivatives", config, "--out", out, "--quiet"], {out}, capsys)
+        check(["uncertainty", config, "--out", "unc", "--draws", draws, "--quiet"],
+              {"unc/"}, capsys)
+        check(["report", config, "--headline", out], {out}, capsys)
+    check(["verify-data", "data/raw/hp115", "--out", out], {out}, capsys)
