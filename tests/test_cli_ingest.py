@@ -8,7 +8,7 @@ import string
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from hp115id.cli import main
@@ -94,6 +94,7 @@ header = st.sampled_from(["time[s]", "beta[deg]", "p[dps]", "ay[g]", "beta", "x[
 @given(headers=st.lists(header, min_size=1, max_size=5),
        rows=st.lists(st.lists(cell, min_size=0, max_size=6), max_size=12),
        garbage=st.binary(max_size=20))
+@example(headers=["time[s]"], rows=[["", "\r0"]], garbage=b"")  # a lone CR in a cell
 def test_random_malformed_csv_never_tracebacks(tmp_path: Path,
                                                capsys: pytest.CaptureFixture[str],
                                                headers: list[str], rows: list[list[str]],

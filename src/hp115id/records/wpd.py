@@ -164,7 +164,10 @@ def read_wpd_csv(path: str, mapping: dict[str, str], units: dict[str, str],
     """A WebPlotDigitizer CSV export: "export all" (row 1 dataset names, row 2 X,Y, blank
     padding) or a single dataset (X,Y rows, named by --map or the file name)."""
     text = read_text(path)
-    rows = list(csv.reader(io.StringIO(text)))
+    try:
+        rows = list(csv.reader(io.StringIO(text)))
+    except csv.Error as exc:  # e.g. a lone carriage return inside a cell
+        raise InputFileError(f"{path}: not a readable CSV table ({exc})") from None
     out = RawChannels(path=path, reader="wpd-csv", uniform=False)
     if len(rows) >= 2 and rows[1] and all(c.strip().upper() in ("X", "Y", "") for c in rows[1]) \
             and any(c.strip() for c in rows[0]):
