@@ -22,10 +22,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hp115id.cli import main
-from tests.conftest import HP115_TOML, ROOT
-from tests.test_hardening import STAGES
+from tests.conftest import HP115_TOML
+from tests.test_hardening import STAGES, make_project
 
-RAW = ROOT / "data" / "raw" / "hp115"
 FUZZ = settings(max_examples=int(os.environ.get("HP115ID_FUZZ_EXAMPLES", "25")),
                 deadline=None, derandomize=True,
                 suppress_health_check=[HealthCheck.function_scoped_fixture,
@@ -41,12 +40,7 @@ PATHS = st.sampled_from(["out.csv", "out.json", "out.parquet", "x", "a_dir", "a_
 @contextmanager
 def project() -> Iterator[Path]:
     """A fresh project folder as the working folder."""
-    folder = Path(tempfile.mkdtemp(prefix="hp115id-fuzz-"))
-    raw = folder / "data" / "raw" / "hp115"
-    raw.mkdir(parents=True)
-    for name in ("aircraft.toml", "dr_flight_a15.csv", "dr_flight_a15.json",
-                 "growth_flight_a21.csv", "growth_flight_a21.json", "tunnel_static.csv"):
-        shutil.copy(RAW / name, raw / name)
+    folder = make_project(Path(tempfile.mkdtemp(prefix="hp115id-fuzz-")))
     (folder / "a_dir").mkdir()
     (folder / "a_file").write_text("x")
     (folder / "osc.toml").write_text("[[term]]\nx = 1\nv = 0\ncoef = 1.0\n"

@@ -21,16 +21,20 @@ from tests.test_cli import run
 RAW = ROOT / "data" / "raw" / "hp115"
 
 
-@pytest.fixture()
-def project(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    """A project folder (``data/raw/hp115`` with the model and a few records) as the working
-    folder."""
-    raw = tmp_path / "data" / "raw" / "hp115"
+def make_project(folder: Path) -> Path:
+    """A project folder: ``data/raw/hp115`` with the model and a few records."""
+    raw = folder / "data" / "raw" / "hp115"
     raw.mkdir(parents=True)
     for name in ("aircraft.toml", "dr_flight_a15.csv", "dr_flight_a15.json",
                  "growth_flight_a21.csv", "growth_flight_a21.json", "tunnel_static.csv"):
         shutil.copy(RAW / name, raw / name)
-    monkeypatch.chdir(tmp_path)
+    return folder
+
+
+@pytest.fixture()
+def project(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """:func:`make_project` as the working folder."""
+    monkeypatch.chdir(make_project(tmp_path))
     return tmp_path
 
 

@@ -251,8 +251,8 @@ def estimate(model: Mapping[str, Any] | str | None = None,
         section["model"] = "api"
     elif isinstance(model, str):
         section["model"] = model
-    if method in ("ee",) and model is None and "models" not in section:
-        section.setdefault("model", "paper")
+    if method == "ee" and model is None and not section.get("models"):
+        section.setdefault("model", "paper")  # no regressors named: the paper's model
     base.setdefault("estimate", {})[method] = section
     from hp115id.config_files import validate
 

@@ -10,6 +10,7 @@ the result object, the files written, the lines a person reads, the failures. Th
 from __future__ import annotations
 
 import importlib
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -210,4 +211,4 @@ def count(value: int, flag: str, low: int, high: int = MAX_POINTS) -> int:
     return value
 
 
-DEG = 3.141592653589793 / 180
+DEG = math.pi / 180

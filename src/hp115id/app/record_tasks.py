@@ -66,10 +66,10 @@ def read_input_table(path: Path) -> dict[str, Any]:
             continue
         cells = line.split(",")
         try:
+            if len(cells) < len(header):
+                raise ValueError
             rows.append([float(c) for c in cells[:len(header)]])
         except ValueError:
-            rows.append([])
-        if len(rows[-1]) != len(header):
             raise ParameterError(f"--input-table {path}, line {line_no}: {len(header)} "
                                  "numbers expected") from None
     data = np.array(rows, dtype=float).reshape(-1, len(header))

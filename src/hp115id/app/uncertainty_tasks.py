@@ -25,12 +25,12 @@ def uncertainty(config: str | Path, out: str | Path, draws: int | None = None,
         count(draws, "--draws", 2, MAX_ITEMS)
     if jobs is not None:
         count(jobs, "--jobs", 1, 1024)
-    writable(Path(out) / "summary_approx.csv")
+    if method not in ("approx", "exact"):
+        raise ParameterError(f"--method must be approx or exact, got {method!r}")
+    writable(Path(out) / f"summary_{method}.csv")
     cfg = PipelineConfig.from_toml(config)
     if cfg.uncertainty is None or cfg.aircraft is None:
         raise ParameterError(f"{config}: needs 'aircraft' and an [uncertainty] section")
-    if method not in ("approx", "exact"):
-        raise ParameterError(f"--method must be approx or exact, got {method!r}")
     unc = cfg.uncertainty
     sources = [{**s.model_dump(),
                 "estimate": str(cfg.resolve(s.estimate)) if s.estimate else None,

@@ -25,6 +25,9 @@ AlphaOpt = Annotated[float, typer.Option("--alpha-deg", help="Trimmed angle of a
 VariantOpt = Annotated[
     str, typer.Option("--variant", help="Model variant: simulator (1/2 y_v) or flight.")
 ]
+AlphaFromOpt = Annotated[float, typer.Option(help="First alpha (deg).")]
+AlphaToOpt = Annotated[float, typer.Option(help="Last alpha (deg).")]
+PointsOpt = Annotated[int, typer.Option(help="Number of alpha values.")]
 QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars.")]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object.")]
 JsonOutOpt = Annotated[Path | None, typer.Option(

@@ -13,10 +13,13 @@ from hp115id.app import limitcycle_tasks as tasks
 from hp115id.app import uncertainty_tasks
 from hp115id.cli.common import (
     AircraftOpt,
+    AlphaFromOpt,
     AlphaOpt,
+    AlphaToOpt,
     JobsOpt,
     JsonOpt,
     JsonOutOpt,
+    PointsOpt,
     QuietOpt,
     SchedulerOpt,
     VariantOpt,
@@ -65,9 +68,9 @@ def sweep(
     out: Annotated[Path, typer.Option("--out", help="Output CSV, one row per alpha and cycle.")],
     aircraft: AircraftOpt = None,
     variant: VariantOpt = "flight",
-    alpha_deg_from: Annotated[float, typer.Option(help="First alpha (deg).")] = 10.0,
-    alpha_deg_to: Annotated[float, typer.Option(help="Last alpha (deg).")] = 30.0,
-    points: Annotated[int, typer.Option(help="Number of alpha values.")] = 41,
+    alpha_deg_from: AlphaFromOpt = 10.0,
+    alpha_deg_to: AlphaToOpt = 30.0,
+    points: PointsOpt = 41,
     method: Annotated[Method, typer.Option(help="approx or exact.")] = Method.approx,
     grid: Annotated[list[str] | None, typer.Option(
         "--grid", help="PARAM=FROM:TO:N, repeatable: alpha_deg in degrees, any derivative "

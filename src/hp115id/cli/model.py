@@ -10,9 +10,12 @@ import typer
 from hp115id.app import model_tasks as tasks
 from hp115id.cli.common import (
     AircraftOpt,
+    AlphaFromOpt,
     AlphaOpt,
+    AlphaToOpt,
     JsonOpt,
     JsonOutOpt,
+    PointsOpt,
     QuietOpt,
     VariantOpt,
     app,
@@ -34,9 +37,9 @@ def modes(
     out: Annotated[Path, typer.Option("--out", help="Output CSV, one row per alpha.")],
     aircraft: AircraftOpt = None,
     variant: VariantOpt = "flight",
-    alpha_deg_from: Annotated[float, typer.Option(help="First alpha (deg).")] = 2.0,
-    alpha_deg_to: Annotated[float, typer.Option(help="Last alpha (deg).")] = 32.0,
-    points: Annotated[int, typer.Option(help="Number of alpha values.")] = 61,
+    alpha_deg_from: AlphaFromOpt = 2.0,
+    alpha_deg_to: AlphaToOpt = 32.0,
+    points: PointsOpt = 61,
     quiet: QuietOpt = False,
 ) -> None:
     """Linear modes against alpha (the paper's Fig. 12: frequency and damping)."""

@@ -9,6 +9,7 @@ report. ``hp115id.estimate`` builds one in memory.
 from __future__ import annotations
 
 import os
+import typing
 from pathlib import Path
 from typing import Any, Literal
 
@@ -55,7 +56,7 @@ EstimateConfig = _estimate_config()
 
 DerivativeMethod = Literal["ee", "oe", "ekf", "timevector"]
 #: the methods the derivatives-over-alpha study runs on every record (a subset of METHODS)
-DERIVATIVE_METHODS: tuple[DerivativeMethod, ...] = ("ee", "oe", "ekf", "timevector")
+DERIVATIVE_METHODS: tuple[DerivativeMethod, ...] = typing.get_args(DerivativeMethod)
 
 
 class DerivativesConfig(_Strict):
