@@ -368,6 +368,11 @@ def _finite(fc: FlightCondition) -> FlightCondition:
     f = fc.factors()
     values = {"V": fc.V, "side factor rho S V / m": f.side, "roll factor": f.roll,
               "yaw factor": f.yaw, **fc.derivatives()}
+    # One reduction first (continuation and Monte Carlo build thousands of conditions); the
+    # per-name search runs only when that sum is not finite.
+    total = sum(v if isinstance(v, float) else float(np.sum(v)) for v in values.values())
+    if math.isfinite(total):
+        return fc
     for name, value in values.items():
         if not np.all(np.isfinite(value)):
             raise ModelError(f"at alpha = {fc.alpha_deg:g} deg the model's {name} is {value} "

@@ -108,7 +108,11 @@ class LateralDynamics:
 
         def pad(c: FloatArray) -> FloatArray:
             c = np.asarray(c, dtype=float)
-            return np.pad(c, [(0, n_terms - len(c))] + [(0, 0)] * (c.ndim - 1))
+            if len(c) == n_terms:
+                return c
+            out = np.zeros((n_terms, *c.shape[1:]))
+            out[:len(c)] = c
+            return out
 
         Lb, Nb = decouple(roll_force * pad(fc.l), yaw_force * pad(fc.n))  # (K,) or (K, M)
         Lp, Np = decouple(roll_force * rate * fc.lp, yaw_force * rate * fc.np)

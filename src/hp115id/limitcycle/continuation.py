@@ -91,22 +91,63 @@ class Branch(Result):
         return figure_of(ax)
 
 
-def _closing_residual(aircraft: Aircraft, variant: str) -> Callable[..., Any]:
+Flow = Callable[..., tuple[np.ndarray, np.ndarray | None, np.ndarray | None]]
+
+
+def _flow_of(kernel: str) -> Callable[[LateralDynamics], Flow]:
+    """``flow(dyn)(z0, T, monodromy, samples) -> (z(T), M or None, orbit or None)`` for the
+    compiled kernels or the reference (scipy's DOP853 through the Python field)."""
+    if kernel == "compiled":
+        from hp115id.limitcycle import kernels
+
+        def compiled(dyn: LateralDynamics) -> Flow:
+            coef, rates = kernels.pack(dyn)
+
+            def flow(z0: np.ndarray, T: float, monodromy: bool = False, samples: int = 0
+                     ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+                return kernels.flow_lateral(coef, rates, z0, T, monodromy, samples)
+
+            return flow
+
+        return compiled
+    if kernel != "reference":
+        raise ValueError(f"kernel must be compiled or reference, not {kernel!r}")
+
+    def reference(dyn: LateralDynamics) -> Flow:
+        f, jac = reduced_field(dyn)
+
+        def flow(z0: np.ndarray, T: float, monodromy: bool = False, samples: int = 0
+                 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+            orbit = sample_orbit(f, z0, T, samples) if samples else None
+            if monodromy:
+                zT, M = flow_with_monodromy(f, jac, z0, T, rtol=1e-9, atol=1e-11)
+                return zT, M, orbit
+            return _flow(f, z0, T), None, orbit
+
+        return flow
+
+    return reference
+
+
+def _closing_residual(aircraft: Aircraft, variant: str, kernel: str = "compiled"
+                      ) -> Callable[..., Any]:
     """``G(y) = z(T) - z0`` and, when asked, its 4x5 Jacobian and the monodromy matrix."""
+    flow_at = _flow_of(kernel)
 
     def residual(y: np.ndarray, with_jacobian: bool
                  ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         p0, r0, chi0, T, alpha = y
         dyn = LateralDynamics.from_condition(aircraft.at(float(alpha), variant))
-        f, jac = reduced_field(dyn)
+        flow = flow_at(dyn)
         z0 = np.array([0.0, p0, r0, chi0])
         if not with_jacobian:
-            return _flow(f, z0, float(T)) - z0, None, None
-        zT, M = flow_with_monodromy(f, jac, z0, float(T), rtol=1e-9, atol=1e-11)
+            return flow(z0, float(T))[0] - z0, None, None
+        zT, M, _ = flow(z0, float(T), True)
+        assert M is not None
         h = 1e-6
         dyn_h = LateralDynamics.from_condition(aircraft.at(float(alpha) + h, variant))
-        f_h, _ = reduced_field(dyn_h)
-        zT_h = _flow(f_h, z0, float(T))
+        zT_h = flow_at(dyn_h)(z0, float(T))[0]
+        f, _ = reduced_field(dyn)
         J = np.column_stack([(M - np.eye(4))[:, 1:], f(zT), (zT_h - zT) / h])
         return zT - z0, J, M
 
@@ -140,6 +181,7 @@ def continue_branch(
     points: int = 100,
     step: float = 0.02,
     progress: bool = False,
+    kernel: str = "compiled",
 ) -> Branch:
     """Follow the limit cycles from the Hopf point for ``points`` steps or until alpha leaves
     ``[Hopf - 10 deg, alpha_max]`` (default: the model's upper limit).
@@ -148,6 +190,9 @@ def continue_branch(
     ----------
     step : float
         Initial arclength step (weighted norm; alpha weighted by ALPHA_WEIGHT per rad).
+    kernel : {"compiled", "reference"}
+        The numba-compiled flow or scipy's DOP853 through the Python field (the tests compare
+        the two branches).
     """
     hopf = divergence_alpha_rad(aircraft, variant)
     if hopf is None:
@@ -156,14 +201,15 @@ def continue_branch(
     alpha_hi = math.radians(alpha_max_deg if alpha_max_deg is not None
                             else aircraft.alpha_range.max_deg)
     alpha_lo = max(math.radians(aircraft.alpha_range.min_deg), hopf - math.radians(10.0))
-    start = _start_near_hopf(aircraft, variant, hopf)
-    residual = _closing_residual(aircraft, variant)
+    start = _start_near_hopf(aircraft, variant, hopf, kernel)
+    residual = _closing_residual(aircraft, variant, kernel)
+    flow_at = _flow_of(kernel)
     weights = np.array([1.0, 1.0, 1.0, 1.0, ALPHA_WEIGHT])
     y = start
     _, J, _ = residual(y, True)
     # Orient the first tangent away from the Hopf point: the orbit's size must grow.
     tangent = _tangent(J, np.concatenate([y[:3], [0.0, 0.0]]), weights)
-    rows = [_describe(aircraft, variant, y)]
+    rows = [_describe(aircraft, variant, y, flow_at)]
     ds = step
     for _ in tqdm(range(points - 1), desc=f"continuation ({variant})", disable=not progress,
                   leave=False):
@@ -177,7 +223,7 @@ def continue_branch(
                 break
             continue
         y, tangent = y_new, _tangent(J_new, tangent, weights)
-        rows.append(_describe(aircraft, variant, y))
+        rows.append(_describe(aircraft, variant, y, flow_at))
         if abs(float(rows[-1]["max_multiplier"]) - 1.0) < 1e-5:
             # A second multiplier at +1: a branch point (e.g. symmetry breaking) or a fold of
             # a very flat branch; pseudo-arclength alone cannot choose the branch here.
@@ -214,7 +260,8 @@ def _corrector(residual: Callable[..., Any], y: np.ndarray, tangent: np.ndarray,
     return None, J
 
 
-def _start_near_hopf(aircraft: Aircraft, variant: str, hopf: float) -> np.ndarray:
+def _start_near_hopf(aircraft: Aircraft, variant: str, hopf: float, kernel: str
+                     ) -> np.ndarray:
     """First orbit of the branch: the smallest cycle averaging finds 0.3 deg either side of
     the Hopf point (supercritical: above it; subcritical: below), refined by shooting."""
     candidates = []
@@ -225,7 +272,8 @@ def _start_near_hopf(aircraft: Aircraft, variant: str, hopf: float) -> np.ndarra
             candidates.append((c.sigma_s_rad, alpha, dyn, c))
     for _, alpha, dyn, c in sorted(candidates, key=lambda item: item[0]):
         try:
-            cycle = exact_orbit(dyn, c.sigma_s_rad, c.omega_s, stable_guess=c.stable)
+            cycle = exact_orbit(dyn, c.sigma_s_rad, c.omega_s, stable_guess=c.stable,
+                                kernel=kernel)
         except ShootingError:
             continue
         assert cycle.orbit is not None and cycle.period_s is not None
@@ -235,15 +283,16 @@ def _start_near_hopf(aircraft: Aircraft, variant: str, hopf: float) -> np.ndarra
                          f"Hopf point at {math.degrees(hopf):.2f} deg")
 
 
-def _describe(aircraft: Aircraft, variant: str, y: np.ndarray) -> dict[str, float | bool]:
+def _describe(aircraft: Aircraft, variant: str, y: np.ndarray,
+              flow_at: Callable[[LateralDynamics], Flow]) -> dict[str, float | bool]:
     p0, r0, chi0, T, alpha = (float(v) for v in y)
     dyn = LateralDynamics.from_condition(aircraft.at(alpha, variant))
-    f, jac = reduced_field(dyn)
     z0 = np.array([0.0, p0, r0, chi0])
-    _, M = flow_with_monodromy(f, jac, z0, T)
+    _, M, orbit = flow_at(dyn)(z0, T, True, 256)
+    assert M is not None and orbit is not None
     multipliers = np.linalg.eigvals(M)
     nontrivial = np.delete(multipliers, int(np.argmin(np.abs(multipliers - 1.0))))
-    beta = sample_orbit(f, z0, T, 256)[0]
+    beta = orbit[0]
     first = 2.0 / len(beta) * abs(np.sum(beta * np.exp(-2j * np.pi * np.arange(len(beta))
                                                        / len(beta))))
     return {"alpha_deg": math.degrees(alpha), "sigma_s_rad": float(first),

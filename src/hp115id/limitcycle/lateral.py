@@ -270,26 +270,45 @@ def predict_approx(dyn: LateralDynamics) -> LimitCycles:
     return LimitCycles("approx", result, cycles, *_condition_of(dyn))
 
 
+#: How exact orbits are computed: numba-compiled shooting (fixed-step 8th-order flow) or the
+#: reference (scipy's adaptive DOP853 through the Python field), which the tests compare.
+KERNELS = ("compiled", "reference")
+
+
 def exact_orbit(dyn: LateralDynamics, sigma_guess: float, omega_guess: float,
-                stable_guess: bool | None = None, samples: int = 256) -> LateralCycle:
+                stable_guess: bool | None = None, samples: int = 256,
+                kernel: str = "compiled") -> LateralCycle:
     """The periodic orbit of Eqs. (1a)-(1e) nearest an averaging prediction.
 
     The start is the averaging orbit (beta = sigma sin(omega t), the other channels from their
     phasors) at the section beta = 0, beta' > 0. If Newton from there fails, the start is first
     relaxed onto the orbit by integrating forward (stable) or backward (unstable) in time.
+    ``kernel`` is one of :data:`KERNELS`.
     """
+    if kernel not in KERNELS:
+        raise ValueError(f"kernel must be one of {KERNELS}, not {kernel!r}")
     f, jac = reduced_field(dyn)
     ph = phasors(dyn, sigma_guess, omega_guess)
     vec = np.array([1.0, ph["p"], ph["r"], ph["chi"]], dtype=complex)
     z0 = sigma_guess * np.imag(vec)  # Re(v e^{i theta}) at theta = -pi/2: beta = 0, rising
     T = 2 * math.pi / omega_guess
+    if kernel == "compiled":
+        from hp115id.limitcycle import kernels
+
+        coef, rates = kernels.pack(dyn)
+
+        def solve(start: np.ndarray, period: float) -> PeriodicOrbit:
+            return kernels.shoot_lateral(coef, rates, start, period, samples)
+    else:
+        def solve(start: np.ndarray, period: float) -> PeriodicOrbit:
+            return shoot(f, jac, start, period, phase_index=0, samples=samples)
     try:
-        orbit = shoot(f, jac, z0, T, phase_index=0, samples=samples)
+        orbit = solve(z0, T)
     except ShootingError:
         if stable_guess is None:
             raise
         z0, T = settle_onto_section(f, z0, 0, T, direction=1.0, backward=not stable_guess)
-        orbit = shoot(f, jac, z0, T, phase_index=0, samples=samples)
+        orbit = solve(z0, T)
     if orbit.peak(0) < 1e-3 * sigma_guess:
         raise ShootingError("shooting fell onto the trim point, not a limit cycle")
     return cycle_from_orbit(orbit)
@@ -306,13 +325,15 @@ def cycle_from_orbit(orbit: PeriodicOrbit) -> LateralCycle:
                         period_s=orbit.period_s, floquet_multipliers=multipliers, orbit=orbit)
 
 
-def predict_exact(dyn: LateralDynamics) -> LimitCycles:
-    """Exact periodic orbits started from each averaging prediction."""
+def predict_exact(dyn: LateralDynamics, kernel: str = "compiled") -> LimitCycles:
+    """Exact periodic orbits started from each averaging prediction (``kernel``: see
+    :func:`exact_orbit`)."""
     approx = predict_approx(dyn)
     cycles = []
     for c in approx.cycles:
         try:
-            cycles.append(exact_orbit(dyn, c.sigma_s_rad, c.omega_s, stable_guess=c.stable))
+            cycles.append(exact_orbit(dyn, c.sigma_s_rad, c.omega_s, stable_guess=c.stable,
+                                      kernel=kernel))
         except ShootingError:
             continue
     return LimitCycles("exact", approx.averaging, cycles, approx.alpha_deg, approx.variant)
