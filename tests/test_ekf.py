@@ -16,7 +16,7 @@ from hp115id.estimation.hp115_model import hp115_spec
 from hp115id.estimation.output_error import StateSpaceOutputError
 from hp115id.estimation.state_space import StateSpaceModel
 from hp115id.records.ingest import ingest_time_history
-from tests.conftest import ROOT
+from tests.conftest import ROOT, reference_data_dir
 
 RAW = ROOT / "data" / "raw" / "hp115"
 LINEAR = ["y1", "l1", "n1", "lp", "lr", "np", "nr"]
@@ -124,3 +124,52 @@ def test_errors_are_clear(hp115: Aircraft) -> None:
         ExtendedKalmanEstimator(spec, ["n1"]).fit(record.drop(columns=["p"]))
     with pytest.raises(ParameterError, match="filter error needs a linear model"):
         FilterError(spec, ["n1"]).fit(record)
+
+
+def _both_kernels(spec, free, record, **options):
+    fits = {kernel: ExtendedKalmanEstimator(spec, free, kernel=kernel, **options).fit(record)
+            for kernel in ("compiled", "reference")}
+    return fits["compiled"], fits["reference"]
+
+
+@pytest.mark.parametrize("linear", [False, True])
+@pytest.mark.parametrize("smooth", [False, True])
+def test_compiled_filter_is_the_reference(hp115: Aircraft, linear: bool, smooth: bool) -> None:
+    """The numba pass gives filterpy's step-by-step filter: estimates and their sd to 1e-9
+    relative, the whole history and the innovations too (cubic model: RK4 steps; linear
+    model: the closed-form step; with and without the smoother)."""
+    fc = hp115.at(math.radians(15), "flight")
+    record = ingest_time_history(RAW / "dr_flight_a15.csv").frame
+    truth = truth_of(hp115, 15)
+    fast, ref = _both_kernels(hp115_spec(fc, linear=linear), LINEAR, record,
+                              start={k: 1.2 * v for k, v in truth.items()}, hold="zoh",
+                              smooth=smooth)
+    for name in LINEAR:
+        assert fast.params_[name] == pytest.approx(ref.params_[name], rel=1e-9), name
+        assert fast.stderr_[name] == pytest.approx(ref.stderr_[name], rel=1e-9), name
+    np.testing.assert_allclose(fast.history_.to_numpy(), ref.history_.to_numpy(), rtol=1e-9)
+    scale = np.max(np.abs(ref.innovations_), axis=1, keepdims=True)
+    assert np.all(np.abs(fast.innovations_ - ref.innovations_) <= 1e-9 * scale)
+
+
+@pytest.mark.skipif(not (reference_data_dir() / "sidpac-twin-otter-lateral").is_dir(),
+                    reason="needs the SIDPAC Twin Otter data (HP115ID_REFERENCE_DATA)")
+def test_compiled_filter_on_twin_otter() -> None:
+    """Twin Otter maneuver 17 (18 parameters, linear hold): the compiled pass's estimates
+    and sd are the reference's to 1e-9 relative."""
+    from hp115id.estimation.run import load_record
+    from hp115id.pipeline_config import PipelineConfig
+
+    cfg = PipelineConfig.from_toml(ROOT / "pipelines" / "twin_otter.toml")
+    frame = load_record(cfg, "totter_f1_017").frame
+    fast, ref = _both_kernels(cfg.models["twin_otter_lateral"], None, frame)
+    for name in ref.params_:
+        assert fast.params_[name] == pytest.approx(ref.params_[name], rel=1e-9), name
+        assert fast.stderr_[name] == pytest.approx(ref.stderr_[name], rel=1e-9), name
+
+
+def test_unknown_filter_kernel_is_refused(hp115: Aircraft) -> None:
+    fc = hp115.at(math.radians(15), "flight")
+    record = ingest_time_history(RAW / "dr_flight_a15.csv").frame.iloc[:50]
+    with pytest.raises(ParameterError, match="kernel"):
+        ExtendedKalmanEstimator(hp115_spec(fc), LINEAR, kernel="cuda").fit(record)

@@ -251,6 +251,9 @@ class ExtendedKalmanEstimator:
         Run the RTS smoother after the filter.
     hold : {"linear", "zoh"}
         Inputs between samples (``"zoh"`` for steps that change exactly at a sample).
+    kernel : {"compiled", "reference"}
+        The filter pass as one numba-compiled loop (:mod:`hp115id.estimation.ekf_kernel`) or
+        filterpy's step by step (the reference the tests compare it with, to 1e-9).
     """
 
     spec: StateSpaceSpec
@@ -264,6 +267,7 @@ class ExtendedKalmanEstimator:
     smooth: bool = False
     hold: str = "linear"
     progress: bool = False
+    kernel: str = "compiled"
     params_: dict[str, float] = field(default_factory=dict, init=False)
     stderr_: dict[str, float] = field(default_factory=dict, init=False)
     cov_: pd.DataFrame = field(default_factory=pd.DataFrame, init=False)
@@ -308,6 +312,11 @@ class ExtendedKalmanEstimator:
         """One pass of the filter over the record (stored for the smoother)."""
         ekf = AugmentedStateEKF(model, free, theta)
         self._initialise(ekf, model, names, theta, free, z)
+        if self.kernel == "compiled":
+            return self._filter_compiled(ekf, t, w, z)
+        if self.kernel != "reference":
+            raise ParameterError(f"ekf: kernel must be compiled or reference, not "
+                                 f"{self.kernel!r}")
         N = len(t)
         xs, Ps, xp, Pp, Phis = [], [], [], [], []
         innovations = np.zeros((len(model.outputs), N))
@@ -326,6 +335,32 @@ class ExtendedKalmanEstimator:
             xs.append(ekf.x)
             Ps.append(ekf.P)
         return ekf, xs, Ps, xp, Pp, Phis, innovations
+
+    def _filter_compiled(self, ekf: AugmentedStateEKF, t: FloatArray, w: FloatArray,
+                         z: FloatArray) -> tuple[Any, ...]:
+        """The same pass by :func:`~hp115id.estimation.ekf_kernel.ekf_pass_kernel`."""
+        from hp115id.estimation.ekf_kernel import ekf_pass_kernel
+
+        na, count = ekf.dim_x, len(t)
+        ny = z.shape[0]
+        xs, xp = np.empty((count, na)), np.empty((count, na))
+        Ps, Pp, Phis = (np.empty((count, na, na)) for _ in range(3))
+        innovations = np.empty((count, ny))
+
+        def c(a: Any, dtype: Any = np.float64) -> Any:
+            return np.ascontiguousarray(a, dtype=dtype)
+
+        ekf_pass_kernel(
+            c(ekf.x[:, 0]), c(ekf.P), c(ekf.Q), c(ekf.R), c(t), c(w.T), c(z.T), ekf.n,
+            c(ekf._eq_base), c(ekf._eq_grad_free), c(ekf._eq_free), c(ekf._out_base),
+            c(ekf._out_grad_free), c(ekf._out_free), c(ekf._power_state, np.int64),
+            c(ekf._power_exp), self.hold == "zoh", xs, Ps, xp, Pp, Phis, innovations)
+        ekf.x, ekf.P = xs[-1][:, None], Ps[-1]
+        columns = [x[:, None] for x in xs]
+        if not self.smooth:
+            return ekf, columns, list(Ps), [], [], [], innovations.T
+        return (ekf, columns, list(Ps), [x[:, None] for x in xp], list(Pp), list(Phis),
+                innovations.T)
 
     def _initialise(self, ekf: AugmentedStateEKF, model: StateSpaceModel, names: list[str],
                     theta: FloatArray, free: list[int], z: FloatArray) -> None:
