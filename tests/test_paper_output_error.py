@@ -53,3 +53,19 @@ def test_errors(hp115: Aircraft) -> None:
         PaperOutputError(fc, ["q9"]).fit(record)
     with pytest.raises(ParameterError, match="lacks channel"):
         PaperOutputError(fc, ["n1"]).fit(record.drop(columns=["ay"]))
+
+
+def test_compiled_simulations_give_the_reference_estimates(hp115: Aircraft) -> None:
+    """Output error on the 3000-sample nonlinear record: the numba simulations give numpy's
+    estimates and standard errors to 1e-6 relative."""
+    record = ingest_time_history(RAW / "growth_flight_a21.csv").frame.iloc[:3000]
+    fc = hp115.at(math.radians(21), "flight")
+    fits = {kernel: PaperOutputError(fc, ["n1", "n3", "beta0"],
+                                     start={"n1": 0.9 * fc.n[0], "n3": 1.3 * fc.n[1]},
+                                     hold="zoh", kernel=kernel).fit(record)
+            for kernel in ("compiled", "reference")}
+    for name in ("n1", "n3", "beta0"):
+        assert fits["compiled"].params_[name] == pytest.approx(
+            fits["reference"].params_[name], rel=1e-6)
+        assert fits["compiled"].stderr_[name] == pytest.approx(
+            fits["reference"].stderr_[name], rel=1e-6)

@@ -250,3 +250,21 @@ def test_non_convergence_is_reported(tmp_path: Path, capsys: pytest.CaptureFixtu
     # a computation that failed: exit code 1 (the library issue's convention), result kept
     assert code == 1 and "did not converge in 2 iterations" in err
     assert json.loads(out.read_text())["converged"] is False
+
+
+def test_compiled_lawson_steps_are_the_reference(hp115: Aircraft) -> None:
+    """The numba integrating-factor RK4 gives numpy's outputs to 1e-12 of each channel's size
+    for a batch of parameter sets (the output-error sensitivities' case)."""
+    fc = hp115.at(math.radians(21), "flight")
+    frame = ingest_time_history(RAW / "growth_flight_a21.csv").frame.iloc[:1500]
+    hp = StateSpaceModel.build(hp115_spec(fc), frame)
+    t, w, _ = hp.data(frame)
+    base = np.array([hp.start.get(p, 0.0) for p in hp.parameters])
+    theta = base * (1 + 0.05 * np.random.default_rng(4).standard_normal((6, len(base))))
+    x0 = np.tile([0.02, 0, 0, 0, 0], (6, 1))
+    fast = hp.simulate(theta, t, w, x0, hold="zoh", kernel="compiled")
+    ref = hp.simulate(theta, t, w, x0, hold="zoh", kernel="reference")
+    scale = np.max(np.abs(ref), axis=2, keepdims=True)
+    assert np.all(np.abs(fast - ref) <= 1e-12 * scale)
+    with pytest.raises(ParameterError, match="kernel"):
+        hp.simulate(theta, t, w, x0, hold="zoh", kernel="opencl")

@@ -40,7 +40,7 @@ class _Layout:
     theta_slots: list[tuple[int, int]]  # (global index, model parameter index)
     x0_slots: list[tuple[int, int]]     # (global index, state index)
 
-    def predict(self, thetas: FloatArray, hold: str) -> FloatArray:
+    def predict(self, thetas: FloatArray, hold: str, kernel: str = "compiled") -> FloatArray:
         P = thetas.shape[0]
         theta = np.tile(self.base_theta, (P, 1))
         x0 = np.tile(self.base_x0, (P, 1))
@@ -48,7 +48,7 @@ class _Layout:
             theta[:, j] = thetas[:, g]
         for g, j in self.x0_slots:
             x0[:, j] = thetas[:, g]
-        return self.model.simulate(theta, self.t, self.w, x0, hold)
+        return self.model.simulate(theta, self.t, self.w, x0, hold, kernel=kernel)
 
 
 @dataclass
@@ -69,6 +69,9 @@ class StateSpaceOutputError:
         Noise-covariance rule (:mod:`hp115id.estimation.ml`).
     hold : {"linear", "zoh"}
         Inputs between samples.
+    kernel : {"compiled", "reference"}
+        The model's simulations by the numba loop or numpy (see
+        :meth:`~hp115id.estimation.state_space.StateSpaceModel.simulate`).
     """
 
     spec: StateSpaceSpec
@@ -80,6 +83,7 @@ class StateSpaceOutputError:
     hold: str = "linear"
     max_iter: int = 50
     progress: bool = False
+    kernel: str = "compiled"
     params_: dict[str, float] = field(default_factory=dict, init=False)
     stderr_: dict[str, float] = field(default_factory=dict, init=False)
     stderr_corrected_: dict[str, float] = field(default_factory=dict, init=False)
@@ -110,7 +114,8 @@ class StateSpaceOutputError:
         theta0 = np.array([self._initial(n, first, layouts, list(named)) for n in names])
         lo = np.array([self.bounds.get(n.split("@")[0], (-np.inf, np.inf))[0] for n in names])
         hi = np.array([self.bounds.get(n.split("@")[0], (-np.inf, np.inf))[1] for n in names])
-        problems = [Problem(rec, lay.z, partial(lay.predict, hold=self.hold))
+        problems = [Problem(rec, lay.z, partial(lay.predict, hold=self.hold,
+                                                kernel=self.kernel))
                     for rec, lay in zip(named, layouts, strict=True)]
         fit = maximum_likelihood(problems, names, theta0, lo, hi, self.noise_rule,
                                  self.max_iter, self.progress)

@@ -52,6 +52,9 @@ class PaperOutputError:
         How the noise covariance is re-estimated (:mod:`hp115id.estimation.ml`).
     progress : bool
         Show a tqdm bar of Gauss-Newton iterations.
+    kernel : {"compiled", "reference"}
+        The model's simulations by the numba loop or numpy (see
+        :meth:`~hp115id.estimation.state_space.StateSpaceModel.simulate`).
     """
 
     condition: FlightCondition
@@ -63,6 +66,7 @@ class PaperOutputError:
     hold: str = "linear"
     noise_rule: str = "full"
     progress: bool = False
+    kernel: str = "compiled"
     params_: dict[str, float] = field(default_factory=dict, init=False)
     stderr_: dict[str, float] = field(default_factory=dict, init=False)
     stderr_corrected_: dict[str, float] = field(default_factory=dict, init=False)
@@ -91,7 +95,7 @@ class PaperOutputError:
                 frame[channel] = 0.0
         est = StateSpaceOutputError(spec, list(self.free), (), self.start, self.bounds,
                                     self.noise_rule, self.hold, self.max_iter,
-                                    self.progress).fit(frame)
+                                    self.progress, self.kernel).fit(frame)
         assert est.fit_ is not None
         self.estimator_ = est
         self.params_, self.stderr_ = est.params_, est.stderr_

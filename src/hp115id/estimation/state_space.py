@@ -169,7 +169,7 @@ class StateSpaceModel:
 
     def simulate(self, theta: FloatArray, t: FloatArray, w: FloatArray,
                  x0: FloatArray | None = None, hold: str = "linear",
-                 max_step_s: float = 0.025) -> FloatArray:
+                 max_step_s: float = 0.025, kernel: str = "compiled") -> FloatArray:
         """Outputs (P, n_out, N) for parameter sets ``theta`` (P, n_parameters).
 
         Linear models on a uniform time base are discretised exactly (matrix exponential,
@@ -179,6 +179,8 @@ class StateSpaceModel:
         (on the HP 115 model 1e-7 relative against 1e-4 for plain RK4 at ``max_step_s``;
         a strongly nonlinear model needs a smaller ``max_step_s``: see
         ``tests/test_state_space.py``). Others use RK4 with steps of at most ``max_step_s``.
+        ``kernel="compiled"`` runs the Lawson steps as a numba loop
+        (:mod:`hp115id.estimation.lawson_kernel`), ``"reference"`` in numpy.
         """
         theta = np.atleast_2d(theta)
         P, n = theta.shape[0], len(self.states)
@@ -191,7 +193,7 @@ class StateSpaceModel:
                 X = _discrete(Ceq, w, x0, float(dt[0]), n, hold)
             elif uniform and hold == "zoh":
                 X = self._lawson(Ceq, w, x0, float(dt[0]), max(1, math.ceil(
-                    float(dt[0]) / (4 * max_step_s) - 1e-9)))
+                    float(dt[0]) / (4 * max_step_s) - 1e-9)), kernel)
             else:
                 X = self._rk4(Ceq, t, w, x0, hold, max_step_s)
             S = self.signal_values(X, np.moveaxis(w, 0, -1)[None])  # (P, N, n_sig)
@@ -202,7 +204,7 @@ class StateSpaceModel:
         return np.asarray(y)
 
     def _lawson(self, Ceq: FloatArray, w: FloatArray, x0: FloatArray, dt: float,
-                substeps: int) -> FloatArray:
+                substeps: int, kernel: str = "compiled") -> FloatArray:
         """Integrating-factor RK4 for ``x' = A x + N(x)``, ``N = B w + Cp s_powers(x)``,
         inputs held over each sample; ``substeps`` steps per sample."""
         P, n, N = Ceq.shape[0], len(self.states), w.shape[1]
@@ -215,6 +217,16 @@ class StateSpaceModel:
         ps = np.array([i for i, _ in self.powers], dtype=int)
         pe = np.array([k for _, k in self.powers], dtype=float)
         Bw = np.einsum("pim,mk->kpi", Ceq[:, :, n:n + m_in], w)  # (N, P, n)
+        if kernel == "compiled":
+            from hp115id.estimation.lawson_kernel import lawson_kernel
+
+            X = np.empty((P, N, n))
+            c = np.ascontiguousarray
+            lawson_kernel(c(E), c(E2), c(Cp), c(Bw), c(x0, dtype=float), ps.astype(np.int64),
+                          pe, h, substeps, X)
+            return X
+        if kernel != "reference":
+            raise ParameterError(f"kernel must be compiled or reference, not {kernel!r}")
 
         def mv(M: FloatArray, v: FloatArray) -> FloatArray:
             return np.matmul(M, v[:, :, None])[:, :, 0]
