@@ -18,19 +18,21 @@ help: ## Show this help
 	  awk 'BEGIN {FS = ":.*## "}; {printf "  make %-10s %s\n", $$1, $$2}'
 
 # The pipeline needs hp115id alone; the checks add the dev tools and dask (the distributed
-# extra). pip's serial byte-compilation is replaced by compileall on every core.
-PIP     := $(BIN)/python -m pip install --quiet --disable-pip-version-check --no-compile
-COMPILE := $(BIN)/python -m compileall -q -j 0 $(VENV)/lib > /dev/null
+# extra). uv (a PyPI package, installed into the venv by pip once) installs the packages: it
+# resolves and links from its cache in seconds where pip takes most of a minute.
+UV      := $(BIN)/uv
+UVPIP   := $(UV) pip install --quiet --python $(BIN)/python
 
-$(STAMP): pyproject.toml
+$(UV):
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(PIP) -e .
-	@$(COMPILE) || true
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check uv
+
+$(STAMP): pyproject.toml | $(UV)
+	$(UVPIP) -e .
 	@touch $@
 
 $(DEVSTAMP): $(STAMP)
-	$(PIP) -e '.[dev,distributed]'
-	@$(COMPILE) || true
+	$(UVPIP) -e '.[dev,distributed]'
 	@touch $@
 
 setup: $(DEVSTAMP) ## Create .venv and install hp115id with its dev and distributed extras
