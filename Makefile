@@ -39,27 +39,22 @@ setup: $(DEVSTAMP) ## Create .venv and install hp115id with its dev and distribu
 
 all: $(STAMP) pipeline ## Set up, then run the whole pipeline on the bundled data and write the reports
 
-# The stages of each pipeline file are Make rules generated from it (hp115id run --makefile):
-# one rule per stage output, with the files it reads, the package modules its result depends
-# on it and its command as prerequisites. Make only asks: `hp115id run --stage NAME` compares
-# the sha256 of those files with the last run, runs the stage when they differ and otherwise
-# touches its output. Twin Otter, ATTAS and the FVSysID turbulence case read HP115ID_REFERENCE_DATA (never
-# copied); their stages say so and do nothing when it is absent.
-BUILD  := .build
+# Each pipeline file is run by `hp115id run FILE --jobs 2`: one process imports numpy, scipy,
+# pandas, matplotlib, cvxpy and numba once and forks two workers, which run every stage as
+# soon as the stages it reads from have finished. A stage runs only when the sha256 of what it
+# depends on (the files it reads, the package modules its result depends on, its command)
+# differs from its last run (data/processed/*/stages/NAME.json). Twin Otter, ATTAS and the
+# FVSysID turbulence case read HP115ID_REFERENCE_DATA (never copied); their stages say so and
+# do nothing when it is absent. (`hp115id run FILE --makefile` still prints the stages as Make
+# rules, one process per stage, for whoever wants Make to schedule them.)
 PIPES  := hp115 twin_otter
-ifneq ($(filter pipeline-%,$(MAKECMDGOALS)),)
--include $(foreach p,$(PIPES),$(BUILD)/$(p).mk)
-endif
 
-$(BUILD)/%.mk: pipelines/%.toml src/hp115id/pipeline.py src/hp115id/pipeline_config.py \
-  src/hp115id/estimation/settings.py $(STAMP)
-	@mkdir -p $(BUILD)
-	$(HP) run $< --makefile > $@.tmp && mv $@.tmp $@
-
-# Two stages at a time (the machine has 2 cores); each stage's own progress is silenced.
 pipeline: $(STAMP)
-	@$(MAKE) --no-print-directory -j2 $(foreach p,$(PIPES),pipeline-$(p))
-	@for p in $(PIPES); do echo "== pipelines/$$p.toml"; $(HP) run pipelines/$$p.toml --summary; done
+	@$(MAKE) --no-print-directory -j2 --output-sync=target $(foreach p,$(PIPES),pipeline-$(p))
+
+pipeline-%: pipelines/%.toml $(STAMP)
+	@echo "== pipelines/$*.toml"
+	@$(HP) run $< --jobs 2
 
 test: $(DEVSTAMP) lint typecheck layers docs pytest ## Set up, then ruff, mypy, the import layers, the docs and pytest
 
@@ -83,7 +78,7 @@ data: $(STAMP) ## Regenerate the bundled synthetic records in data/raw/hp115
 
 clean: ## Remove generated outputs (never data/raw)
 	rm -rf data/processed reports/figures reports/*.html reports/*.pdf reports/*_headline.md \
-	  $(BUILD) .pytest_cache .mypy_cache .ruff_cache .hypothesis
+	  .build .pytest_cache .mypy_cache .ruff_cache .hypothesis
 
 docs: $(DEVSTAMP) ## Build the documentation site into docs/_build/html (warnings are errors)
 	$(BIN)/sphinx-build -q -W --keep-going -b html docs docs/_build/html

@@ -166,3 +166,58 @@ out = "{proc}/listing.json"
     rule = next(line for line in pipe.makefile().splitlines()
                 if line.startswith("data/processed/t/listing.json:"))
     assert str(config) in rule
+
+
+FOUR_STAGES = TWO_STAGES + '''
+[stages.modes]
+task = "modes"
+args = { aircraft = "{aircraft}", out = "{out}" }
+out = "{proc}/modes.csv"
+needs = ["{aircraft}"]
+code = ["modes"]
+
+[stages.cycle22]
+task = "limit_cycle"
+args = { aircraft = "{aircraft}", alpha_deg = 22, out = "{out}" }
+out = "{proc}/cycle22.json"
+needs = ["{stage.model}", "{stage.modes}"]
+code = ["limitcycle"]
+'''
+
+
+def test_parallel_run_gives_the_serial_outputs_in_dependency_order(in_tmp: Path) -> None:
+    """Two forked workers: every stage runs after the stages it reads from, the outputs are
+    byte for byte the serial run's, and a second run finds everything up to date."""
+    import json
+
+    pipe = Pipeline.load(write_pipeline(in_tmp, FOUR_STAGES))
+    serial = pipe.run(run_stage_task, quiet=True)
+    assert [r.status for r in serial] == ["ran"] * 4
+    proc = in_tmp / "data/processed/t"
+    outputs = {p.name: p.read_bytes() for p in proc.glob("*.*") if p.suffix in (".json", ".csv")}
+    for p in proc.glob("*.*"):
+        if p.is_file():
+            p.unlink()
+    parallel = Pipeline.load(write_pipeline(in_tmp, FOUR_STAGES)).run(run_stage_task,
+                                                                      force=True, jobs=2)
+    assert [r.name for r in parallel] == ["model", "cycle", "modes", "cycle22"]
+    assert [r.status for r in parallel] == ["ran"] * 4
+    assert {p.name: p.read_bytes() for p in proc.glob("*.*")
+            if p.suffix in (".json", ".csv")} == outputs
+    finished = {r: json.loads((proc / "stages" / f"{r}.json").read_text())["finished"]
+                for r in ("model", "modes", "cycle22")}
+    assert finished["cycle22"] >= max(finished["model"], finished["modes"])
+    again = Pipeline.load(write_pipeline(in_tmp, FOUR_STAGES)).run(run_stage_task, jobs=2)
+    assert [r.status for r in again] == ["up to date"] * 4
+
+
+def test_parallel_run_starts_nothing_after_a_failure(in_tmp: Path) -> None:
+    bad = FOUR_STAGES.replace('alpha_deg = 21, out = "{out}" }\nout = "{proc}/model.json',
+                              'alpha_deg = 99, out = "{out}" }\nout = "{proc}/model.json')
+    reports = Pipeline.load(write_pipeline(in_tmp, bad)).run(run_stage_task, jobs=2)
+    status = {r.name: r.status for r in reports}
+    assert status["model"] == "failed" and "alpha" in next(
+        r.message for r in reports if r.name == "model")
+    assert "cycle" not in status and "cycle22" not in status  # they read the failed one
+    with pytest.raises(ParameterError, match="--jobs must be at least 1"):
+        Pipeline.load(write_pipeline(in_tmp, FOUR_STAGES)).run(run_stage_task, jobs=0)

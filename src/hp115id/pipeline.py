@@ -99,6 +99,8 @@ class Pipeline:
     config: PipelineConfig
     config_path: Path
     stages: dict[str, Stage] = field(default_factory=dict)
+    #: sha256 by (path, size, mtime_ns): many stages read the same records and modules
+    hashes: dict[tuple[str, int, int], str] = field(default_factory=dict, repr=False)
 
     @property
     def proc(self) -> Path:
@@ -207,8 +209,19 @@ class Pipeline:
 
     def input_hashes(self, stage: Stage) -> dict[str, str]:
         """sha256 of every prerequisite (``missing`` for one that does not exist)."""
-        return {str(p): sha256_of(p) if p.is_file() else "missing"
-                for p in self.prerequisites(stage)}
+        return {str(p): self._sha256(p) for p in self.prerequisites(stage)}
+
+    def _sha256(self, path: Path) -> str:
+        try:
+            info = path.stat()
+        except OSError:
+            return "missing"
+        if not path.is_file():
+            return "missing"
+        key = (str(path), info.st_size, info.st_mtime_ns)
+        if key not in self.hashes:
+            self.hashes[key] = sha256_of(path)
+        return self.hashes[key]
 
     def out_of_date(self, stage: Stage) -> bool:
         """Whether a stage must run: its output is missing, or its task, its arguments or
@@ -231,32 +244,46 @@ class Pipeline:
 
     # ---------------------------------------------------------------- running
     def run(self, run_task: TaskRunner, only: Sequence[str] = (), force: bool = False,
-            quiet: bool = False) -> list[StageReport]:
+            quiet: bool = False, jobs: int = 1) -> list[StageReport]:
         """Run the out-of-date stages (or ``only`` those, with ``force`` regardless), each
-        through ``run_task(task, args, quiet)``."""
+        through ``run_task(task, args, quiet)``; with ``jobs`` > 1 on that many forked worker
+        processes, a stage starting when the stages it reads from have finished, each
+        without progress bars (:mod:`hp115id.pipeline_scheduler`)."""
         unknown = [n for n in only if n not in self.stages]
         if unknown:
             raise ParameterError(f"{self.config_path}: no stage {unknown} (stages: "
                                  f"{', '.join(self.stages)})")
+        if jobs < 1:
+            raise ParameterError(f"--jobs must be at least 1, got {jobs}")
         self.write_command_files()
+        selected = [s for s in self.stages.values() if not only or s.name in only]
+        if jobs > 1 and len(selected) > 1:
+            from hp115id.pipeline_scheduler import run_parallel
+
+            by_name = run_parallel(self, run_task, selected, force, jobs)
+            return [by_name[s.name] for s in selected if s.name in by_name]
         reports = []
-        for stage in self.stages.values():
-            if only and stage.name not in only:
-                continue
-            if stage.reference and not _reference_available():
-                reports.append(StageReport(stage.name, "skipped", message="reference data "
-                                           "not found (set HP115ID_REFERENCE_DATA)"))
-                continue
-            if not force and not self.out_of_date(stage):
-                stage.out.touch()  # Make, which looks at time stamps, agrees from now on
-                reports.append(StageReport(stage.name, "up to date", out=stage.out))
-                continue
-            reports.append(self._run_one(stage, run_task, quiet))
+        for stage in selected:
+            report = self.check_stage(stage, force)
+            reports.append(report if report is not None
+                           else self.run_stage(stage, run_task, quiet))
             if reports[-1].status == "failed":
                 break
         return reports
 
-    def _run_one(self, stage: Stage, run_task: TaskRunner, quiet: bool) -> StageReport:
+    def check_stage(self, stage: Stage, force: bool = False) -> StageReport | None:
+        """The report of a stage that needs no run (skipped for want of reference data, or up
+        to date: its output is touched so that Make agrees), or None when it must run."""
+        if stage.reference and not _reference_available():
+            return StageReport(stage.name, "skipped", message="reference data not found "
+                               "(set HP115ID_REFERENCE_DATA)")
+        if not force and not self.out_of_date(stage):
+            stage.out.touch()
+            return StageReport(stage.name, "up to date", out=stage.out)
+        return None
+
+    def run_stage(self, stage: Stage, run_task: TaskRunner, quiet: bool) -> StageReport:
+        """Run one stage now and record its inputs' sha256 in ``stages/NAME.json``."""
         stage.out.parent.mkdir(parents=True, exist_ok=True)
         inputs = self.input_hashes(stage)  # what the output is made from
         start = time.perf_counter()

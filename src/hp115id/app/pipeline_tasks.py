@@ -31,9 +31,9 @@ def run_stage_task(name: str, args: dict[str, Any], quiet: bool) -> Outcome:
 
 def run(config: str | Path, stage: list[str] | None = None, force: bool = False,
         makefile: bool = False, list_stages: bool = False, summary: bool = False,
-        quiet: bool = False) -> Outcome:
-    """Run every out-of-date stage of a pipeline (what ``make all`` does), or print its Make
-    rules, its stages, or each stage's last run."""
+        quiet: bool = False, jobs: int = 1) -> Outcome:
+    """Run every out-of-date stage of a pipeline (what ``make all`` does; ``jobs`` worker
+    processes), or print its Make rules, its stages, or each stage's last run."""
     from hp115id.pipeline import Pipeline, summary_lines
 
     pipe = Pipeline.load(Path(config))
@@ -44,7 +44,7 @@ def run(config: str | Path, stage: list[str] | None = None, force: bool = False,
                                   for s in pipe.stages.values()])
     if summary:
         return Outcome(pipe, [], summary_lines(pipe.last_runs()))
-    reports = pipe.run(run_stage_task, stage or (), force, quiet)
+    reports = pipe.run(run_stage_task, stage or (), force, quiet, jobs)
     failed = [r for r in reports if r.status == "failed"]
     outcome = Outcome(reports, [r.out for r in reports if r.out and r.status == "ran"],
                       summary_lines(reports))

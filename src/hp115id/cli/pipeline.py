@@ -23,11 +23,16 @@ def run(
     summary: Annotated[bool, typer.Option(
         "--summary", help="Print each stage's last run (what, how long, where) and stop.")]
     = False,
+    jobs: Annotated[int, typer.Option(
+        "--jobs", "-j", min=1, help="Worker processes: stages run as soon as the stages "
+        "they read from have finished (with more than one, stages show no progress bars; "
+        "the summary is printed at the end).")] = 1,
     quiet: QuietOpt = False,
 ) -> None:
     """Run every out-of-date stage of a pipeline (what `make all` does), then print one line
     per stage: what ran, how long, where the output is."""
-    outcome = pipeline_tasks.run(config, stage, force, makefile, list_stages, summary, quiet)
+    outcome = pipeline_tasks.run(config, stage, force, makefile, list_stages, summary, quiet,
+                                 jobs)
     quiet_run = quiet and not (makefile or list_stages or summary)
     if outcome.failed:
         for line in outcome.lines:
