@@ -72,6 +72,8 @@ pytest: $(DEVSTAMP)
 
 bench: $(DEVSTAMP) ## Run the benchmarks (ratios against baselines run in the same process)
 	$(BIN)/python benchmarks/run.py
+	@echo "== bench_make_all: make all on a fresh clone of HEAD, and again with nothing changed"
+	@benchmarks/bench_make_all.sh
 
 data: $(STAMP) ## Regenerate the bundled synthetic records in data/raw/hp115
 	$(HP) bundle-data --aircraft $(AIRCRAFT) --out $(RAW)

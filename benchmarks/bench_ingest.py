@@ -1,8 +1,12 @@
 """Ingest throughput on a 1-million-row CSV with unit headers, against pandas' own read_csv of
-the same file (the floor; the target is within a factor of 2 of it)."""
+the same file (the floor; the target is within a factor of 2 of it), and the peak memory of
+each (a fresh process's peak resident size above its size after the imports; target: ingest
+within 3x of the file's size)."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -36,3 +40,35 @@ def run() -> None:
         print(f"   hp115id ingest:          {ours_s:6.2f} s  {ROWS / ours_s:10.0f} rows/s"
               f"  ({len(th.frame)} rows, sha256 and validation included)")
         print(f"   ratio ingest / read_csv: {ours_s / floor_s:6.2f}x  (target <= 2)")
+        size = path.stat().st_size
+        floor_mb, ours_mb = _peak_mb(path, "pandas"), _peak_mb(path, "hp115id")
+        print(f"   peak memory above the imports: read_csv {floor_mb:6.0f} MB, ingest "
+              f"{ours_mb:6.0f} MB = {ours_mb * 1e6 / size:4.2f}x the file's size (target <= 3)")
+
+
+_PEAK = """
+import sys
+import pandas as pd
+from hp115id.records.ingest import ingest_time_history
+
+def kib(field):
+    with open("/proc/self/status") as status:
+        return next(int(line.split()[1]) for line in status if line.startswith(field))
+
+with open("/proc/self/clear_refs", "w") as handle:
+    handle.write("5")  # reset the peak (VmHWM) to the present size
+base = kib("VmRSS:")
+if sys.argv[2] == "pandas":
+    pd.read_csv(sys.argv[1])
+else:
+    ingest_time_history(sys.argv[1])
+print((kib("VmHWM:") - base) / 1024)
+"""
+
+
+def _peak_mb(path: Path, reader: str) -> float:
+    """Peak resident memory (MB) one read adds in a fresh process (Linux: the peak reset
+    through /proc/self/clear_refs after the imports, then VmHWM against VmRSS)."""
+    out = subprocess.run([sys.executable, "-c", _PEAK, str(path), reader], check=True,
+                         capture_output=True, text=True).stdout
+    return float(out.strip().splitlines()[-1])

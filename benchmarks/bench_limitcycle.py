@@ -1,9 +1,11 @@
 """Limit cycles: averaging over 1000 alphas, one exact orbit, a 100-point continuation, each
-against brute-force integration to steady state at the same alpha (the slow baseline).
+against brute-force integration to steady state at the same alpha (the slow baseline), and the
+compiled orbit kernels against the reference (scipy's DOP853 through the Python field).
 
 Brute force: the nonlinear equations integrated from a small disturbance (beta0 = 1 deg) at
-21 deg, flight variant, for 900 s, when the amplitude has settled to 0.1 %. Targets (issue):
-averaging well under 0.1 s, one orbit under 0.1 s, continuation under 5 s.
+21 deg, flight variant, for 900 s, when the amplitude has settled to 0.1 %. Targets (speed
+issue): averaging 1000 alphas <= 5 ms; one orbit >= 5000x brute force; continuation of 100
+points <= 0.3 s and >= 20x the reference.
 """
 
 from __future__ import annotations
@@ -40,21 +42,59 @@ def run() -> None:
                                                                       alphas), alphas))
     loop_s, _ = best_of(lambda: [predict_approx(LateralDynamics.from_condition(
         aircraft.at(float(a), "flight"))) for a in alphas[::10]], repeat=1)
-    print(f"   averaging, 1000 alphas (vectorised):          {batch_s:7.4f} s"
+    print(f"   averaging, 1000 alphas (vectorised):          {batch_s * 1e3:7.2f} ms (target <= 5)"
           f"  ({np.isfinite(cycles.sigma_s).sum()} with a cycle)"
           f"  brute force / this = {1000 * brute_s / batch_s:10.0f}x per alpha")
     print(f"   averaging, per-alpha reference loop (x1000):  {loop_s * 10:7.3f} s"
           f"  vectorised speed-up {loop_s * 10 / batch_s:6.0f}x")
 
     approx = predict_approx(dyn).cycles[0]
-    orbit_s, cycle = best_of(lambda: exact_orbit(dyn, approx.sigma_s_rad, approx.omega_s))
-    print(f"   one exact orbit (shooting from averaging):    {orbit_s:7.4f} s"
+    exact_orbit(dyn, approx.sigma_s_rad, approx.omega_s)  # load the compiled kernel
+    orbit_s, cycle = best_of(lambda: exact_orbit(dyn, approx.sigma_s_rad, approx.omega_s),
+                             repeat=20)
+    ref_s, _ = best_of(lambda: exact_orbit(dyn, approx.sigma_s_rad, approx.omega_s,
+                                           kernel="reference"))
+    print(f"   one exact orbit, compiled (shooting, monodromy, Floquet): {orbit_s * 1e3:7.3f} ms"
           f"  (beta peak {cycle.beta_peak_rad:.5f} rad)  brute force / this = "
-          f"{brute_s / orbit_s:6.0f}x")
+          f"{brute_s / orbit_s:6.0f}x  (target >= 5000x)")
+    print(f"   one exact orbit, reference (scipy DOP853):     {ref_s * 1e3:7.3f} ms"
+          f"  brute force / this = {brute_s / ref_s:6.0f}x; compiled speed-up "
+          f"{ref_s / orbit_s:5.0f}x")
+    _batched(aircraft)
 
+    continue_branch(aircraft, "flight", points=3, step=0.008)
     cont_s, branch = best_of(lambda: continue_branch(aircraft, "flight", points=100,
-                                                     step=0.008), repeat=1)
-    print(f"   continuation, {len(branch.frame):3d} orbits from the Hopf point:  {cont_s:7.3f} s"
-          f"  (alpha {branch.frame.alpha_deg.min():.2f}-{branch.frame.alpha_deg.max():.2f} deg)"
-          f"  brute force x {len(branch.frame)} / this = "
-          f"{brute_s * len(branch.frame) / cont_s:6.0f}x")
+                                                     step=0.008), repeat=3)
+    cref_s, ref_branch = best_of(lambda: continue_branch(aircraft, "flight", points=100,
+                                                         step=0.008, kernel="reference"),
+                                 repeat=1)
+    same = (len(ref_branch.frame) == len(branch.frame)
+            and ref_branch.folds_deg == branch.folds_deg
+            and bool((ref_branch.frame.stable == branch.frame.stable).all()))
+    print(f"   continuation, {len(branch.frame):3d} orbits from the Hopf point, compiled:"
+          f" {cont_s:7.3f} s  (alpha {branch.frame.alpha_deg.min():.2f}-"
+          f"{branch.frame.alpha_deg.max():.2f} deg; target <= 0.3 s)")
+    print(f"   continuation, reference: {cref_s:7.3f} s; compiled speed-up "
+          f"{cref_s / cont_s:5.1f}x (target >= 20x); same orbits, folds and stability: {same}")
+
+
+def _batched(aircraft: Aircraft) -> None:
+    """Exact orbits at 200 alphas in one compiled call, started from averaging."""
+    from hp115id.limitcycle import kernels
+    from hp115id.limitcycle.lateral import phasors
+
+    starts, periods, coefs, rates = [], [], [], []
+    for alpha in np.radians(np.linspace(20.0, 30.0, 200)):
+        dyn = LateralDynamics.from_condition(aircraft.at(float(alpha), "flight"))
+        c = predict_approx(dyn).cycles[0]
+        ph = phasors(dyn, c.sigma_s_rad, c.omega_s)
+        starts.append(c.sigma_s_rad * np.imag(np.array([1.0, ph["p"], ph["r"], ph["chi"]])))
+        periods.append(2 * math.pi / c.omega_s)
+        coef, rate = kernels.pack(dyn)
+        coefs.append(coef)
+        rates.append(rate)
+    args = (np.array(starts), np.array(periods), np.array(coefs), np.array(rates))
+    kernels.shoot_many(*args)
+    batch_s, orbits = best_of(lambda: kernels.shoot_many(*args))
+    print(f"   exact orbits at 200 alphas in one compiled call: {batch_s * 1e3:7.2f} ms"
+          f" ({batch_s / 200 * 1e6:5.0f} us each, {sum(o is not None for o in orbits)} found)")

@@ -1,7 +1,7 @@
 """Output error to convergence on Twin Otter maneuver 17 and on a 3000-sample nonlinear HP 115
-record, and EKF time per sample, each with the number of model simulations (targets in the
-estimation issue: under 0.6 s, under 10 s, under 100 microseconds per sample). Baselines: one
-simulation of the same record in the same process, so the ratios count simulation-equivalents.
+record, and EKF time per sample, the compiled kernels against the reference implementations
+(numpy simulations, filterpy's step-by-step filter) in the same process (targets in the speed
+issue: Twin Otter <= 0.2 s, HP 115 <= 1 s, EKF <= 30 us per sample).
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ def _twin_otter() -> None:
         assert oe.fit_ is not None
         print(f"   Twin Otter 17 ({len(t)} samples, {len(oe.params_)} parameters, {rule} "
               f"rule): {oe_s:6.3f} s, {oe.fit_.iterations} iterations, "
-              f"{oe.fit_.simulations} simulations  (target < 0.6 s; SIDPAC in Octave ~60 s, "
+              f"{oe.fit_.simulations} simulations  (target <= 0.2 s; SIDPAC in Octave ~60 s, "
               f"~1850 simulations)")
     print(f"   one Twin Otter simulation: {one_s * 1e3:6.2f} ms; ratio {oe_s / one_s:6.1f}x")
 
@@ -74,14 +74,24 @@ def _hp115_nonlinear(aircraft: Aircraft) -> None:
     theta = np.array([[model.start.get(p, 0.0) for p in model.parameters]])
     x0 = np.array([[0.01, 0, 0, 0, 0]])
     one_s, _ = best_of(lambda: model.simulate(theta, t, w, x0, hold="zoh"), repeat=2)
-    oe_s, oe = best_of(lambda: PaperOutputError(fc, ["n1", "n3", "beta0"],
-                                           start={"n1": 0.9 * fc.n[0], "n3": 1.3 * fc.n[1]},
-                                           hold="zoh").fit(record), repeat=1)
-    print(f"   one simulation of {len(t)} samples (integrating-factor RK4): {one_s:6.3f} s")
-    print(f"   HP 115 nonlinear output error to convergence: {oe_s:6.2f} s, "
-          f"{oe.iterations_} iterations, {oe.simulations_} model simulations  (target < 10 s)")
-    print(f"   n3 = {oe.params_['n3']:.5f} +- {oe.stderr_['n3']:.5f} (truth {fc.n[1]:.5f}); "
-          f"ratio to one simulation: {oe_s / one_s:6.1f}x")
+    ref_one_s, _ = best_of(lambda: model.simulate(theta, t, w, x0, hold="zoh",
+                                                  kernel="reference"), repeat=2)
+
+    def fit(kernel: str) -> PaperOutputError:
+        return PaperOutputError(fc, ["n1", "n3", "beta0"],
+                                start={"n1": 0.9 * fc.n[0], "n3": 1.3 * fc.n[1]}, hold="zoh",
+                                kernel=kernel).fit(record)
+
+    oe_s, oe = best_of(lambda: fit("compiled"), repeat=3)
+    ref_s, ref = best_of(lambda: fit("reference"), repeat=1)
+    rel = max(abs(oe.params_[k] / ref.params_[k] - 1) for k in oe.params_)
+    print(f"   one simulation of {len(t)} samples (integrating-factor RK4): compiled "
+          f"{one_s * 1e3:6.1f} ms, reference {ref_one_s * 1e3:6.1f} ms")
+    print(f"   HP 115 nonlinear output error to convergence, compiled: {oe_s:6.3f} s "
+          f"(target <= 1 s), {oe.iterations_} iterations, {oe.simulations_} simulations; "
+          f"reference {ref_s:6.3f} s, speed-up {ref_s / oe_s:4.1f}x; estimates agree to "
+          f"{rel:.1e} relative (target 1e-6)")
+    print(f"   n3 = {oe.params_['n3']:.5f} +- {oe.stderr_['n3']:.5f} (truth {fc.n[1]:.5f})")
 
 
 def _ekf(aircraft: Aircraft) -> None:
@@ -91,23 +101,32 @@ def _ekf(aircraft: Aircraft) -> None:
     for label, spec in (("cubic n(beta), RK4 steps", hp115_spec(fc)),
                         ("linear model, closed-form RK4 step", hp115_spec(fc, linear=True))):
         model = StateSpaceModel.build(spec, record)
-        t, w, _ = model.data(record)
-        theta = np.array([[model.start.get(p, 0.0) for p in model.parameters]])
-        one_s, _ = best_of(partial(model.simulate, theta, t, w, hold="zoh"), repeat=3)
-        ekf_s, _ = best_of(partial(ExtendedKalmanEstimator(spec, free, hold="zoh").fit,
-                                   record), repeat=3)
-        print(f"   EKF, HP 115 doublet ({label}): {len(record)} samples, "
-              f"{len(model.states)} states + {len(free)} parameters: "
-              f"{ekf_s / len(record) * 1e6:6.1f} us per sample, one model propagation per "
-              f"sample (target < 100 us); ratio to one simulation: {ekf_s / one_s:6.1f}x")
+        ExtendedKalmanEstimator(spec, free, hold="zoh").fit(record)  # load the kernel
+        ekf_s, fast = best_of(partial(ExtendedKalmanEstimator(spec, free, hold="zoh").fit,
+                                      record), repeat=3)
+        ref_s, ref = best_of(partial(ExtendedKalmanEstimator(spec, free, hold="zoh",
+                                                             kernel="reference").fit,
+                                     record), repeat=2)
+        _ekf_line(f"HP 115 doublet ({label}), {len(model.states)} states + {len(free)} "
+                  "parameters", len(record), ekf_s, ref_s, fast, ref)
     loaded = _twin_otter_maneuver_17("EKF on Twin Otter")
     if loaded is None:
         return
     cfg, frame = loaded
     spec = cfg.models["twin_otter_lateral"]
-    ekf_s, est = best_of(lambda: ExtendedKalmanEstimator(spec).fit(frame), repeat=2)
-    print(f"   EKF, Twin Otter 17: {len(frame)} samples, 4 states + {len(est.params_)} "
-          f"parameters: {ekf_s / len(frame) * 1e6:6.1f} us per sample (target < 100 us)")
+    ekf_s, est = best_of(lambda: ExtendedKalmanEstimator(spec).fit(frame), repeat=3)
+    ref_s, ref = best_of(lambda: ExtendedKalmanEstimator(spec, kernel="reference").fit(frame),
+                         repeat=2)
+    _ekf_line(f"Twin Otter 17, 4 states + {len(est.params_)} parameters", len(frame), ekf_s,
+              ref_s, est, ref)
+
+
+def _ekf_line(what: str, samples: int, fast_s: float, ref_s: float,
+              fast: ExtendedKalmanEstimator, ref: ExtendedKalmanEstimator) -> None:
+    rel = max(abs(fast.params_[k] / ref.params_[k] - 1) for k in ref.params_)
+    print(f"   EKF, {what}: compiled {fast_s / samples * 1e6:6.1f} us per sample "
+          f"(target <= 30), reference (filterpy steps) {ref_s / samples * 1e6:6.1f} us; "
+          f"speed-up {ref_s / fast_s:4.1f}x; estimates agree to {rel:.1e} (target 1e-9)")
 
 
 def run() -> None:

@@ -39,7 +39,8 @@ def run() -> None:
         study.run(2000, backend, chunk_size=20)
         times[workers] = time.perf_counter() - start
         print(f"   2000-draw exact-orbit Monte Carlo, {workers} worker(s): "
-              f"{times[workers]:6.1f} s")
+              f"{times[workers]:6.1f} s" + ("  (target <= 10 s on one worker)"
+                                            if workers == 1 else ""))
     print(f"   speed-up of 2 workers over 1: {times[1] / times[2]:5.2f}x")
     print(f"   per-task overhead, serial: {_overhead(SerialBackend()) * 1e6:8.1f} us")
     print(f"   per-task overhead, joblib (2 processes): "
