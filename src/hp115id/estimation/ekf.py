@@ -213,6 +213,12 @@ class AugmentedStateEKF(ExtendedKalmanFilter):
         return self._jacobian(Cout, self._out_free, xa[:self.n, 0], w)
 
 
+def _floor_eigenvalues(P: FloatArray, floor: float = 1e-30) -> FloatArray:
+    """``P`` (symmetric) with its eigenvalues raised to at least ``floor``."""
+    values, vectors = np.linalg.eigh(P)
+    return np.asarray((vectors * np.maximum(values, floor)) @ vectors.T)
+
+
 def _spd(P: FloatArray, floor: float = 1e-30) -> FloatArray:
     """Symmetric, positive definite (eigenvalues floored) copy of ``P``."""
     P = 0.5 * (P + P.T)
@@ -220,8 +226,7 @@ def _spd(P: FloatArray, floor: float = 1e-30) -> FloatArray:
         np.linalg.cholesky(P)
         return P
     except np.linalg.LinAlgError:
-        values, vectors = np.linalg.eigh(P)
-        return np.asarray((vectors * np.maximum(values, floor)) @ vectors.T)
+        return _floor_eigenvalues(P, floor)
 
 
 @dataclass
@@ -293,10 +298,15 @@ class ExtendedKalmanEstimator:
         if not np.all(np.isfinite(ekf.x)):
             raise ParameterError("ekf: the filter diverged; give better start values or "
                                  "smaller start_sd")
+        states = np.array([np.ravel(x) for x in xs]) if isinstance(xs, list) else xs  # (N, na)
+        covariances = np.asarray(Ps)  # (N, na, na)
         if self.smooth:
-            xs, Ps = _rts(xs, Ps, xp, Pp, Phis)
-        X = np.hstack(xs)[n:]  # (k, N)
-        sd = np.sqrt(np.array([np.diag(P)[n:] for P in Ps])).T
+            smoothed = _rts(list(states), list(covariances), [np.ravel(x) for x in xp],
+                            list(Pp), list(Phis))
+            states, covariances = np.array(smoothed[0]), np.array(smoothed[1])
+        X = states[:, n:].T  # (k, N)
+        sd = np.sqrt(np.diagonal(covariances, axis1=1, axis2=2)[:, n:]).T
+        Ps = covariances
         pick = 0 if self.smooth else -1
         self.params_ = dict(zip(names, X[:, pick].tolist(), strict=True))
         self.stderr_ = dict(zip(names, sd[:, pick].tolist(), strict=True))
@@ -343,24 +353,30 @@ class ExtendedKalmanEstimator:
 
         na, count = ekf.dim_x, len(t)
         ny = z.shape[0]
-        xs, xp = np.empty((count, na)), np.empty((count, na))
-        Ps, Pp, Phis = (np.empty((count, na, na)) for _ in range(3))
+        xs, Ps = np.empty((count, na)), np.empty((count, na, na))
+        kept = count if self.smooth else 0
+        xp, Pp, Phis = np.empty((kept, na)), np.empty((kept, na, na)), np.empty((kept, na, na))
         innovations = np.empty((count, ny))
 
         def c(a: Any, dtype: Any = np.float64) -> Any:
             return np.ascontiguousarray(a, dtype=dtype)
 
-        ekf_pass_kernel(
-            c(ekf.x[:, 0]), c(ekf.P), c(ekf.Q), c(ekf.R), c(t), c(w.T), c(z.T), ekf.n,
-            c(ekf._eq_base), c(ekf._eq_grad_free), c(ekf._eq_free), c(ekf._out_base),
-            c(ekf._out_grad_free), c(ekf._out_free), c(ekf._power_state, np.int64),
-            c(ekf._power_exp), self.hold == "zoh", xs, Ps, xp, Pp, Phis, innovations)
+        x, P = c(ekf.x[:, 0]).copy(), c(ekf.P).copy()
+        args = (c(ekf.Q), c(ekf.R), c(t), c(w.T), c(z.T), ekf.n, c(ekf._eq_base),
+                c(ekf._eq_grad_free), c(ekf._eq_free), c(ekf._out_base),
+                c(ekf._out_grad_free), c(ekf._out_free), c(ekf._power_state, np.int64),
+                c(ekf._power_exp), self.hold == "zoh", self.smooth)
+        first = 0
+        while first < count:
+            stopped = ekf_pass_kernel(x, P, *args, first, xs, Ps, xp, Pp, Phis, innovations)
+            if stopped < count:  # the kernel's Cholesky test failed: floor the eigenvalues
+                P[:] = _floor_eigenvalues(P)
+                xs[stopped], Ps[stopped] = x, P
+            first = stopped + 1
         ekf.x, ekf.P = xs[-1][:, None], Ps[-1]
-        columns = [x[:, None] for x in xs]
         if not self.smooth:
-            return ekf, columns, list(Ps), [], [], [], innovations.T
-        return (ekf, columns, list(Ps), [x[:, None] for x in xp], list(Pp), list(Phis),
-                innovations.T)
+            return ekf, xs, Ps, [], [], [], innovations.T
+        return ekf, xs, Ps, xp, Pp, Phis, innovations.T
 
     def _initialise(self, ekf: AugmentedStateEKF, model: StateSpaceModel, names: list[str],
                     theta: FloatArray, free: list[int], z: FloatArray) -> None:

@@ -1,16 +1,23 @@
 """The augmented-state EKF's pass over a record as one numba-compiled loop.
 
-The same equations, in the same order, as :class:`hp115id.estimation.ekf.AugmentedStateEKF`
-(filterpy's ``ExtendedKalmanFilter`` with the nonlinear predict and Joseph-form update), which
-stays as the reference the tests compare with (estimates to 1e-9 relative). Per sample:
+The same equations as :class:`hp115id.estimation.ekf.AugmentedStateEKF` (filterpy's
+``ExtendedKalmanFilter`` with the nonlinear predict and Joseph-form update), which stays as the
+reference the tests compare with (estimates to 1e-9 relative). Per sample:
 
 - the model matrices at the parameters in the state, ``C(theta) = C0 + theta_free @ G``;
 - predict: RK4 over the sample for models with powers of states, the closed-form RK4 of a
   model linear in the state otherwise; the transition ``I + J dt + (J dt)^2 / 2`` (or
   ``I + M S`` in closed form); ``P = Phi P Phi' + Q dt``, symmetrised;
-- update: ``K = P H' (H P H' + R)^-1``, Joseph form, symmetrised; every 10th update (or when
-  a variance is not positive) P is made positive definite (eigenvalues floored) if a Cholesky
-  factorisation fails.
+- update: ``K = P H' (H P H' + R)^-1``, Joseph form ``(I - K H) P (I - K H)' + K R K'``,
+  symmetrised; every 10th update (or when a variance is not positive) P is checked by a
+  Cholesky factorisation and, if that fails, made positive definite (eigenvalues floored).
+
+The arithmetic is written out as loops that use the structure: the parameters are constant, so
+``Phi = [[Phi_xx, Phi_xtheta], [0, I]]`` and ``Phi P Phi'`` costs ``2 n na^2`` instead of
+``2 na^3``; ``H P = (P H')'`` since P is symmetric, so the Joseph form is
+``A P - (A P) H' K' + K R K'`` with ``A P = P - K (H P)``. No LAPACK call is compiled (the
+rare eigenvalue repair is done by numpy between two calls of the kernel), which keeps the
+first compilation to a few seconds.
 
 Signals are ``(x, w, x[power_state] ** power_exp)`` with w the inputs and the constant.
 """
@@ -24,18 +31,37 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
+#: LLVM may reorder sums and fuse multiply-adds (so it vectorises the inner products); NaN and
+#: infinity keep their meaning (the finiteness and positive-definiteness tests rely on them).
+FAST = {"reassoc", "contract"}
 
-@njit(cache=True)
-def _signals(x: FloatArray, w: FloatArray, power_state: IntArray, power_exp: FloatArray,
-             out: FloatArray) -> None:  # pragma: no cover - compiled
-    n, m = x.shape[0], w.shape[0]
-    out[:n] = x
-    out[n:n + m] = w
+
+@njit(cache=True, fastmath=FAST)
+def _signals(x: FloatArray, n: int, w: FloatArray, power_state: IntArray,
+             power_exp: FloatArray, out: FloatArray) -> None:  # pragma: no cover - compiled
+    m = w.shape[0]
+    for i in range(n):
+        out[i] = x[i]
+    for i in range(m):
+        out[n + i] = w[i]
     for j in range(power_state.shape[0]):
         out[n + m + j] = x[power_state[j]] ** power_exp[j]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST)
+def _matrix(base: FloatArray, grad: FloatArray, x: FloatArray, n: int,
+            out: FloatArray) -> None:  # pragma: no cover - compiled
+    """``out`` (rows, cols) = ``base + x[n:] @ grad`` reshaped."""
+    rows, cols = out.shape[0], out.shape[1]
+    for i in range(rows):
+        for j in range(cols):
+            acc = base[i * cols + j]
+            for q in range(grad.shape[0]):
+                acc += x[n + q] * grad[q, i * cols + j]
+            out[i, j] = acc
+
+
+@njit(cache=True, fastmath=FAST)
 def _jacobian(c: FloatArray, grad_free: FloatArray, x: FloatArray, signals: FloatArray,
               power_state: IntArray, power_exp: FloatArray, n: int, m: int,
               out: FloatArray) -> None:  # pragma: no cover - compiled
@@ -57,11 +83,114 @@ def _jacobian(c: FloatArray, grad_free: FloatArray, x: FloatArray, signals: Floa
             out[i, n + col] = acc
 
 
-@njit(cache=True)
-def _is_positive_definite(p: FloatArray) -> bool:  # pragma: no cover - compiled
+@njit(cache=True, fastmath=FAST)
+def _field(c: FloatArray, x: FloatArray, n: int, bw: FloatArray, power_state: IntArray,
+           power_exp: FloatArray, out: FloatArray) -> None:  # pragma: no cover - compiled
+    """``out = A x + b + Cp x[ps] ** pe`` with ``A = c[:, :n]``, ``Cp = c[:, n + m:]``."""
+    m = c.shape[1] - n - power_state.shape[0]
+    for i in range(n):
+        acc = bw[i]
+        for j in range(n):
+            acc += c[i, j] * x[j]
+        for j in range(power_state.shape[0]):
+            acc += c[i, n + m + j] * x[power_state[j]] ** power_exp[j]
+        out[i] = acc
+
+
+@njit(cache=True, fastmath=FAST)
+def _input_terms(c: FloatArray, n: int, w: FloatArray, out: FloatArray
+                 ) -> None:  # pragma: no cover - compiled
+    """``out = B w`` with ``B = c[:, n:n + m]``."""
+    for i in range(n):
+        acc = 0.0
+        for j in range(w.shape[0]):
+            acc += c[i, n + j] * w[j]
+        out[i] = acc
+
+
+@njit(cache=True, fastmath=FAST)
+def _small_product(a: FloatArray, b: FloatArray, out: FloatArray
+                   ) -> None:  # pragma: no cover - compiled
+    for i in range(a.shape[0]):
+        for j in range(b.shape[1]):
+            acc = 0.0
+            for q in range(a.shape[1]):
+                acc += a[i, q] * b[q, j]
+            out[i, j] = acc
+
+
+@njit(cache=True, fastmath=FAST)
+def _propagate_covariance(phi: FloatArray, p: FloatArray, q: FloatArray, dt: float, n: int,
+                          work: FloatArray) -> None:  # pragma: no cover - compiled
+    """``P = sym(Phi P Phi' + Q dt)`` in place, for ``Phi = [[*, *], [0, I]]``."""
+    na = p.shape[0]
+    for i in range(n):  # work = Phi P (rows >= n are P's); inner loops run along rows
+        for j in range(na):
+            work[i, j] = 0.0
+        for q_ in range(na):
+            f = phi[i, q_]
+            if f != 0.0:
+                for j in range(na):
+                    work[i, j] += f * p[q_, j]
+    for i in range(n, na):
+        for j in range(na):
+            work[i, j] = p[i, j]
+    for i in range(na):  # p = work Phi' + Q dt (columns >= n are work's)
+        for j in range(n):
+            acc = 0.0
+            for q_ in range(na):
+                acc += work[i, q_] * phi[j, q_]
+            p[i, j] = acc + q[i, j] * dt
+        for j in range(n, na):
+            p[i, j] = work[i, j] + q[i, j] * dt
+    _symmetrise(p)
+
+
+@njit(cache=True, fastmath=FAST)
+def _symmetrise(p: FloatArray) -> None:  # pragma: no cover - compiled
+    for i in range(p.shape[0]):
+        for j in range(i + 1, p.shape[0]):
+            mean = 0.5 * (p[i, j] + p[j, i])
+            p[i, j] = mean
+            p[j, i] = mean
+
+
+@njit(cache=True, fastmath=FAST)
+def _invert(a: FloatArray, out: FloatArray) -> bool:  # pragma: no cover - compiled
+    """``out = a^-1`` by Gauss-Jordan with partial pivoting (a is overwritten)."""
+    size = a.shape[0]
+    for i in range(size):
+        for j in range(size):
+            out[i, j] = 1.0 if i == j else 0.0
+    for col in range(size):
+        pivot = col
+        for row in range(col + 1, size):
+            if abs(a[row, col]) > abs(a[pivot, col]):
+                pivot = row
+        if not abs(a[pivot, col]) > 0.0:
+            return False
+        if pivot != col:
+            for j in range(size):
+                a[col, j], a[pivot, j] = a[pivot, j], a[col, j]
+                out[col, j], out[pivot, j] = out[pivot, j], out[col, j]
+        scale = 1.0 / a[col, col]
+        for j in range(size):
+            a[col, j] *= scale
+            out[col, j] *= scale
+        for row in range(size):
+            if row != col:
+                factor = a[row, col]
+                if factor != 0.0:
+                    for j in range(size):
+                        a[row, j] -= factor * a[col, j]
+                        out[row, j] -= factor * out[col, j]
+    return True
+
+
+@njit(cache=True, fastmath=FAST)
+def _positive_definite(p: FloatArray, low: FloatArray) -> bool:  # pragma: no cover
     """Whether a Cholesky factorisation of the symmetric ``p`` succeeds."""
     size = p.shape[0]
-    low = np.zeros((size, size))
     for j in range(size):
         acc = p[j, j]
         for q in range(j):
@@ -77,118 +206,216 @@ def _is_positive_definite(p: FloatArray) -> bool:  # pragma: no cover - compiled
     return True
 
 
-@njit(cache=True)
-def _spd(p: FloatArray, floor: float) -> FloatArray:  # pragma: no cover - compiled
-    p = 0.5 * (p + p.T)
-    if _is_positive_definite(p):
-        return p
-    values, vectors = np.linalg.eigh(p)
-    return (vectors * np.maximum(values, floor)) @ vectors.T
+@njit(cache=True, fastmath=FAST)
+def _joseph_update(p: FloatArray, pht: FloatArray, hpht: FloatArray, gain: FloatArray,
+                   r: FloatArray, ap: FloatArray, work: FloatArray, rows: FloatArray
+                   ) -> None:  # pragma: no cover - compiled
+    """``P = sym((I - K H) P (I - K H)' + K R K')`` in place, from ``P H'`` (``pht``) and
+    ``H P H'`` (``hpht``); ``ap`` (na, na), ``work`` (na, 2 ny) and ``rows`` (2 ny, na) are
+    scratch. With ``A = I - K H``: ``A P = P - K (P H')'``, ``(A P) H' = P H' - K H P H'``."""
+    na, ny = p.shape[0], pht.shape[1]
+    for q in range(ny):  # rows: (P H')' and K' (contiguous along na)
+        for j in range(na):
+            rows[q, j] = pht[j, q]
+            rows[ny + q, j] = gain[j, q]
+    for i in range(na):  # ap = A P
+        for j in range(na):
+            ap[i, j] = p[i, j]
+        for q in range(ny):
+            g = gain[i, q]
+            for j in range(na):
+                ap[i, j] -= g * rows[q, j]
+    for i in range(na):  # work = [K R - (A P) H']  (na x ny)
+        for q in range(ny):
+            acc = -pht[i, q]
+            for s in range(ny):
+                acc += gain[i, s] * (hpht[s, q] + r[s, q])
+            work[i, q] = acc
+    for i in range(na):  # P = A P + (K R - A P H') K'
+        for j in range(na):
+            p[i, j] = ap[i, j]
+        for q in range(ny):
+            c = work[i, q]
+            for j in range(na):
+                p[i, j] += c * rows[ny + q, j]
+    _symmetrise(p)
 
 
-@njit(cache=True)
-def _matrix(base: FloatArray, grad: FloatArray, theta: FloatArray, rows: int,
-            cols: int) -> FloatArray:  # pragma: no cover - compiled
-    flat = base.copy()
-    for j in range(theta.shape[0]):
-        flat += theta[j] * grad[j]
-    return flat.reshape(rows, cols)
-
-
-@njit(cache=True)
-def ekf_pass_kernel(x0: FloatArray, p0: FloatArray, q: FloatArray, r: FloatArray,
+@njit(cache=True, fastmath=FAST)
+def ekf_pass_kernel(x: FloatArray, p: FloatArray, q: FloatArray, r: FloatArray,
                     t: FloatArray, w: FloatArray, z: FloatArray, n: int,
                     eq_base: FloatArray, eq_grad: FloatArray, eq_free: FloatArray,
                     out_base: FloatArray, out_grad: FloatArray, out_free: FloatArray,
-                    power_state: IntArray, power_exp: FloatArray, zoh: bool,
-                    xs: FloatArray, ps: FloatArray, xp: FloatArray, pp: FloatArray,
-                    phis: FloatArray, innovations: FloatArray
-                    ) -> None:  # pragma: no cover - compiled
-    """One filter pass over samples ``t`` (N,), inputs ``w`` (N, m) and measurements ``z``
-    (N, ny), sample by sample in rows; writes the posterior states ``xs`` (N, na) and
-    covariances ``ps`` (N, na, na), the priors ``xp``, ``pp`` and transitions ``phis`` (for the
-    smoother; at sample 0 the initial values and the identity) and ``innovations`` (N, ny)."""
-    na = x0.shape[0]
+                    power_state: IntArray, power_exp: FloatArray, zoh: bool, priors: bool,
+                    first: int, xs: FloatArray, ps: FloatArray, xp: FloatArray,
+                    pp: FloatArray, phis: FloatArray, innovations: FloatArray
+                    ) -> int:  # pragma: no cover - compiled
+    """Filter samples ``first, first + 1, ...`` of ``t`` (N,), inputs ``w`` (N, m) and
+    measurements ``z`` (N, ny), updating ``x`` (na,) and ``p`` (na, na) in place; writes the
+    posterior states ``xs`` (N, na) and covariances ``ps`` (N, na, na), when ``priors`` the
+    priors ``xp``, ``pp`` and transitions ``phis`` (for the smoother; at sample 0 the initial
+    values and the identity), and ``innovations`` (N, ny). One update per sample: ``first`` updates came
+    before.
+
+    Returns N when done, or the sample whose updated P needs its eigenvalues floored: the
+    caller repairs ``p``, stores that sample's ``xs``, ``ps`` and ``innovations`` and calls
+    again from the next one.
+    """
+    na = x.shape[0]
     count, ny = z.shape[0], z.shape[1]
     m = w.shape[1]
     ns = eq_free.shape[1]
-    eye_a = np.eye(na)
-    eye_n = np.eye(n)
-    x = x0.copy()
-    p = p0.copy()
+    ceq = np.empty((n, ns))
+    cout = np.empty((ny, ns))
     sig = np.empty(ns)
     jac = np.zeros((na, na))
+    phi = np.eye(na)
     h = np.zeros((ny, na))
+    work = np.empty((na, na))
+    ap = np.empty((na, na))
+    joseph = np.empty((na, 2 * ny))
+    joseph_rows = np.empty((2 * ny, na))
+    pht = np.empty((na, ny))
+    s_cov = np.empty((ny, ny))
+    hpht = np.empty((ny, ny))
+    s_inv = np.empty((ny, ny))
+    gain = np.empty((na, ny))
+    innovation = np.empty(ny)
+    state = np.empty(n)
+    stage = np.empty(n)
+    k1, k2, k3, k4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    b0, bm, b1 = np.empty(n), np.empty(n), np.empty(n)
+    wm = np.empty(m)
+    mm, m2, m3 = np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
+    s_mat, t_mat, ms = np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
     linear = power_state.shape[0] == 0
-    updates = 0
-    for step in range(count):
-        phi = eye_a.copy()
+    updates = first
+    for step in range(first, count):
+        for i in range(na):
+            for j in range(na):
+                phi[i, j] = 1.0 if i == j else 0.0
         if step > 0:
             dt = t[step] - t[step - 1]
             w0 = w[step - 1]
             w1 = w0 if zoh else w[step]
-            wm = 0.5 * (w0 + w1)
-            ceq = _matrix(eq_base, eq_grad, x[n:], n, ns)
-            a = ceq[:, :n].copy()
-            b = ceq[:, n:n + m].copy()
-            xs_now = x[:n].copy()
-            _signals(xs_now, wm, power_state, power_exp, sig)
+            for i in range(m):
+                wm[i] = 0.5 * (w0[i] + w1[i])
+            _matrix(eq_base, eq_grad, x, n, ceq)
+            for i in range(n):
+                state[i] = x[i]
+            _signals(state, n, wm, power_state, power_exp, sig)
+            _jacobian(ceq, eq_free, state, sig, power_state, power_exp, n, m, jac)
             if linear:
-                mm = a * dt
-                m2 = mm @ mm
-                s_mat = eye_n + 0.5 * mm + m2 / 6.0 + (m2 @ mm) / 24.0
-                g = a @ xs_now + b @ w0
+                for i in range(n):
+                    for j in range(n):
+                        mm[i, j] = ceq[i, j] * dt
+                _small_product(mm, mm, m2)
+                _small_product(m2, mm, m3)
+                for i in range(n):
+                    for j in range(n):
+                        e = 1.0 if i == j else 0.0
+                        s_mat[i, j] = e + 0.5 * mm[i, j] + m2[i, j] / 6.0 + m3[i, j] / 24.0
+                        t_mat[i, j] = 0.5 * e + mm[i, j] / 6.0 + m2[i, j] / 24.0
+                _input_terms(ceq, n, w0, b0)
+                _field(ceq, state, n, b0, power_state, power_exp, k1)  # g = A x + B w0
                 if not zoh:
-                    g = g + (0.5 * eye_n + mm / 6.0 + m2 / 24.0) @ (b @ (w1 - w0))
-                x_new = xs_now + dt * (s_mat @ g)
-                _jacobian(ceq, eq_free, xs_now, sig, power_state, power_exp, n, m, jac)
-                d = jac[:n, n:].copy()
-                phi[:n, :n] += mm @ s_mat
-                phi[:n, n:] = dt * (s_mat @ d)
+                    for i in range(m):
+                        wm[i] = w1[i] - w0[i]
+                    _input_terms(ceq, n, wm, b1)
+                    for i in range(n):
+                        acc = 0.0
+                        for j in range(n):
+                            acc += t_mat[i, j] * b1[j]
+                        k1[i] += acc
+                for i in range(n):
+                    acc = 0.0
+                    for j in range(n):
+                        acc += s_mat[i, j] * k1[j]
+                    x[i] = state[i] + dt * acc
+                _small_product(mm, s_mat, ms)
+                for i in range(n):
+                    for j in range(n):
+                        phi[i, j] += ms[i, j]
+                    for j in range(n, na):
+                        acc = 0.0
+                        for q_ in range(n):
+                            acc += s_mat[i, q_] * jac[q_, j]
+                        phi[i, j] = dt * acc
             else:
-                cp = ceq[:, n + m:].copy()
-                b0, bm, b1 = b @ w0, b @ wm, b @ w1
-                k1 = _field(a, cp, xs_now, b0, power_state, power_exp)
-                k2 = _field(a, cp, xs_now + 0.5 * dt * k1, bm, power_state, power_exp)
-                k3 = _field(a, cp, xs_now + 0.5 * dt * k2, bm, power_state, power_exp)
-                k4 = _field(a, cp, xs_now + dt * k3, b1, power_state, power_exp)
-                jac[:] = 0.0
-                _jacobian(ceq, eq_free, xs_now, sig, power_state, power_exp, n, m, jac)
-                jdt = jac * dt
-                phi = eye_a + jdt + 0.5 * (jdt @ jdt)
-                x_new = xs_now + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-            x[:n] = x_new
-            pn = phi @ p @ phi.T + q * dt
-            p = 0.5 * (pn + pn.T)
-        xp[step] = x
-        pp[step] = p
-        phis[step] = phi
+                _input_terms(ceq, n, w0, b0)
+                _input_terms(ceq, n, wm, bm)
+                _input_terms(ceq, n, w1, b1)
+                _field(ceq, state, n, b0, power_state, power_exp, k1)
+                for i in range(n):
+                    stage[i] = state[i] + 0.5 * dt * k1[i]
+                _field(ceq, stage, n, bm, power_state, power_exp, k2)
+                for i in range(n):
+                    stage[i] = state[i] + 0.5 * dt * k2[i]
+                _field(ceq, stage, n, bm, power_state, power_exp, k3)
+                for i in range(n):
+                    stage[i] = state[i] + dt * k3[i]
+                _field(ceq, stage, n, b1, power_state, power_exp, k4)
+                # Phi = I + J dt + (J dt)^2 / 2; J's rows >= n are zero
+                for i in range(n):
+                    for j in range(na):
+                        acc = 0.0
+                        for q_ in range(n):
+                            acc += jac[i, q_] * jac[q_, j]
+                        phi[i, j] += jac[i, j] * dt + 0.5 * acc * dt * dt
+                for i in range(n):
+                    x[i] = state[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            _propagate_covariance(phi, p, q, dt, n, work)
+        if priors:  # for the smoother only
+            xp[step] = x
+            pp[step] = p
+            phis[step] = phi
         # update
-        cout = _matrix(out_base, out_grad, x[n:], ny, ns)
-        xs_now = x[:n].copy()
-        _signals(xs_now, w[step], power_state, power_exp, sig)
-        _jacobian(cout, out_free, xs_now, sig, power_state, power_exp, n, m, h)
-        pht = p @ h.T
-        s_cov = h @ pht + r
-        gain = pht @ np.linalg.inv(s_cov)
-        innovation = z[step] - cout @ sig
-        x = x + gain @ innovation
-        i_kh = eye_a - gain @ h
-        pn = i_kh @ p @ i_kh.T + gain @ r @ gain.T
-        p = 0.5 * (pn + pn.T)
+        _matrix(out_base, out_grad, x, n, cout)
+        for i in range(n):
+            state[i] = x[i]
+        _signals(state, n, w[step], power_state, power_exp, sig)
+        _jacobian(cout, out_free, state, sig, power_state, power_exp, n, m, h)
+        for j in range(ny):  # P H', skipping H's zeros (outputs that are states)
+            for i in range(na):
+                pht[i, j] = 0.0
+            for q_ in range(na):
+                f = h[j, q_]
+                if f != 0.0:
+                    for i in range(na):
+                        pht[i, j] += f * p[q_, i]  # P is symmetric
+        for i in range(ny):
+            for j in range(ny):
+                acc = 0.0
+                for q_ in range(na):
+                    acc += h[i, q_] * pht[q_, j]
+                hpht[i, j] = acc
+                s_cov[i, j] = acc + r[i, j]
+        if not _invert(s_cov, s_inv):
+            s_inv[:] = np.nan
+        for i in range(na):
+            for j in range(ny):
+                acc = 0.0
+                for q_ in range(ny):
+                    acc += pht[i, q_] * s_inv[q_, j]
+                gain[i, j] = acc
+        for i in range(ny):
+            acc = z[step, i]
+            for j in range(ns):
+                acc -= cout[i, j] * sig[j]
+            innovation[i] = acc
+        for i in range(na):
+            acc = 0.0
+            for j in range(ny):
+                acc += gain[i, j] * innovation[j]
+            x[i] += acc
+        _joseph_update(p, pht, hpht, gain, r, ap, joseph, joseph_rows)
         updates += 1
-        if updates % 10 == 0 or np.min(np.diag(p)) <= 0.0:
-            p = _spd(p, 1e-30)
         innovations[step] = innovation
+        smallest = p[0, 0]
+        for i in range(na):
+            smallest = min(smallest, p[i, i])
+        if (updates % 10 == 0 or smallest <= 0.0) and not _positive_definite(p, work):
+            return step
         xs[step] = x
         ps[step] = p
-
-
-@njit(cache=True)
-def _field(a: FloatArray, cp: FloatArray, x: FloatArray, b: FloatArray,
-           power_state: IntArray, power_exp: FloatArray
-           ) -> FloatArray:  # pragma: no cover - compiled
-    powers = np.empty(power_state.shape[0])
-    for j in range(power_state.shape[0]):
-        powers[j] = x[power_state[j]] ** power_exp[j]
-    return a @ x + b + cp @ powers
+    return count
