@@ -254,8 +254,8 @@ def ekf_pass_kernel(x: FloatArray, p: FloatArray, q: FloatArray, r: FloatArray,
     measurements ``z`` (N, ny), updating ``x`` (na,) and ``p`` (na, na) in place; writes the
     posterior states ``xs`` (N, na) and covariances ``ps`` (N, na, na), when ``priors`` the
     priors ``xp``, ``pp`` and transitions ``phis`` (for the smoother; at sample 0 the initial
-    values and the identity), and ``innovations`` (N, ny). One update per sample: ``first`` updates came
-    before.
+    values and the identity), and ``innovations`` (N, ny). One update per sample: ``first``
+    updates came before.
 
     Returns N when done, or the sample whose updated P needs its eigenvalues floored: the
     caller repairs ``p``, stores that sample's ``xs``, ``ps`` and ``innovations`` and calls
