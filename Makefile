@@ -21,7 +21,9 @@ help: ## Show this help
 # extra). uv (a PyPI package, installed into the venv by pip once) installs the packages: it
 # resolves and links from its cache in seconds where pip takes most of a minute.
 UV      := $(BIN)/uv
-UVPIP   := $(UV) pip install --quiet --python $(BIN)/python
+# --compile-bytecode: pip's byte-compilation, on every core (and needed where
+# PYTHONDONTWRITEBYTECODE is set, which would otherwise leave every process compiling them).
+UVPIP   := $(UV) pip install --quiet --compile-bytecode --python $(BIN)/python
 
 $(UV):
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -29,6 +31,7 @@ $(UV):
 
 $(STAMP): pyproject.toml | $(UV)
 	$(UVPIP) -e .
+	@$(BIN)/python -m compileall -q -j 0 src > /dev/null
 	@touch $@
 
 $(DEVSTAMP): $(STAMP)
