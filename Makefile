@@ -21,9 +21,11 @@ help: ## Show this help
 # extra). uv (a PyPI package, installed into the venv by pip once) installs the packages: it
 # resolves and links from its cache in seconds where pip takes most of a minute.
 UV      := $(BIN)/uv
-# --compile-bytecode: pip's byte-compilation, on every core (and needed where
-# PYTHONDONTWRITEBYTECODE is set, which would otherwise leave every process compiling them).
-UVPIP   := $(UV) pip install --quiet --compile-bytecode --python $(BIN)/python
+UVPIP   := $(UV) pip install --quiet --python $(BIN)/python
+# Modules are byte-compiled when first imported (about 5 s of the pipeline's imports, against
+# 12 s for compiling every installed file up front); where PYTHONDONTWRITEBYTECODE is set,
+# nothing would be kept and every process would compile its imports again.
+unexport PYTHONDONTWRITEBYTECODE
 
 $(UV):
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -31,7 +33,6 @@ $(UV):
 
 $(STAMP): pyproject.toml | $(UV)
 	$(UVPIP) -e .
-	@$(BIN)/python -m compileall -q -j 0 src > /dev/null
 	@touch $@
 
 $(DEVSTAMP): $(STAMP)

@@ -349,7 +349,7 @@ class ExtendedKalmanEstimator:
     def _filter_compiled(self, ekf: AugmentedStateEKF, t: FloatArray, w: FloatArray,
                          z: FloatArray) -> tuple[Any, ...]:
         """The same pass by :func:`~hp115id.estimation.ekf_kernel.ekf_pass_kernel`."""
-        from hp115id.estimation.ekf_kernel import ekf_pass_kernel
+        from hp115id.estimation.ekf_kernel import ekf_pass
 
         na, count = ekf.dim_x, len(t)
         ny = z.shape[0]
@@ -359,7 +359,9 @@ class ExtendedKalmanEstimator:
         innovations = np.empty((count, ny))
 
         def c(a: Any, dtype: Any = np.float64) -> Any:
-            return np.ascontiguousarray(a, dtype=dtype)
+            # a writable C-ordered copy: the kernel was compiled for those (a read-only
+            # view, such as the record's time column, would make numba compile it again)
+            return np.array(a, dtype=dtype, order="C")
 
         x, P = c(ekf.x[:, 0]).copy(), c(ekf.P).copy()
         args = (c(ekf.Q), c(ekf.R), c(t), c(w.T), c(z.T), ekf.n, c(ekf._eq_base),
@@ -368,7 +370,7 @@ class ExtendedKalmanEstimator:
                 c(ekf._power_exp), self.hold == "zoh", self.smooth)
         first = 0
         while first < count:
-            stopped = ekf_pass_kernel(x, P, *args, first, xs, Ps, xp, Pp, Phis, innovations)
+            stopped = ekf_pass(x, P, *args, first, xs, Ps, xp, Pp, Phis, innovations)
             if stopped < count:  # the kernel's Cholesky test failed: floor the eigenvalues
                 P[:] = _floor_eigenvalues(P)
                 xs[stopped], Ps[stopped] = x, P

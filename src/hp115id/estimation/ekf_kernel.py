@@ -24,9 +24,13 @@ Signals are ``(x, w, x[power_state] ** power_exp)`` with w the inputs and the co
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+
+from hp115id.kernel_cache import compiled
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -419,3 +423,21 @@ def ekf_pass_kernel(x: FloatArray, p: FloatArray, q: FloatArray, r: FloatArray,
         xs[step] = x
         ps[step] = p
     return count
+
+
+def _warm_up() -> None:
+    """Compile (or load) the kernel for the argument types :func:`ekf_pass` passes: a model
+    of one state, one parameter, one output, a constant input, two samples."""
+    eye = np.eye(2)
+    ekf_pass_kernel(np.zeros(2), eye.copy(), eye * 0.0, np.eye(1), np.arange(2.0),
+                    np.ones((2, 1)), np.zeros((2, 1)), 1, np.zeros(2), np.zeros((1, 2)),
+                    np.zeros((1, 2, 1)), np.zeros(2), np.zeros((1, 2)), np.ones((1, 2, 1)),
+                    np.zeros(0, dtype=np.int64), np.zeros(0), True, False, 0,
+                    np.empty((2, 2)), np.empty((2, 2, 2)), np.empty((0, 2)),
+                    np.empty((0, 2, 2)), np.empty((0, 2, 2)), np.empty((2, 1)))
+
+
+def ekf_pass(*args: Any) -> int:
+    """:func:`ekf_pass_kernel`, compiled once per machine (:mod:`hp115id.kernel_cache`)."""
+    compiled(__file__, _warm_up)
+    return int(ekf_pass_kernel(*args))

@@ -13,9 +13,13 @@ numpy's version spends its time in per-call overhead on (P, n) arrays of a few e
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+
+from hp115id.kernel_cache import compiled
 
 FloatArray = NDArray[np.float64]
 
@@ -77,3 +81,16 @@ def lawson_kernel(e: FloatArray, e2: FloatArray, cp: FloatArray, bw: FloatArray,
                 for i in range(n):
                     x[i] = e2x[i] + h / 6 * (tmp[i] + 2 * ex[i] + k4[i])
             out[p, k + 1] = x
+
+
+def _warm_up() -> None:
+    """Compile (or load) the kernel for the argument types :func:`lawson` passes."""
+    one = np.ones((1, 1, 1))
+    lawson_kernel(one, one, one, np.zeros((2, 1, 1)), np.zeros((1, 1)),
+                  np.zeros(1, dtype=np.int64), np.ones(1), 0.1, 1, np.empty((1, 2, 1)))
+
+
+def lawson(*args: Any) -> None:
+    """:func:`lawson_kernel`, compiled once per machine (:mod:`hp115id.kernel_cache`)."""
+    compiled(__file__, _warm_up)
+    lawson_kernel(*args)

@@ -34,6 +34,7 @@ import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -218,12 +219,14 @@ class StateSpaceModel:
         pe = np.array([k for _, k in self.powers], dtype=float)
         Bw = np.einsum("pim,mk->kpi", Ceq[:, :, n:n + m_in], w)  # (N, P, n)
         if kernel == "compiled":
-            from hp115id.estimation.lawson_kernel import lawson_kernel
+            from hp115id.estimation.lawson_kernel import lawson
 
             X = np.empty((P, N, n))
-            c = np.ascontiguousarray
-            lawson_kernel(c(E), c(E2), c(Cp), c(Bw), c(x0, dtype=float), ps.astype(np.int64),
-                          pe, h, substeps, X)
+            def c(a: Any, dtype: Any = np.float64) -> Any:  # writable, C-ordered (as compiled)
+                return np.array(a, dtype=dtype, order="C")
+
+            lawson(c(E), c(E2), c(Cp), c(Bw), c(x0, dtype=float), ps.astype(np.int64), pe, h,
+                   substeps, X)
             return X
         if kernel != "reference":
             raise ParameterError(f"kernel must be compiled or reference, not {kernel!r}")

@@ -31,6 +31,7 @@ from numba import njit
 from numpy.typing import NDArray
 from scipy.integrate._ivp import dop853_coefficients as _dop853
 
+from hp115id.kernel_cache import compiled
 from hp115id.limitcycle.exact import PeriodicOrbit, ShootingError
 
 if TYPE_CHECKING:
@@ -251,6 +252,17 @@ def shoot_many_kernel(z: FloatArray, period_s: FloatArray, coef: FloatArray,
         period_s[c] = period
 
 
+def _warm_up() -> None:
+    """Compile (or load) the kernels for the argument types the wrappers below pass."""
+    coef, rates = np.zeros((3, 1)), np.ones(9)
+    flow_kernel(np.zeros(4), 1.0, coef, rates, 1, TABLEAU_A, TABLEAU_B, np.empty((4, 0)))
+    shoot_kernel(np.zeros(4), -1.0, coef, rates, 1, 1e-10, 1, TABLEAU_A, TABLEAU_B,
+                 np.empty(16), np.empty((4, 1)))
+    shoot_many_kernel(np.zeros((0, 4)), np.zeros(0), np.zeros((0, 3, 1)), np.zeros((0, 9)), 1,
+                      1e-10, 1, TABLEAU_A, TABLEAU_B, np.empty((0, 16)), np.empty((0, 4, 1)),
+                      np.empty(0, dtype=np.int64))
+
+
 def shoot_lateral(coef: FloatArray, rates: FloatArray, z0_guess: FloatArray,
                   period_guess_s: float, samples: int = 256, steps: int = STEPS,
                   tol: float = 1e-10, max_iter: int = 30) -> PeriodicOrbit:
@@ -273,6 +285,7 @@ def shoot_lateral(coef: FloatArray, rates: FloatArray, z0_guess: FloatArray,
     ShootingError
         Newton did not converge, or its Jacobian was singular.
     """
+    compiled(__file__, _warm_up)
     z = np.array(z0_guess, dtype=np.float64)
     monodromy = np.empty(16)
     points = np.empty((4, steps))
@@ -296,6 +309,7 @@ def flow_lateral(coef: FloatArray, rates: FloatArray, z0: FloatArray, period_s: 
                  ) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
     """``(z(T), M, orbit)`` from ``z0`` over ``period_s``: M the 4x4 state-transition matrix
     when ``monodromy`` (else None), orbit (4, samples) equally spaced when ``samples``."""
+    compiled(__file__, _warm_up)
     y = np.zeros(20 if monodromy else 4)
     y[:4] = z0
     if monodromy:
@@ -337,6 +351,7 @@ def shoot_many(z0_guess: FloatArray, period_guess_s: FloatArray, coef: FloatArra
     list
         One :class:`PeriodicOrbit` per case, ``None`` where shooting failed.
     """
+    compiled(__file__, _warm_up)
     z = np.array(z0_guess, dtype=np.float64, order="C")
     period = np.array(period_guess_s, dtype=np.float64)
     count = z.shape[0]
