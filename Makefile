@@ -18,8 +18,8 @@ help: ## Show this help
 	  awk 'BEGIN {FS = ":.*## "}; {printf "  make %-10s %s\n", $$1, $$2}'
 
 # The pipeline needs hp115id alone; the checks add the dev tools and dask (the distributed
-# extra). uv (a PyPI package, installed into the venv by pip once) installs the packages: it
-# resolves and links from its cache in seconds where pip takes most of a minute.
+# extra). uv (a PyPI package) installs the packages: it resolves and links from its cache in
+# seconds where pip takes most of a minute.
 UV      := $(BIN)/uv
 UVPIP   := $(UV) pip install --quiet --python $(BIN)/python
 # Modules are byte-compiled when first imported (about 5 s of the pipeline's imports, against
@@ -27,9 +27,13 @@ UVPIP   := $(UV) pip install --quiet --python $(BIN)/python
 # nothing would be kept and every process would compile its imports again.
 unexport PYTHONDONTWRITEBYTECODE
 
+# The venv is made without pip (ensurepip takes seconds) and the system's pip puts uv into
+# it; where there is no system pip, the venv's own is bootstrapped instead.
 $(UV):
-	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check uv
+	@test -x $(BIN)/python || $(PYTHON) -m venv --without-pip $(VENV)
+	@$(PYTHON) -m pip --python $(BIN)/python install --quiet --disable-pip-version-check uv \
+	  2> /dev/null || { $(BIN)/python -m ensurepip --default-pip > /dev/null \
+	  && $(BIN)/python -m pip install --quiet --disable-pip-version-check uv; }
 
 $(STAMP): pyproject.toml | $(UV)
 	$(UVPIP) -e .

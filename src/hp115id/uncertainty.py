@@ -172,12 +172,26 @@ def predict_cycles(aircraft: Aircraft, variant: str, alphas_deg: Sequence[float]
         return {"sigma_s_rad": np.where(found, batch.sigma_s, np.nan).tolist(),
                 "omega_s": np.where(found, batch.omega_s, np.nan).tolist(),
                 "exists": found.tolist()}
-    from hp115id.limitcycle.lateral import predict_exact
+    from hp115id.limitcycle.exact import ShootingError
+    from hp115id.limitcycle.lateral import exact_orbit, predict_exact
 
+    # The vectorised averaging's smallest cycle is the start; when it is stable and shooting
+    # from it finds a stable orbit, that is the stable cycle predict_exact would return
+    # (cycles come by increasing amplitude). Otherwise every averaging cycle is tried.
+    guesses = average_many(quartic_over_alpha(aircraft, variant, alphas), alphas)
     sigma, omega, exists = [], [], []
-    for alpha in alphas:
-        stable = predict_exact(LateralDynamics.from_condition(
-            aircraft.at(float(alpha), variant))).stable
+    for i, alpha in enumerate(alphas):
+        dyn = LateralDynamics.from_condition(aircraft.at(float(alpha), variant))
+        stable = None
+        if np.isfinite(guesses.sigma_s[i]) and guesses.stable[i]:
+            try:
+                cycle = exact_orbit(dyn, float(guesses.sigma_s[i]), float(guesses.omega_s[i]),
+                                    stable_guess=True)
+                stable = cycle if cycle.stable else None
+            except ShootingError:
+                stable = None
+        if stable is None:
+            stable = predict_exact(dyn).stable
         exists.append(stable is not None)
         sigma.append(stable.sigma_s_rad if stable else math.nan)
         omega.append(stable.omega_s if stable else math.nan)
