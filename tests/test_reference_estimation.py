@@ -92,3 +92,25 @@ def test_turbulence_case_output_error_against_filter_error_and_ekf() -> None:
     far = [n for n in primary if abs(oe.estimates[n]["value"] - fem.estimates[n]["value"])
            > 3 * max(oe.estimates[n]["se"], fem.estimates[n]["se"])]
     assert len(far) >= 3, far
+
+
+@needs("sidpac-twin-otter-lateral")
+def test_compiled_simulations_give_the_reference_twin_otter_estimates() -> None:
+    """Output error on Twin Otter maneuver 17: numba's recursion gives numpy's estimates and
+    standard errors to 1e-6 relative."""
+    from hp115id.estimation.output_error import StateSpaceOutputError
+    from hp115id.estimation.run import load_record, run_estimate
+
+    cfg = PipelineConfig.from_toml(ROOT / "pipelines" / "twin_otter.toml")
+    frame = load_record(cfg, "totter_f1_017").frame
+    start = {k: p["value"] for k, p in run_estimate(cfg, "ee").estimates.items()}
+    oe_cfg = cfg.estimate.oe
+    assert oe_cfg is not None and oe_cfg.model is not None
+    spec = cfg.model_spec(oe_cfg.model, "estimate.oe.model")
+    fits = {kernel: StateSpaceOutputError(spec, None, oe_cfg.per_record, start,
+                                          noise_rule="sidpac", kernel=kernel).fit(frame)
+            for kernel in ("compiled", "reference")}
+    for name, value in fits["reference"].params_.items():
+        assert fits["compiled"].params_[name] == pytest.approx(value, rel=1e-6), name
+        assert fits["compiled"].stderr_[name] == pytest.approx(
+            fits["reference"].stderr_[name], rel=1e-6), name

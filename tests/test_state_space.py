@@ -268,3 +268,21 @@ def test_compiled_lawson_steps_are_the_reference(hp115: Aircraft) -> None:
     assert np.all(np.abs(fast - ref) <= 1e-12 * scale)
     with pytest.raises(ParameterError, match="kernel"):
         hp.simulate(theta, t, w, x0, hold="zoh", kernel="opencl")
+
+
+@pytest.mark.parametrize("hold", ["linear", "zoh"])
+def test_compiled_discrete_recursion_is_the_reference(hp115: Aircraft, hold: str) -> None:
+    """The exact discretisation's recursion in numba gives numpy's outputs to 1e-12 (the
+    linear HP 115 model, a batch of parameter sets, both input holds)."""
+    fc = hp115.at(math.radians(15), "flight")
+    frame = ingest_time_history(RAW / "dr_flight_a15.csv").frame
+    model = StateSpaceModel.build(hp115_spec(fc, linear=True), frame)
+    assert model.is_linear
+    t, w, _ = model.data(frame)
+    base = np.array([model.start.get(p, 0.0) for p in model.parameters])
+    theta = base * (1 + 0.05 * np.random.default_rng(5).standard_normal((4, len(base))))
+    x0 = np.tile([0.01, 0.0, 0.0, 0.0, 0.0], (4, 1))
+    fast = model.simulate(theta, t, w, x0, hold=hold, kernel="compiled")
+    ref = model.simulate(theta, t, w, x0, hold=hold, kernel="reference")
+    scale = np.max(np.abs(ref), axis=2, keepdims=True)
+    assert np.all(np.abs(fast - ref) <= 1e-12 * scale)

@@ -180,8 +180,9 @@ class StateSpaceModel:
         (on the HP 115 model 1e-7 relative against 1e-4 for plain RK4 at ``max_step_s``;
         a strongly nonlinear model needs a smaller ``max_step_s``: see
         ``tests/test_state_space.py``). Others use RK4 with steps of at most ``max_step_s``.
-        ``kernel="compiled"`` runs the Lawson steps as a numba loop
-        (:mod:`hp115id.estimation.lawson_kernel`), ``"reference"`` in numpy.
+        ``kernel="compiled"`` runs the recursion of the exact discretisation and the Lawson
+        steps as numba loops (:mod:`hp115id.estimation.simulation_kernels`), ``"reference"``
+        in numpy.
         """
         theta = np.atleast_2d(theta)
         P, n = theta.shape[0], len(self.states)
@@ -191,7 +192,7 @@ class StateSpaceModel:
         uniform = len(dt) > 0 and np.ptp(dt) <= 1e-6 * float(dt[0])
         with np.errstate(over="ignore", invalid="ignore"):
             if self.is_linear and uniform:
-                X = _discrete(Ceq, w, x0, float(dt[0]), n, hold)
+                X = _discrete(Ceq, w, x0, float(dt[0]), n, hold, kernel)
             elif uniform and hold == "zoh":
                 X = self._lawson(Ceq, w, x0, float(dt[0]), max(1, math.ceil(
                     float(dt[0]) / (4 * max_step_s) - 1e-9)), kernel)
@@ -219,7 +220,7 @@ class StateSpaceModel:
         pe = np.array([k for _, k in self.powers], dtype=float)
         Bw = np.einsum("pim,mk->kpi", Ceq[:, :, n:n + m_in], w)  # (N, P, n)
         if kernel == "compiled":
-            from hp115id.estimation.lawson_kernel import lawson
+            from hp115id.estimation.simulation_kernels import lawson
 
             X = np.empty((P, N, n))
             def c(a: Any, dtype: Any = np.float64) -> Any:  # writable, C-ordered (as compiled)
@@ -295,8 +296,10 @@ class StateSpaceModel:
 
 
 def _discrete(Ceq: FloatArray, w: FloatArray, x0: FloatArray, dt: float, n: int,
-              hold: str) -> FloatArray:
-    """Exact discretisation: inputs held (zoh) or linear between samples (first-order hold)."""
+              hold: str, kernel: str = "compiled") -> FloatArray:
+    """Exact discretisation: inputs held (zoh) or linear between samples (first-order hold);
+    the recursion by :func:`~hp115id.estimation.simulation_kernels.discrete_kernel` or, with
+    ``kernel="reference"``, numpy."""
     P, m = Ceq.shape[0], w.shape[0]
     big = np.zeros((P, n + 2 * m, n + 2 * m))
     big[:, :n, :n] = Ceq[:, :, :n] * dt
@@ -310,6 +313,14 @@ def _discrete(Ceq: FloatArray, w: FloatArray, x0: FloatArray, dt: float, n: int,
         drive += np.einsum("pim,mk->pki", G2, dw)
     N = w.shape[1]
     X = np.empty((P, N, n))
+    if kernel == "compiled":
+        from hp115id.estimation.simulation_kernels import discrete
+
+        discrete(np.array(Phi, order="C"), np.array(drive, order="C"),
+                 np.array(x0, dtype=float, order="C"), X)
+        return X
+    if kernel != "reference":
+        raise ParameterError(f"kernel must be compiled or reference, not {kernel!r}")
     x = x0.copy()
     X[:, 0] = x
     PhiT = np.transpose(Phi, (0, 2, 1))

@@ -1,8 +1,12 @@
-"""Integrating-factor (Lawson) RK4 of :meth:`StateSpaceModel.simulate` as a numba loop.
+"""The sample-by-sample loops of :meth:`StateSpaceModel.simulate` as numba kernels.
 
-The same stages, in the same order, as the numpy implementation in
-:mod:`hp115id.estimation.state_space` (kept as the reference; the tests compare the two to
-1e-12): for ``x' = A x + N(x)``, ``N = B w + Cp x[power_state] ** power_exp``, inputs held over
+numpy's versions in :mod:`hp115id.estimation.state_space` are kept as the reference; the tests
+compare the two to 1e-12.
+
+- :func:`discrete_kernel`: the exact discretisation's recursion
+  ``x[k+1] = Phi x[k] + drive[k]`` of a model linear in the state.
+- :func:`lawson_kernel`: integrating-factor (Lawson) RK4, the same stages in the same order as
+  numpy's: for ``x' = A x + N(x)``, ``N = B w + Cp x[power_state] ** power_exp``, inputs held over
 each sample, ``E = expm(A h / 2)``, ``E2 = E E``::
 
     k1 = N(x);  k2 = N(E x + h/2 E k1);  k3 = N(E x + h/2 k2);  k4 = N(E2 x + h E k3)
@@ -83,11 +87,35 @@ def lawson_kernel(e: FloatArray, e2: FloatArray, cp: FloatArray, bw: FloatArray,
             out[p, k + 1] = x
 
 
+@njit(cache=True)
+def discrete_kernel(phi: FloatArray, drive: FloatArray, x0: FloatArray,
+                    out: FloatArray) -> None:  # pragma: no cover - compiled
+    """``out[p, 0] = x0[p]``, ``out[p, k + 1] = phi[p] out[p, k] + drive[p, k]``: ``phi``
+    (P, n, n), ``drive`` (P, N - 1, n), ``out`` (P, N, n)."""
+    sets, count, n = out.shape[0], out.shape[1], out.shape[2]
+    for p in range(sets):
+        for i in range(n):
+            out[p, 0, i] = x0[p, i]
+        for k in range(count - 1):
+            for i in range(n):
+                acc = drive[p, k, i]
+                for j in range(n):
+                    acc += phi[p, i, j] * out[p, k, j]
+                out[p, k + 1, i] = acc
+
+
 def _warm_up() -> None:
-    """Compile (or load) the kernel for the argument types :func:`lawson` passes."""
+    """Compile (or load) the kernels for the argument types the wrappers pass."""
     one = np.ones((1, 1, 1))
     lawson_kernel(one, one, one, np.zeros((2, 1, 1)), np.zeros((1, 1)),
                   np.zeros(1, dtype=np.int64), np.ones(1), 0.1, 1, np.empty((1, 2, 1)))
+    discrete_kernel(one, np.zeros((1, 1, 1)), np.zeros((1, 1)), np.empty((1, 2, 1)))
+
+
+def discrete(*args: Any) -> None:
+    """:func:`discrete_kernel`, compiled once per machine (:mod:`hp115id.kernel_cache`)."""
+    compiled(__file__, _warm_up)
+    discrete_kernel(*args)
 
 
 def lawson(*args: Any) -> None:
