@@ -349,7 +349,7 @@ class ExtendedKalmanEstimator:
     def _filter_compiled(self, ekf: AugmentedStateEKF, t: FloatArray, w: FloatArray,
                          z: FloatArray) -> tuple[Any, ...]:
         """The same pass by :func:`~hp115id.estimation.ekf_kernel.ekf_pass_kernel`."""
-        from hp115id.estimation.ekf_kernel import ekf_pass
+        from hp115id.estimation.ekf_kernel import ekf_pass, sparse_gradients
 
         na, count = ekf.dim_x, len(t)
         ny = z.shape[0]
@@ -364,17 +364,13 @@ class ExtendedKalmanEstimator:
             return np.array(a, dtype=dtype, order="C")
 
         x, P = c(ekf.x[:, 0]).copy(), c(ekf.P).copy()
-        args = (c(ekf.Q), c(ekf.R), c(t), c(w.T), c(z.T), ekf.n, c(ekf._eq_base),
-                c(ekf._eq_grad_free), c(ekf._eq_free), c(ekf._out_base),
-                c(ekf._out_grad_free), c(ekf._out_free), c(ekf._power_state, np.int64),
-                c(ekf._power_exp), self.hold == "zoh", self.smooth)
-        first = 0
-        while first < count:
-            stopped = ekf_pass(x, P, *args, first, xs, Ps, xp, Pp, Phis, innovations)
-            if stopped < count:  # the kernel's Cholesky test failed: floor the eigenvalues
-                P[:] = _floor_eigenvalues(P)
-                xs[stopped], Ps[stopped] = x, P
-            first = stopped + 1
+        ny_, ns = ekf._shape_out
+        eq = sparse_gradients(ekf._eq_grad_free.reshape(-1, ekf.n, ns))
+        out = sparse_gradients(ekf._out_grad_free.reshape(-1, ny_, ns))
+        args = (c(ekf.Q), c(ekf.R), c(t), c(w.T), c(z.T), ekf.n, c(ekf._eq_base), *eq,
+                c(ekf._out_base), *out, c(ekf._power_state, np.int64), c(ekf._power_exp),
+                self.hold == "zoh", self.smooth)
+        ekf_pass(x, P, *args, 0, xs, Ps, xp, Pp, Phis, innovations)
         ekf.x, ekf.P = xs[-1][:, None], Ps[-1]
         if not self.smooth:
             return ekf, xs, Ps, [], [], [], innovations.T

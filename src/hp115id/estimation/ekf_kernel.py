@@ -10,14 +10,14 @@ reference the tests compare with (estimates to 1e-9 relative). Per sample:
   ``I + M S`` in closed form); ``P = Phi P Phi' + Q dt``, symmetrised;
 - update: ``K = P H' (H P H' + R)^-1``, Joseph form ``(I - K H) P (I - K H)' + K R K'``,
   symmetrised; every 10th update (or when a variance is not positive) P is checked by a
-  Cholesky factorisation and, if that fails, made positive definite (eigenvalues floored).
+  Cholesky factorisation and, if that fails, made positive definite (eigenvalues floored,
+  LAPACK's eigh: the one LAPACK call, about a second of the first compilation).
 
 The arithmetic is written out as loops that use the structure: the parameters are constant, so
 ``Phi = [[Phi_xx, Phi_xtheta], [0, I]]`` and ``Phi P Phi'`` costs ``2 n na^2`` instead of
 ``2 na^3``; ``H P = (P H')'`` since P is symmetric, so the Joseph form is
-``A P - (A P) H' K' + K R K'`` with ``A P = P - K (H P)``. No LAPACK call is compiled (the
-rare eigenvalue repair is done by numpy between two calls of the kernel), which keeps the
-first compilation to a few seconds.
+``A P - (A P) H' K' + K R K'`` with ``A P = P - K (H P)``; the matrices' parameter parts are
+sparse lists (most parameters sit in one entry).
 
 Signals are ``(x, w, x[power_state] ** power_exp)`` with w the inputs and the constant.
 """
@@ -53,38 +53,36 @@ def _signals(x: FloatArray, n: int, w: FloatArray, power_state: IntArray,
 
 
 @njit(cache=True, fastmath=FAST)
-def _matrix(base: FloatArray, grad: FloatArray, x: FloatArray, n: int,
+def _matrix(base: FloatArray, index: IntArray, value: FloatArray, x: FloatArray, n: int,
             out: FloatArray) -> None:  # pragma: no cover - compiled
-    """``out`` (rows, cols) = ``base + x[n:] @ grad`` reshaped."""
+    """``out`` (rows, cols) = ``base + sum_q x[n + q] G_q``, the gradients G as a sparse list
+    (``index`` rows ``(q, row, signal)``, sorted; most parameters sit in one entry)."""
     rows, cols = out.shape[0], out.shape[1]
     for i in range(rows):
         for j in range(cols):
-            acc = base[i * cols + j]
-            for q in range(grad.shape[0]):
-                acc += x[n + q] * grad[q, i * cols + j]
-            out[i, j] = acc
+            out[i, j] = base[i * cols + j]
+    for e in range(index.shape[0]):
+        out[index[e, 1], index[e, 2]] += x[n + index[e, 0]] * value[e]
 
 
 @njit(cache=True, fastmath=FAST)
-def _jacobian(c: FloatArray, grad_free: FloatArray, x: FloatArray, signals: FloatArray,
-              power_state: IntArray, power_exp: FloatArray, n: int, m: int,
-              out: FloatArray) -> None:  # pragma: no cover - compiled
-    """``d (C s(x, w)) / d (x, theta_free)`` into ``out`` (rows of C, n + k columns);
-    ``grad_free`` is (rows, n_signals, k)."""
-    rows, k = c.shape[0], grad_free.shape[2]
+def _jacobian(c: FloatArray, index: IntArray, value: FloatArray, x: FloatArray,
+              signals: FloatArray, power_state: IntArray, power_exp: FloatArray, n: int,
+              m: int, out: FloatArray) -> None:  # pragma: no cover - compiled
+    """``d (C s(x, w)) / d (x, theta_free)`` into ``out`` (rows of C, n + k columns), the
+    parameter columns from the sparse gradients (:func:`_matrix`)."""
+    rows, width = c.shape[0], out.shape[1]
     for i in range(rows):
         for j in range(n):
             out[i, j] = c[i, j]
+        for j in range(n, width):
+            out[i, j] = 0.0
     for j in range(power_state.shape[0]):
         s, e = power_state[j], power_exp[j]
         for i in range(rows):
             out[i, s] += c[i, n + m + j] * e * x[s] ** (e - 1.0)
-    for i in range(rows):
-        for col in range(k):
-            acc = 0.0
-            for s in range(signals.shape[0]):
-                acc += signals[s] * grad_free[i, s, col]
-            out[i, n + col] = acc
+    for e in range(index.shape[0]):
+        out[index[e, 1], n + index[e, 0]] += signals[index[e, 2]] * value[e]
 
 
 @njit(cache=True, fastmath=FAST)
@@ -210,6 +208,13 @@ def _positive_definite(p: FloatArray, low: FloatArray) -> bool:  # pragma: no co
     return True
 
 
+@njit(cache=True)
+def _floor_eigenvalues(p: FloatArray, floor: float) -> None:  # pragma: no cover - compiled
+    """``p`` (symmetric) with its eigenvalues raised to at least ``floor``, in place."""
+    values, vectors = np.linalg.eigh(p)
+    p[:] = (vectors * np.maximum(values, floor)) @ vectors.T
+
+
 @njit(cache=True, fastmath=FAST)
 def _joseph_update(p: FloatArray, pht: FloatArray, hpht: FloatArray, gain: FloatArray,
                    r: FloatArray, ap: FloatArray, work: FloatArray, rows: FloatArray
@@ -248,8 +253,8 @@ def _joseph_update(p: FloatArray, pht: FloatArray, hpht: FloatArray, gain: Float
 @njit(cache=True, fastmath=FAST)
 def ekf_pass_kernel(x: FloatArray, p: FloatArray, q: FloatArray, r: FloatArray,
                     t: FloatArray, w: FloatArray, z: FloatArray, n: int,
-                    eq_base: FloatArray, eq_grad: FloatArray, eq_free: FloatArray,
-                    out_base: FloatArray, out_grad: FloatArray, out_free: FloatArray,
+                    eq_base: FloatArray, eq_index: IntArray, eq_value: FloatArray,
+                    out_base: FloatArray, out_index: IntArray, out_value: FloatArray,
                     power_state: IntArray, power_exp: FloatArray, zoh: bool, priors: bool,
                     first: int, xs: FloatArray, ps: FloatArray, xp: FloatArray,
                     pp: FloatArray, phis: FloatArray, innovations: FloatArray
@@ -261,14 +266,12 @@ def ekf_pass_kernel(x: FloatArray, p: FloatArray, q: FloatArray, r: FloatArray,
     values and the identity), and ``innovations`` (N, ny). One update per sample: ``first``
     updates came before.
 
-    Returns N when done, or the sample whose updated P needs its eigenvalues floored: the
-    caller repairs ``p``, stores that sample's ``xs``, ``ps`` and ``innovations`` and calls
-    again from the next one.
+    Returns N (the samples filtered).
     """
     na = x.shape[0]
     count, ny = z.shape[0], z.shape[1]
     m = w.shape[1]
-    ns = eq_free.shape[1]
+    ns = eq_base.shape[0] // n
     ceq = np.empty((n, ns))
     cout = np.empty((ny, ns))
     sig = np.empty(ns)
@@ -304,11 +307,12 @@ def ekf_pass_kernel(x: FloatArray, p: FloatArray, q: FloatArray, r: FloatArray,
             w1 = w0 if zoh else w[step]
             for i in range(m):
                 wm[i] = 0.5 * (w0[i] + w1[i])
-            _matrix(eq_base, eq_grad, x, n, ceq)
+            _matrix(eq_base, eq_index, eq_value, x, n, ceq)
             for i in range(n):
                 state[i] = x[i]
             _signals(state, n, wm, power_state, power_exp, sig)
-            _jacobian(ceq, eq_free, state, sig, power_state, power_exp, n, m, jac)
+            _jacobian(ceq, eq_index, eq_value, state, sig, power_state, power_exp, n, m,
+                      jac)
             if linear:
                 for i in range(n):
                     for j in range(n):
@@ -374,11 +378,11 @@ def ekf_pass_kernel(x: FloatArray, p: FloatArray, q: FloatArray, r: FloatArray,
             pp[step] = p
             phis[step] = phi
         # update
-        _matrix(out_base, out_grad, x, n, cout)
+        _matrix(out_base, out_index, out_value, x, n, cout)
         for i in range(n):
             state[i] = x[i]
         _signals(state, n, w[step], power_state, power_exp, sig)
-        _jacobian(cout, out_free, state, sig, power_state, power_exp, n, m, h)
+        _jacobian(cout, out_index, out_value, state, sig, power_state, power_exp, n, m, h)
         for j in range(ny):  # P H', skipping H's zeros (outputs that are states)
             for i in range(na):
                 pht[i, j] = 0.0
@@ -419,7 +423,7 @@ def ekf_pass_kernel(x: FloatArray, p: FloatArray, q: FloatArray, r: FloatArray,
         for i in range(na):
             smallest = min(smallest, p[i, i])
         if (updates % 10 == 0 or smallest <= 0.0) and not _positive_definite(p, work):
-            return step
+            _floor_eigenvalues(p, 1e-30)
         xs[step] = x
         ps[step] = p
     return count
@@ -429,12 +433,21 @@ def _warm_up() -> None:
     """Compile (or load) the kernel for the argument types :func:`ekf_pass` passes: a model
     of one state, one parameter, one output, a constant input, two samples."""
     eye = np.eye(2)
+    index, value = np.zeros((1, 3), dtype=np.int64), np.ones(1)
     ekf_pass_kernel(np.zeros(2), eye.copy(), eye * 0.0, np.eye(1), np.arange(2.0),
-                    np.ones((2, 1)), np.zeros((2, 1)), 1, np.zeros(2), np.zeros((1, 2)),
-                    np.zeros((1, 2, 1)), np.zeros(2), np.zeros((1, 2)), np.ones((1, 2, 1)),
-                    np.zeros(0, dtype=np.int64), np.zeros(0), True, False, 0,
-                    np.empty((2, 2)), np.empty((2, 2, 2)), np.empty((0, 2)),
-                    np.empty((0, 2, 2)), np.empty((0, 2, 2)), np.empty((2, 1)))
+                    np.ones((2, 1)), np.zeros((2, 1)), 1, np.zeros(2), index, value,
+                    np.zeros(2), index.copy(), value.copy(), np.zeros(0, dtype=np.int64),
+                    np.zeros(0), True, False, 0, np.empty((2, 2)), np.empty((2, 2, 2)),
+                    np.empty((0, 2)), np.empty((0, 2, 2)), np.empty((0, 2, 2)),
+                    np.empty((2, 1)))
+
+
+def sparse_gradients(grad: FloatArray) -> tuple[IntArray, FloatArray]:
+    """``(index, value)`` of the nonzero entries of ``grad`` (k, rows, signals): index rows
+    ``(q, row, signal)`` in that order (the kernel's sums then run as the dense ones)."""
+    q, row, signal = np.nonzero(grad)
+    return (np.ascontiguousarray(np.stack([q, row, signal], axis=1), dtype=np.int64),
+            np.ascontiguousarray(grad[q, row, signal], dtype=np.float64))
 
 
 def ekf_pass(*args: Any) -> int:
