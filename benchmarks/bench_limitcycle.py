@@ -63,11 +63,14 @@ def run() -> None:
     _batched(aircraft)
 
     continue_branch(aircraft, "flight", points=3, step=0.008)
-    cont_s, branch = best_of(lambda: continue_branch(aircraft, "flight", points=100,
-                                                     step=0.008), repeat=3)
-    cref_s, ref_branch = best_of(lambda: continue_branch(aircraft, "flight", points=100,
-                                                         step=0.008, kernel="reference"),
-                                 repeat=1)
+    # interleaved, so that a change in the machine's load does not fall on one side only
+    cont_s = cref_s = float("inf")
+    for _ in range(2):
+        fast_s, branch = best_of(lambda: continue_branch(aircraft, "flight", points=100,
+                                                         step=0.008), repeat=3)
+        slow_s, ref_branch = best_of(lambda: continue_branch(
+            aircraft, "flight", points=100, step=0.008, kernel="reference"), repeat=1)
+        cont_s, cref_s = min(cont_s, fast_s), min(cref_s, slow_s)
     same = (len(ref_branch.frame) == len(branch.frame)
             and ref_branch.folds_deg == branch.folds_deg
             and bool((ref_branch.frame.stable == branch.frame.stable).all()))

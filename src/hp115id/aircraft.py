@@ -366,13 +366,15 @@ def _finite(fc: FlightCondition) -> FlightCondition:
     """``fc`` when its numbers and its dimensional factors are finite; else a ModelError that
     names the first that is not."""
     f = fc.factors()
-    values = {"V": fc.V, "side factor rho S V / m": f.side, "roll factor": f.roll,
-              "yaw factor": f.yaw, **fc.derivatives()}
-    # One reduction first (continuation and Monte Carlo build thousands of conditions); the
-    # per-name search runs only when that sum is not finite.
-    total = sum(v if isinstance(v, float) else float(np.sum(v)) for v in values.values())
+    # One sum of the raw numbers first (continuation and Monte Carlo build thousands of
+    # conditions); the derivatives by name are looked at only when that sum is not finite.
+    total = (fc.V + f.side + f.roll + f.yaw + fc.yp + fc.yr + fc.lp + fc.lr + fc.np + fc.nr
+             + float(fc.y.sum()) + float(fc.l.sum()) + float(fc.n.sum())
+             + sum(fc.controls.values()))
     if math.isfinite(total):
         return fc
+    values = {"V": fc.V, "side factor rho S V / m": f.side, "roll factor": f.roll,
+              "yaw factor": f.yaw, **fc.derivatives()}
     for name, value in values.items():
         if not np.all(np.isfinite(value)):
             raise ModelError(f"at alpha = {fc.alpha_deg:g} deg the model's {name} is {value} "

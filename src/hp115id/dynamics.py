@@ -22,7 +22,7 @@ see :func:`quartic_row`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -100,8 +100,9 @@ class LateralDynamics:
         K, roll_force, yaw_force, rate = f.side, f.roll, f.yaw, f.rate
         ex, ez, det = f.ex, f.ez, f.det
 
-        def decouple(L: ArrayLike, N: ArrayLike) -> tuple[FloatArray, FloatArray]:
-            L, N = np.asarray(L, dtype=float), np.asarray(N, dtype=float)
+        def decouple(L: Any, N: Any) -> tuple[Any, Any]:
+            if not (isinstance(L, float) and isinstance(N, float)):  # floats: no round trip
+                L, N = np.asarray(L, dtype=float), np.asarray(N, dtype=float)
             return (L - ex * N) / det, (N - ez * L) / det
 
         n_terms = max(len(fc.y), len(fc.l), len(fc.n))

@@ -8,7 +8,7 @@ method but the absence of per-call overhead:
 
 - the state ``z = (beta, p, r, chi)`` and its 4x4 state-transition matrix are integrated together
   (20 states) by the 8th-order solution of Dormand and Prince's DOP853 tableau (scipy's
-  coefficients) with ``steps`` equal steps over the period. Equal steps make the flow a smooth
+  coefficients) with ``steps`` equal steps over the period (:data:`STEPS`). Equal steps make the flow a smooth
   function of the period (Newton sees no step-size jumps) and the steps are the orbit's equally
   spaced samples;
 - Newton on ``z(T) - z0 = 0`` with ``beta(0) = 0`` pinned runs inside the kernel, with the
@@ -39,9 +39,10 @@ if TYPE_CHECKING:
 
 FloatArray = NDArray[np.float64]
 
-#: Equal steps per period: with 64 the 8th-order flow agrees with scipy's adaptive DOP853 at
-#: rtol 1e-10 to 1e-11 of the state on HP 115 orbits (the tests compare the two).
-STEPS = 64
+#: Equal steps per period. With 32 the 8th-order flow agrees with scipy's adaptive DOP853 at
+#: rtol 1e-10 to that reference's own error (1e-11 of the state; the tests compare them), and
+#: with itself at 256 steps to 5e-12 on the largest orbits of the model's alpha range.
+STEPS = 32
 
 _STAGES = _dop853.N_STAGES
 #: DOP853's stage coefficients and 8th-order weights (passed to the kernels as arrays: as
@@ -56,11 +57,12 @@ CONVERGED, NOT_CONVERGED, SINGULAR, BAD_PERIOD = 0, 1, 2, 3
 def pack(dyn: LateralDynamics) -> tuple[FloatArray, FloatArray]:
     """``(coef, rates)`` of one flight condition for the kernels."""
     fc = dyn.condition
-    coef = np.vstack([np.asarray(dyn.Yb, float), np.asarray(dyn.Lb, float),
-                      np.asarray(dyn.Nb, float)])
+    terms = len(dyn.Yb)
+    coef = np.empty((3, terms))
+    coef[0], coef[1], coef[2] = dyn.Yb, dyn.Lb, dyn.Nb
     rates = np.array([dyn.Yp, dyn.Yr, dyn.Lp, dyn.Lr, dyn.Np, dyn.Nr, 1.0 / fc.V, fc.g1, fc.g2],
                      dtype=np.float64)
-    return np.ascontiguousarray(coef), rates
+    return coef, rates
 
 
 @njit(cache=True)
