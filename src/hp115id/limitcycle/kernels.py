@@ -9,9 +9,8 @@ method but the absence of per-call overhead:
 - the state ``z = (beta, p, r, chi)`` and its 4x4 state-transition matrix are integrated together
   (20 states) by the 8th-order solution of Dormand and Prince's DOP853 tableau (scipy's
   coefficients) with ``steps`` equal steps over the period (:data:`STEPS`). Equal steps make
-  the flow a smooth
-  function of the period (Newton sees no step-size jumps) and the steps are the orbit's equally
-  spaced samples;
+  the flow a smooth function of the period (Newton sees no step-size jumps) and the steps are
+  the orbit's equally spaced samples;
 - Newton on ``z(T) - z0 = 0`` with ``beta(0) = 0`` pinned runs inside the kernel, with the
   reference's step damping, so one orbit is one call.
 
