@@ -292,21 +292,24 @@ class ExtendedKalmanEstimator:
         t, w, z = model.data(record, "record")
         theta = np.array([self.start.get(p, model.start.get(p, 0.0)) for p in model.parameters])
         free = [model.parameters.index(n) for n in names]
-        ekf, xs, Ps, xp, Pp, Phis, innovations = self._filter(model, names, theta, free, t,
-                                                              w, z)
+        ekf, xs, Ps, xp, Pp, Phis, innovations, *variance_rows = self._filter(
+            model, names, theta, free, t, w, z)
         n = len(model.states)
         if not np.all(np.isfinite(ekf.x)):
             raise ParameterError("ekf: the filter diverged; give better start values or "
                                  "smaller start_sd")
         states = np.array([np.ravel(x) for x in xs]) if isinstance(xs, list) else xs  # (N, na)
-        covariances = np.asarray(Ps)  # (N, na, na)
         if self.smooth:
-            smoothed = _rts(list(states), list(covariances), [np.ravel(x) for x in xp],
+            smoothed = _rts(list(states), list(np.asarray(Ps)), [np.ravel(x) for x in xp],
                             list(Pp), list(Phis))
-            states, covariances = np.array(smoothed[0]), np.array(smoothed[1])
+            states, Ps = np.array(smoothed[0]), np.array(smoothed[1])
+            variances = np.diagonal(Ps, axis1=1, axis2=2)
+        elif variance_rows:  # the compiled pass keeps the variances and the last covariance
+            variances = variance_rows[0]
+        else:
+            variances = np.diagonal(np.asarray(Ps), axis1=1, axis2=2)
         X = states[:, n:].T  # (k, N)
-        sd = np.sqrt(np.diagonal(covariances, axis1=1, axis2=2)[:, n:]).T
-        Ps = covariances
+        sd = np.sqrt(variances[:, n:]).T
         pick = 0 if self.smooth else -1
         self.params_ = dict(zip(names, X[:, pick].tolist(), strict=True))
         self.stderr_ = dict(zip(names, sd[:, pick].tolist(), strict=True))
@@ -353,8 +356,9 @@ class ExtendedKalmanEstimator:
 
         na, count = ekf.dim_x, len(t)
         ny = z.shape[0]
-        xs, Ps = np.empty((count, na)), np.empty((count, na, na))
         kept = count if self.smooth else 0
+        xs, variances = np.empty((count, na)), np.empty((count, na))
+        Ps = np.empty((count if self.smooth else 1, na, na))  # all for the smoother, or the last
         xp, Pp, Phis = np.empty((kept, na)), np.empty((kept, na, na)), np.empty((kept, na, na))
         innovations = np.empty((count, ny))
 
@@ -370,11 +374,11 @@ class ExtendedKalmanEstimator:
         args = (c(ekf.Q), c(ekf.R), c(t), c(w.T), c(z.T), ekf.n, c(ekf._eq_base), *eq,
                 c(ekf._out_base), *out, c(ekf._power_state, np.int64), c(ekf._power_exp),
                 self.hold == "zoh", self.smooth)
-        ekf_pass(x, P, *args, 0, xs, Ps, xp, Pp, Phis, innovations)
+        ekf_pass(x, P, *args, 0, xs, variances, Ps, xp, Pp, Phis, innovations)
         ekf.x, ekf.P = xs[-1][:, None], Ps[-1]
         if not self.smooth:
-            return ekf, xs, Ps, [], [], [], innovations.T
-        return ekf, xs, Ps, xp, Pp, Phis, innovations.T
+            return ekf, xs, Ps, [], [], [], innovations.T, variances
+        return ekf, xs, Ps, xp, Pp, Phis, innovations.T, variances
 
     def _initialise(self, ekf: AugmentedStateEKF, model: StateSpaceModel, names: list[str],
                     theta: FloatArray, free: list[int], z: FloatArray) -> None:

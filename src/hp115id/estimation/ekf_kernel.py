@@ -124,9 +124,11 @@ def _small_product(a: FloatArray, b: FloatArray, out: FloatArray
 @njit(cache=True, fastmath=FAST)
 def _propagate_covariance(phi: FloatArray, p: FloatArray, q: FloatArray, dt: float, n: int,
                           work: FloatArray) -> None:  # pragma: no cover - compiled
-    """``P = sym(Phi P Phi' + Q dt)`` in place, for ``Phi = [[*, *], [0, I]]``."""
+    """``P = sym(Phi P Phi' + Q dt)`` in place, for ``Phi = [[F, G], [0, I]]``: only the
+    first n rows of ``Phi P`` are products, and of ``(Phi P) Phi'`` only the n x n corner
+    (the other blocks are rows of ``Phi P`` or of P by symmetry)."""
     na = p.shape[0]
-    for i in range(n):  # work = Phi P (rows >= n are P's); inner loops run along rows
+    for i in range(n):  # work[:n] = (Phi P)[:n]; inner loops run along rows
         for j in range(na):
             work[i, j] = 0.0
         for q_ in range(na):
@@ -134,10 +136,7 @@ def _propagate_covariance(phi: FloatArray, p: FloatArray, q: FloatArray, dt: flo
             if f != 0.0:
                 for j in range(na):
                     work[i, j] += f * p[q_, j]
-    for i in range(n, na):
-        for j in range(na):
-            work[i, j] = p[i, j]
-    for i in range(na):  # p = work Phi' + Q dt (columns >= n are work's)
+    for i in range(n):
         for j in range(n):
             acc = 0.0
             for q_ in range(na):
@@ -145,6 +144,10 @@ def _propagate_covariance(phi: FloatArray, p: FloatArray, q: FloatArray, dt: flo
             p[i, j] = acc + q[i, j] * dt
         for j in range(n, na):
             p[i, j] = work[i, j] + q[i, j] * dt
+            p[j, i] = work[i, j] + q[j, i] * dt
+    for i in range(n, na):
+        for j in range(n, na):
+            p[i, j] += q[i, j] * dt
     _symmetrise(p)
 
 
@@ -217,37 +220,31 @@ def _floor_eigenvalues(p: FloatArray, floor: float) -> None:  # pragma: no cover
 
 @njit(cache=True, fastmath=FAST)
 def _joseph_update(p: FloatArray, pht: FloatArray, hpht: FloatArray, gain: FloatArray,
-                   r: FloatArray, ap: FloatArray, work: FloatArray, rows: FloatArray
+                   r: FloatArray, work: FloatArray, rows: FloatArray
                    ) -> None:  # pragma: no cover - compiled
-    """``P = sym((I - K H) P (I - K H)' + K R K')`` in place, from ``P H'`` (``pht``) and
-    ``H P H'`` (``hpht``); ``ap`` (na, na), ``work`` (na, 2 ny) and ``rows`` (2 ny, na) are
-    scratch. With ``A = I - K H``: ``A P = P - K (P H')'``, ``(A P) H' = P H' - K H P H'``."""
+    """``P = (I - K H) P (I - K H)' + K R K'`` in place, from ``P H'`` (``pht``) and ``H P H'``
+    (``hpht``); ``work`` (na, ny) and ``rows`` (2 ny, na) are scratch. With ``A = I - K H``:
+    ``A P = P - K (P H')'`` and ``(A P) H' = P H' - K H P H'``, so the update is
+    ``P - K (P H')' + C K'`` with ``C = K (R + H P H') - P H'``; the result is symmetric, so
+    the upper triangle is computed and mirrored."""
     na, ny = p.shape[0], pht.shape[1]
     for q in range(ny):  # rows: (P H')' and K' (contiguous along na)
         for j in range(na):
             rows[q, j] = pht[j, q]
             rows[ny + q, j] = gain[j, q]
-    for i in range(na):  # ap = A P
-        for j in range(na):
-            ap[i, j] = p[i, j]
-        for q in range(ny):
-            g = gain[i, q]
-            for j in range(na):
-                ap[i, j] -= g * rows[q, j]
-    for i in range(na):  # work = [K R - (A P) H']  (na x ny)
+    for i in range(na):
         for q in range(ny):
             acc = -pht[i, q]
             for s in range(ny):
                 acc += gain[i, s] * (hpht[s, q] + r[s, q])
             work[i, q] = acc
-    for i in range(na):  # P = A P + (K R - A P H') K'
-        for j in range(na):
-            p[i, j] = ap[i, j]
+    for i in range(na):
         for q in range(ny):
-            c = work[i, q]
-            for j in range(na):
-                p[i, j] += c * rows[ny + q, j]
-    _symmetrise(p)
+            c, k = work[i, q], gain[i, q]
+            for j in range(i, na):
+                p[i, j] += c * rows[ny + q, j] - k * rows[q, j]
+        for j in range(i):
+            p[i, j] = p[j, i]
 
 
 @njit(cache=True, fastmath=FAST)
@@ -256,14 +253,15 @@ def ekf_pass_kernel(x: FloatArray, p: FloatArray, q: FloatArray, r: FloatArray,
                     eq_base: FloatArray, eq_index: IntArray, eq_value: FloatArray,
                     out_base: FloatArray, out_index: IntArray, out_value: FloatArray,
                     power_state: IntArray, power_exp: FloatArray, zoh: bool, priors: bool,
-                    first: int, xs: FloatArray, ps: FloatArray, xp: FloatArray,
-                    pp: FloatArray, phis: FloatArray, innovations: FloatArray
+                    first: int, xs: FloatArray, variances: FloatArray, ps: FloatArray,
+                    xp: FloatArray, pp: FloatArray, phis: FloatArray, innovations: FloatArray
                     ) -> int:  # pragma: no cover - compiled
     """Filter samples ``first, first + 1, ...`` of ``t`` (N,), inputs ``w`` (N, m) and
     measurements ``z`` (N, ny), updating ``x`` (na,) and ``p`` (na, na) in place; writes the
-    posterior states ``xs`` (N, na) and covariances ``ps`` (N, na, na), when ``priors`` the
-    priors ``xp``, ``pp`` and transitions ``phis`` (for the smoother; at sample 0 the initial
-    values and the identity), and ``innovations`` (N, ny). One update per sample: ``first``
+    posterior states ``xs`` (N, na) and variances ``variances`` (N, na); when ``priors`` (for
+    the smoother) the posterior covariances ``ps`` (N, na, na), the priors ``xp``, ``pp`` and
+    the transitions ``phis`` (at sample 0 the initial values and the identity), otherwise the
+    last covariance in ``ps[0]``; and ``innovations`` (N, ny). One update per sample: ``first``
     updates came before.
 
     Returns N (the samples filtered).
@@ -279,7 +277,6 @@ def ekf_pass_kernel(x: FloatArray, p: FloatArray, q: FloatArray, r: FloatArray,
     phi = np.eye(na)
     h = np.zeros((ny, na))
     work = np.empty((na, na))
-    ap = np.empty((na, na))
     joseph = np.empty((na, 2 * ny))
     joseph_rows = np.empty((2 * ny, na))
     pht = np.empty((na, ny))
@@ -416,7 +413,7 @@ def ekf_pass_kernel(x: FloatArray, p: FloatArray, q: FloatArray, r: FloatArray,
             for j in range(ny):
                 acc += gain[i, j] * innovation[j]
             x[i] += acc
-        _joseph_update(p, pht, hpht, gain, r, ap, joseph, joseph_rows)
+        _joseph_update(p, pht, hpht, gain, r, joseph, joseph_rows)
         updates += 1
         innovations[step] = innovation
         smallest = p[0, 0]
@@ -425,7 +422,12 @@ def ekf_pass_kernel(x: FloatArray, p: FloatArray, q: FloatArray, r: FloatArray,
         if (updates % 10 == 0 or smallest <= 0.0) and not _positive_definite(p, work):
             _floor_eigenvalues(p, 1e-30)
         xs[step] = x
-        ps[step] = p
+        for i in range(na):
+            variances[step, i] = p[i, i]
+        if priors:
+            ps[step] = p
+    if not priors:
+        ps[0] = p
     return count
 
 
@@ -437,9 +439,9 @@ def _warm_up() -> None:
     ekf_pass_kernel(np.zeros(2), eye.copy(), eye * 0.0, np.eye(1), np.arange(2.0),
                     np.ones((2, 1)), np.zeros((2, 1)), 1, np.zeros(2), index, value,
                     np.zeros(2), index.copy(), value.copy(), np.zeros(0, dtype=np.int64),
-                    np.zeros(0), True, False, 0, np.empty((2, 2)), np.empty((2, 2, 2)),
-                    np.empty((0, 2)), np.empty((0, 2, 2)), np.empty((0, 2, 2)),
-                    np.empty((2, 1)))
+                    np.zeros(0), True, False, 0, np.empty((2, 2)), np.empty((2, 2)),
+                    np.empty((1, 2, 2)), np.empty((0, 2)), np.empty((0, 2, 2)),
+                    np.empty((0, 2, 2)), np.empty((2, 1)))
 
 
 def sparse_gradients(grad: FloatArray) -> tuple[IntArray, FloatArray]:
