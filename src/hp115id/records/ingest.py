@@ -9,6 +9,7 @@ any check fails; the raw file is only read.
 from __future__ import annotations
 
 import math
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -79,6 +80,14 @@ def ingest_time_history(src: str | Path, options: IngestOptions | None = None) -
     """Read, validate and (if needed) resample one record."""
     options = options or IngestOptions()
     path = str(src)
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        # the provenance's sha256 is computed while the file is parsed (hashlib releases the
+        # GIL): a tenth of a second per 100 MB that would otherwise come after the parse
+        digest = pool.submit(sha256_of, path)
+        return _ingest(path, options, digest)
+
+
+def _ingest(path: str, options: IngestOptions, digest: Future[str]) -> TimeHistory:
     raw = read_raw(path, options)
     channels = {k: v for k, v in raw.channels.items() if k != "time"}
     if not channels:
@@ -122,7 +131,7 @@ def ingest_time_history(src: str | Path, options: IngestOptions | None = None) -
                       "interpolation_rms": {k: resample.leave_out_error(v.time_s, v.values)
                                             for k, v in channels.items()}}
     units = {"time": "s", **{k: v.unit_si for k, v in channels.items()}}
-    provenance = {"source": path, "sha256": sha256_of(path), "reader": raw.reader,
+    provenance = {"source": path, "sha256": digest.result(), "reader": raw.reader,
                   "options": options.to_dict(), "package": f"hp115id {__version__}",
                   "columns": {k: v.source for k, v in channels.items()}, **raw.notes}
     return TimeHistory(frame=frame, units=units, provenance=provenance, resampling=resampling)

@@ -83,7 +83,10 @@ def to_si(values: FloatArray, unit: str | None, name: str, where: str) -> tuple[
     if expected is not None and u.dimension != expected:
         raise InputFileError(f"{where}, column {name!r}: unit {unit!r} is a {u.dimension}, "
                              f"but {name} is a {expected}")
-    return values * u.scale + u.offset, SI_NAME[u.dimension]
+    converted = values * u.scale
+    if u.offset:
+        converted += u.offset  # in place: one pass less over a million-row column
+    return converted, SI_NAME[u.dimension]
 
 
 def read_unit_csv(path: str, mapping: dict[str, str], units: dict[str, str]) -> RawChannels:
