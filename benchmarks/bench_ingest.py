@@ -33,8 +33,11 @@ def run() -> None:
         })
         frame.to_csv(path, index=False, float_format="%.8g")
         size_mb = path.stat().st_size / 1e6
-        floor_s, _ = best_of(lambda: pd.read_csv(path), repeat=2)
-        ours_s, th = best_of(lambda: ingest_time_history(path), repeat=2)
+        floor_s = ours_s = float("inf")
+        for _ in range(3):  # interleaved: a change in the machine's load hits both
+            once_s, _ = best_of(lambda: pd.read_csv(path), repeat=1)
+            mine_s, th = best_of(lambda: ingest_time_history(path), repeat=1)
+            floor_s, ours_s = min(floor_s, once_s), min(ours_s, mine_s)
         print(f"   file: {ROWS} rows x 9 columns, {size_mb:.0f} MB")
         print(f"   pandas read_csv (floor): {floor_s:6.2f} s  {ROWS / floor_s:10.0f} rows/s")
         print(f"   hp115id ingest:          {ours_s:6.2f} s  {ROWS / ours_s:10.0f} rows/s"

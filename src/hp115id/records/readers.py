@@ -141,11 +141,13 @@ def read_unit_csv(path: str, mapping: dict[str, str], units: dict[str, str]) -> 
 def _fast_numeric(path: str) -> pd.DataFrame | None:
     """Parse straight to float, or ``None`` when any cell is not a number."""
     try:
-        frame = pd.read_csv(path, dtype=float, skipinitialspace=True, engine="c",
-                            encoding="utf-8-sig")
+        # no skipinitialspace: the C parser's float conversion skips leading blanks itself
+        # (the option costs a third of the parse); the header cells are stripped here
+        frame = pd.read_csv(path, dtype=float, engine="c", encoding="utf-8-sig")
     except (ValueError, TypeError, pd.errors.ParserError, pd.errors.EmptyDataError,
             UnicodeDecodeError, OverflowError):
         return None
+    frame.columns = [str(c).lstrip() for c in frame.columns]
     return frame
 
 
