@@ -47,21 +47,21 @@ setup: $(DEVSTAMP) ## Create .venv and install hp115id with its dev and distribu
 
 all: $(STAMP) pipeline ## Set up, then run the whole pipeline on the bundled data and write the reports
 
-# Each pipeline file is run by `hp115id run FILE --jobs 2`: one process imports numpy, scipy,
-# pandas, matplotlib, cvxpy and numba once and forks two workers, which run every stage as
-# soon as the stages it reads from have finished. A stage runs only when the sha256 of what it
+# The pipeline files are run by one `hp115id run FILE... --jobs 2`: one process imports numpy,
+# scipy, pandas, matplotlib, cvxpy and numba once and forks two workers (and a third process
+# that compiles the numba kernels from the start), which run every stage of every file as soon
+# as the stages it reads from have finished. A stage runs only when the sha256 of what it
 # depends on (the files it reads, the package modules its result depends on, its command)
 # differs from its last run (data/processed/*/stages/NAME.json). Twin Otter, ATTAS and the
 # FVSysID turbulence case read HP115ID_REFERENCE_DATA (never copied); their stages say so and
-# do nothing when it is absent. (`hp115id run FILE --makefile` still prints the stages as Make
-# rules, one process per stage, for whoever wants Make to schedule them.)
+# do nothing when it is absent. `make pipeline-NAME` runs one file; `hp115id run FILE
+# --makefile` still prints the stages as Make rules, one process per stage.
 PIPES  := hp115 twin_otter
 
 pipeline: $(STAMP)
-	@$(MAKE) --no-print-directory -j2 --output-sync=target $(foreach p,$(PIPES),pipeline-$(p))
+	@$(HP) run $(foreach p,$(PIPES),pipelines/$(p).toml) --jobs 2
 
 pipeline-%: pipelines/%.toml $(STAMP)
-	@echo "== pipelines/$*.toml"
 	@$(HP) run $< --jobs 2
 
 test: $(DEVSTAMP) lint typecheck layers docs pytest ## Set up, then ruff, mypy, the import layers, the docs and pytest

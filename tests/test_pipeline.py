@@ -221,3 +221,22 @@ def test_parallel_run_starts_nothing_after_a_failure(in_tmp: Path) -> None:
     assert "cycle" not in status and "cycle22" not in status  # they read the failed one
     with pytest.raises(ParameterError, match="--jobs must be at least 1"):
         Pipeline.load(write_pipeline(in_tmp, FOUR_STAGES)).run(run_stage_task, jobs=0)
+
+
+def test_several_pipeline_files_share_the_workers(in_tmp: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    """``hp115id run A.toml B.toml --jobs 2``: both files' stages run (a header before each
+    file's summary), a second run finds both up to date, and --stage needs one file."""
+    from tests.test_cli import run
+
+    first = write_pipeline(in_tmp, TWO_STAGES)
+    second = in_tmp / "q.toml"
+    second.write_text(first.read_text().replace('name = "t"', 'name = "u"'))
+    code, out, err = run(["run", str(first), str(second), "--jobs", "2"], capsys)
+    assert code == 0, err
+    assert f"== {first}" in out and f"== {second}" in out and out.count(" ran ") == 4
+    assert (in_tmp / "data/processed/u/cycle.json").is_file()
+    code, out, _ = run(["run", str(first), str(second), "--jobs", "2"], capsys)
+    assert code == 0 and out.count("up to date") == 4
+    code, _, err = run(["run", str(first), str(second), "--stage", "model"], capsys)
+    assert code == 2 and "give one pipeline file" in err

@@ -260,8 +260,8 @@ class Pipeline:
         if jobs > 1 and len(selected) > 1:
             from hp115id.pipeline_scheduler import run_parallel
 
-            by_name = run_parallel(self, run_task, selected, force, jobs)
-            return [by_name[s.name] for s in selected if s.name in by_name]
+            by_key = run_parallel([(self, selected)], run_task, force, jobs)
+            return [by_key[0, s.name] for s in selected if (0, s.name) in by_key]
         reports = []
         for stage in selected:
             report = self.check_stage(stage, force)

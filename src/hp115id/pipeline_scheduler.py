@@ -10,7 +10,8 @@ task in a worker, writes its output atomically and records its inputs' sha256, e
 
 Whether a stage is up to date is decided in the parent when the stages it depends on have
 finished (their outputs may just have changed). After a failure no further stage starts; the
-ones running finish.
+ones running finish. Several pipeline files can share one set of workers (``hp115id run A.toml
+B.toml --jobs 2``), and a process of its own compiles the numba kernels from the start.
 """
 
 from __future__ import annotations
@@ -44,6 +45,19 @@ def _run_in_worker(pipe: Pipeline, name: str, run_task: TaskRunner,
     return pipe.run_stage(pipe.stages[name], run_task, quiet)
 
 
+def compile_kernels() -> None:
+    """Compile (or load) every numba kernel, the longest first, each under its module's lock
+    (:mod:`hp115id.kernel_cache`): run in a process of its own at the start of a parallel run,
+    so the stages that need a kernel find it compiled, or wait for it, instead of each
+    compiling it when it gets there."""
+    from hp115id.estimation import ekf_kernel, simulation_kernels
+    from hp115id.kernel_cache import compiled
+    from hp115id.limitcycle import kernels
+
+    for module in (ekf_kernel, kernels, simulation_kernels):
+        compiled(module.__file__ or "", module._warm_up)
+
+
 def producers(pipe: Pipeline) -> dict[str, set[str]]:
     """For each stage, the stages whose outputs it reads."""
     made_by = {stage.out: stage.name for stage in pipe.stages.values()}
@@ -51,44 +65,54 @@ def producers(pipe: Pipeline) -> dict[str, set[str]]:
             for stage in pipe.stages.values()}
 
 
-def run_parallel(pipe: Pipeline, run_task: TaskRunner, selected: Sequence[Stage], force: bool,
-                 jobs: int) -> dict[str, StageReport]:
-    """Run ``selected`` (in the pipeline's order) on ``jobs`` forked workers, each stage
-    quiet; reports by stage name. Stages that need a stage outside ``selected`` do not wait
-    for it."""
-    settled = {stage.name: pipe.check_stage(stage, force) for stage in selected}
+#: a stage of one of the pipelines run together: (index of its pipeline, stage name)
+Key = tuple[int, str]
+
+
+def run_parallel(runs: Sequence[tuple[Pipeline, Sequence[Stage]]], run_task: TaskRunner,
+                 force: bool, jobs: int) -> dict[Key, StageReport]:
+    """Run the selected stages of one or more pipelines (each in its pipeline's order) on
+    ``jobs`` forked workers, each stage quiet; reports by (pipeline index, stage name).
+    Stages that need a stage that is not selected do not wait for it."""
+    stages = {(i, stage.name): (pipe, stage) for i, (pipe, selected) in enumerate(runs)
+              for stage in selected}
+    settled = {key: pipe.check_stage(stage, force) for key, (pipe, stage) in stages.items()}
     if all(report is not None for report in settled.values()):
         # nothing to run: no imports, no workers (``make all`` with nothing changed)
-        return {name: report for name, report in settled.items() if report is not None}
-    chosen = {stage.name for stage in selected}
-    waits_for = {name: deps & chosen for name, deps in producers(pipe).items()
-                 if name in chosen}
-    reports: dict[str, StageReport] = {}
-    pending = [stage.name for stage in selected]
-    running: dict[Future[StageReport], str] = {}
+        return {key: report for key, report in settled.items() if report is not None}
+    waits_for = {(i, name): {(i, d) for d in deps} & stages.keys()
+                 for i, (pipe, _) in enumerate(runs) for name, deps in producers(pipe).items()
+                 if (i, name) in stages}
+    reports: dict[Key, StageReport] = {}
+    pending = list(stages)
+    running: dict[Future[StageReport], Key] = {}
     failed = False
     preload()
     context = multiprocessing.get_context("fork")
+    compiler = context.Process(target=compile_kernels, daemon=True)
+    compiler.start()
     with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
         while pending or running:
             progressed = False
-            for name in [] if failed else [n for n in pending
-                                          if not (waits_for[n] - reports.keys())]:
-                pending.remove(name)
+            for key in [] if failed else [k for k in pending
+                                         if not (waits_for[k] - reports.keys())]:
+                pending.remove(key)
                 progressed = True
-                report = pipe.check_stage(pipe.stages[name], force)
+                pipe, stage = stages[key]
+                report = pipe.check_stage(stage, force)
                 if report is not None:  # up to date or skipped: its dependents may start
-                    reports[name] = report
+                    reports[key] = report
                     continue
                 # stages in parallel show no bars of their own: they would interleave
-                running[pool.submit(_run_in_worker, pipe, name, run_task, True)] = name
+                running[pool.submit(_run_in_worker, pipe, stage.name, run_task, True)] = key
             if not running:
                 if progressed and pending and not failed:
                     continue
                 break
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for future in done:
-                name = running.pop(future)
-                reports[name] = future.result()
-                failed = failed or reports[name].status == "failed"
+                key = running.pop(future)
+                reports[key] = future.result()
+                failed = failed or reports[key].status == "failed"
+    compiler.join()
     return reports

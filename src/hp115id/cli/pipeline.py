@@ -13,7 +13,8 @@ from hp115id.cli.common import QuietOpt, app, emit
 
 @app.command()
 def run(
-    config: Annotated[Path, typer.Argument(help="Pipeline TOML (pipelines/*.toml).")],
+    config: Annotated[list[Path], typer.Argument(
+        help="Pipeline TOML (pipelines/*.toml); several share the --jobs workers.")],
     stage: Annotated[list[str] | None, typer.Option(
         "--stage", help="Run only this stage (repeatable).")] = None,
     force: Annotated[bool, typer.Option(help="Run even if up to date.")] = False,
