@@ -87,10 +87,12 @@ def run_parallel(runs: Sequence[tuple[Pipeline, Sequence[Stage]]], run_task: Tas
     pending = list(stages)
     running: dict[Future[StageReport], Key] = {}
     failed = False
-    preload()
     context = multiprocessing.get_context("fork")
+    # forked before the imports: it imports numba (and byte-compiles it on a fresh checkout)
+    # while this process imports the rest
     compiler = context.Process(target=compile_kernels, daemon=True)
     compiler.start()
+    preload()
     with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
         while pending or running:
             progressed = False
