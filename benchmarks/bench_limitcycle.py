@@ -39,7 +39,8 @@ def run() -> None:
 
     alphas = np.radians(np.linspace(2.0, 32.0, 1000))
     batch_s, cycles = best_of(lambda: average_many(quartic_over_alpha(aircraft, "flight",
-                                                                      alphas), alphas))
+                                                                      alphas), alphas),
+                              repeat=10)
     loop_s, _ = best_of(lambda: [predict_approx(LateralDynamics.from_condition(
         aircraft.at(float(a), "flight"))) for a in alphas[::10]], repeat=1)
     print(f"   averaging, 1000 alphas (vectorised):          {batch_s * 1e3:7.2f} ms (target <= 5)"

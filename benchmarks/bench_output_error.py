@@ -102,11 +102,10 @@ def _ekf(aircraft: Aircraft) -> None:
                         ("linear model, closed-form RK4 step", hp115_spec(fc, linear=True))):
         model = StateSpaceModel.build(spec, record)
         ExtendedKalmanEstimator(spec, free, hold="zoh").fit(record)  # load the kernel
-        ekf_s, fast = best_of(partial(ExtendedKalmanEstimator(spec, free, hold="zoh").fit,
-                                      record), repeat=3)
-        ref_s, ref = best_of(partial(ExtendedKalmanEstimator(spec, free, hold="zoh",
-                                                             kernel="reference").fit,
-                                     record), repeat=2)
+        ekf_s, fast, ref_s, ref = _interleaved(
+            partial(ExtendedKalmanEstimator(spec, free, hold="zoh").fit, record),
+            partial(ExtendedKalmanEstimator(spec, free, hold="zoh", kernel="reference").fit,
+                    record))
         _ekf_line(f"HP 115 doublet ({label}), {len(model.states)} states + {len(free)} "
                   "parameters", len(record), ekf_s, ref_s, fast, ref)
     loaded = _twin_otter_maneuver_17("EKF on Twin Otter")
@@ -114,11 +113,23 @@ def _ekf(aircraft: Aircraft) -> None:
         return
     cfg, frame = loaded
     spec = cfg.models["twin_otter_lateral"]
-    ekf_s, est = best_of(lambda: ExtendedKalmanEstimator(spec).fit(frame), repeat=3)
-    ref_s, ref = best_of(lambda: ExtendedKalmanEstimator(spec, kernel="reference").fit(frame),
-                         repeat=2)
+    ekf_s, est, ref_s, ref = _interleaved(
+        lambda: ExtendedKalmanEstimator(spec).fit(frame),
+        lambda: ExtendedKalmanEstimator(spec, kernel="reference").fit(frame))
     _ekf_line(f"Twin Otter 17, 4 states + {len(est.params_)} parameters", len(frame), ekf_s,
               ref_s, est, ref)
+
+
+def _interleaved(fast: Any, reference: Any, rounds: int = 3) -> tuple[float, Any, float, Any]:
+    """Best times of the compiled and the reference fit, taken in alternating rounds (so that
+    a change in the machine's load does not fall on one side only), with their results."""
+    fast_s = ref_s = float("inf")
+    fast_fit = ref_fit = None
+    for _ in range(rounds):
+        once_s, fast_fit = best_of(fast, repeat=3)
+        slow_s, ref_fit = best_of(reference, repeat=1)
+        fast_s, ref_s = min(fast_s, once_s), min(ref_s, slow_s)
+    return fast_s, fast_fit, ref_s, ref_fit
 
 
 def _ekf_line(what: str, samples: int, fast_s: float, ref_s: float,
