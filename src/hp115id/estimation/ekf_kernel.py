@@ -122,20 +122,28 @@ def _small_product(a: FloatArray, b: FloatArray, out: FloatArray
 
 
 @njit(cache=True, fastmath=FAST)
+def _rows_times(a: FloatArray, count: int, p: FloatArray, out: FloatArray
+                ) -> None:  # pragma: no cover - compiled
+    """``out[i] = a[i] @ p`` for the first ``count`` rows, skipping a's zeros (inner loops run
+    along rows of p)."""
+    for i in range(count):
+        for j in range(p.shape[1]):
+            out[i, j] = 0.0
+        for q in range(p.shape[0]):
+            f = a[i, q]
+            if f != 0.0:
+                for j in range(p.shape[1]):
+                    out[i, j] += f * p[q, j]
+
+
+@njit(cache=True, fastmath=FAST)
 def _propagate_covariance(phi: FloatArray, p: FloatArray, q: FloatArray, dt: float, n: int,
                           work: FloatArray) -> None:  # pragma: no cover - compiled
     """``P = sym(Phi P Phi' + Q dt)`` in place, for ``Phi = [[F, G], [0, I]]``: only the
     first n rows of ``Phi P`` are products, and of ``(Phi P) Phi'`` only the n x n corner
     (the other blocks are rows of ``Phi P`` or of P by symmetry)."""
     na = p.shape[0]
-    for i in range(n):  # work[:n] = (Phi P)[:n]; inner loops run along rows
-        for j in range(na):
-            work[i, j] = 0.0
-        for q_ in range(na):
-            f = phi[i, q_]
-            if f != 0.0:
-                for j in range(na):
-                    work[i, j] += f * p[q_, j]
+    _rows_times(phi, n, p, work)  # work[:n] = (Phi P)[:n]
     for i in range(n):
         for j in range(n):
             acc = 0.0
@@ -280,6 +288,7 @@ def ekf_pass_kernel(x: FloatArray, p: FloatArray, q: FloatArray, r: FloatArray,
     joseph = np.empty((na, 2 * ny))
     joseph_rows = np.empty((2 * ny, na))
     pht = np.empty((na, ny))
+    pht_rows = np.empty((ny, na))
     s_cov = np.empty((ny, ny))
     hpht = np.empty((ny, ny))
     s_inv = np.empty((ny, ny))
@@ -380,29 +389,17 @@ def ekf_pass_kernel(x: FloatArray, p: FloatArray, q: FloatArray, r: FloatArray,
             state[i] = x[i]
         _signals(state, n, w[step], power_state, power_exp, sig)
         _jacobian(cout, out_index, out_value, state, sig, power_state, power_exp, n, m, h)
-        for j in range(ny):  # P H', skipping H's zeros (outputs that are states)
+        _rows_times(h, ny, p, pht_rows)  # H P = (P H')', skipping H's zeros
+        for j in range(ny):
             for i in range(na):
-                pht[i, j] = 0.0
-            for q_ in range(na):
-                f = h[j, q_]
-                if f != 0.0:
-                    for i in range(na):
-                        pht[i, j] += f * p[q_, i]  # P is symmetric
+                pht[i, j] = pht_rows[j, i]
+        _small_product(h, pht, hpht)  # H P H'
         for i in range(ny):
             for j in range(ny):
-                acc = 0.0
-                for q_ in range(na):
-                    acc += h[i, q_] * pht[q_, j]
-                hpht[i, j] = acc
-                s_cov[i, j] = acc + r[i, j]
+                s_cov[i, j] = hpht[i, j] + r[i, j]
         if not _invert(s_cov, s_inv):
             s_inv[:] = np.nan
-        for i in range(na):
-            for j in range(ny):
-                acc = 0.0
-                for q_ in range(ny):
-                    acc += pht[i, q_] * s_inv[q_, j]
-                gain[i, j] = acc
+        _small_product(pht, s_inv, gain)  # K = P H' S^-1
         for i in range(ny):
             acc = z[step, i]
             for j in range(ns):
