@@ -157,7 +157,7 @@ def _figure(kind: str, sweeps: dict[str, Path], branches: dict[str, Path],
         if not record_files:
             raise ParameterError("figure responses needs --records LABEL=CSV ...")
         return sf.responses_figure({k: read_record(p) for k, p in
-                                    labelled(record_files).items()})
+                                    labelled(record_files).items()}, title)
     if kind == "uncertainty":
         from hp115id.uncertainty import UncertaintyResult
 

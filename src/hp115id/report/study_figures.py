@@ -67,8 +67,9 @@ def derivatives_figure(estimates: pd.DataFrame, model: ModeSweep) -> Figure:
     return fig
 
 
-def responses_figure(records: dict[str, TimeHistory]) -> Figure:
-    """Sideslip and bank angle of records below, at and above divergence, and a recovery."""
+def responses_figure(records: dict[str, TimeHistory], title: str = "") -> Figure:
+    """Sideslip and bank angle of records (by label), one panel each; ``title`` replaces the
+    default (records below, at and above divergence and a recovery, cf. Figs. 7-9)."""
     fig, axes = plt.subplots(len(records), 1, figsize=(8, 2.2 * len(records)), sharex=False)
     axes = np.atleast_1d(axes)
     for ax, (label, record) in zip(axes, records.items(), strict=True):
@@ -80,8 +81,8 @@ def responses_figure(records: dict[str, TimeHistory]) -> Figure:
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
     axes[-1].set_xlabel("time [s]")
-    fig.suptitle("Simulated responses below, at and above divergence, and a recovery "
-                 "(cf. paper Figs. 7-9)", fontsize=10)
+    fig.suptitle(title or "Simulated responses below, at and above divergence, and a "
+                 "recovery (cf. paper Figs. 7-9)", fontsize=10)
     fig.tight_layout()
     return fig
 
