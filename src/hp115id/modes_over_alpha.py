@@ -57,15 +57,16 @@ class ModeSweep(Result):
         with atomic_write(path) as handle:
             self.frame.to_csv(handle, index=False, float_format="%.8g", lineterminator="\n")
 
-    def plot(self, ax: Any = None, label: str | None = None) -> Any:
-        """Frequency (Hz) and real part (1/s) against alpha on two axes (Fig. 12)."""
+    def plot(self, ax: Any = None, label: str | None = None, **line: Any) -> Any:
+        """Frequency (Hz) and real part (1/s) against alpha on two axes (Fig. 12); ``line``
+        goes to matplotlib's ``plot`` (``ls="--"``, ``lw=2``)."""
         import matplotlib.pyplot as plt
 
         if ax is None:
             _, ax = plt.subplots(2, 1, sharex=True, figsize=(6, 5))
         name = label or self.variant
-        ax[0].plot(self.frame["alpha_deg"], self.frame["dr_frequency_hz"], label=name)
-        ax[1].plot(self.frame["alpha_deg"], self.frame["dr_re"], label=name)
+        ax[0].plot(self.frame["alpha_deg"], self.frame["dr_frequency_hz"], label=name, **line)
+        ax[1].plot(self.frame["alpha_deg"], self.frame["dr_re"], label=name, **line)
         ax[0].set_ylabel("Dutch-roll frequency [Hz]")
         ax[1].set_ylabel("Dutch-roll real part [1/s]")
         if not any(line.get_label() == "_zero" for line in ax[1].lines):

@@ -41,8 +41,11 @@ def mode_sweep_figure(sweeps: dict[str, ModeSweep]) -> Figure:
         Label -> the modes against alpha (``hp115id modes``).
     """
     fig, ax = plt.subplots(2, 1, sharex=True, figsize=(6.5, 5.5))
-    for label, sweep in sweeps.items():
-        sweep.plot(ax=ax, label=label)
+    # the variants' frequencies differ by well under 1 %: wide solid under narrow dashed lines
+    # keep every curve visible where they overlap
+    styles = [{"lw": 3.0, "alpha": 0.6}, {"lw": 1.3, "ls": "--"}, {"lw": 1.3, "ls": ":"}]
+    for i, (label, sweep) in enumerate(sweeps.items()):
+        sweep.plot(ax=ax, label=label, **styles[i % len(styles)])
     ax[0].set_ylabel("frequency [Hz]")
     ax[1].set_ylabel("real part of root [1/s]\n(> 0: divergent)")
     ax[1].set_xlabel("trimmed angle of attack [deg]")
