@@ -7,7 +7,7 @@ a matplotlib ``Figure``; :func:`save_figure` writes it as PNG and SVG atomically
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
@@ -43,7 +43,8 @@ def mode_sweep_figure(sweeps: dict[str, ModeSweep]) -> Figure:
     fig, ax = plt.subplots(2, 1, sharex=True, figsize=(6.5, 5.5))
     # the variants' frequencies differ by well under 1 %: wide solid under narrow dashed lines
     # keep every curve visible where they overlap
-    styles = [{"lw": 3.0, "alpha": 0.6}, {"lw": 1.3, "ls": "--"}, {"lw": 1.3, "ls": ":"}]
+    styles: list[dict[str, Any]] = [{"lw": 3.0, "alpha": 0.6}, {"lw": 1.3, "ls": "--"},
+                                    {"lw": 1.3, "ls": ":"}]
     for i, (label, sweep) in enumerate(sweeps.items()):
         sweep.plot(ax=ax, label=label, **styles[i % len(styles)])
     ax[0].set_ylabel("frequency [Hz]")
