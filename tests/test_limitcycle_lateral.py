@@ -70,3 +70,31 @@ def test_table2_like_output_on_the_simulator(hp115: Aircraft) -> None:
     assert 1.0 < d["p_amp"] < 3.0
     assert 0.05 < d["r_amp"] < 0.15
     assert d["r_amp"] / d["p_amp"] == pytest.approx(0.11 / 2.5, rel=0.25)
+
+
+def test_table2_sets_ours_beside_the_papers_columns(hp115: Aircraft) -> None:
+    """The report's Table 2: our columns as before, the paper's as printed where it prints a
+    number (missing elsewhere), and the convention-free rows derived from the same numbers."""
+    import math
+
+    from hp115id.limitcycle.lateral import predict_exact
+    from hp115id.report.limitcycle_figures import PAPER_TABLE2, table2
+
+    dyn = LateralDynamics.from_condition(hp115.at(12.9 * DEG, "simulator"))
+    frame = table2(predict_approx(dyn), predict_exact(dyn)).set_index("quantity")
+    assert list(frame.columns) == ["approximate (averaging)", "exact orbit",
+                                   "paper: approximate", "paper: numerical integration"]
+    for quantity, (approx, numerical) in PAPER_TABLE2.items():
+        assert frame.loc[quantity, "paper: approximate"] == approx
+        assert frame.loc[quantity, "paper: numerical integration"] == numerical
+    assert math.isnan(frame.loc["amplitude in bank [deg]", "paper: approximate"])
+    ours = frame["exact orbit"]
+    assert ours["yaw/roll rate amplitude ratio"] == pytest.approx(
+        ours["amplitude in yaw rate [rad/s]"] / ours["amplitude in roll rate [rad/s]"])
+    assert ours["roll rate, peak to peak [rad/s]"] == pytest.approx(
+        2 * ours["amplitude in roll rate [rad/s]"])
+    difference = ours["phase of yaw rate [deg]"] - ours["phase of roll rate [deg]"]
+    assert ours["phase of yaw rate less phase of roll rate [deg]"] == pytest.approx(
+        (difference + 180) % 360 - 180)
+    assert frame.loc["phase of yaw rate less phase of roll rate [deg]",
+                     "paper: approximate"] == pytest.approx(47.2 + 68.7)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -16,10 +17,16 @@ FIGURE_KINDS = ("amplitude", "branch", "envelope", "table2", "extrapolation-tabl
 def markdown_table(table: Any) -> str:
     """A pipe table of a data frame (floats to 4 significant digits)."""
     header = "| " + " | ".join(table.columns) + " |\n|" + "---|" * len(table.columns) + "\n"
-    body = "".join("| " + " | ".join(f"{v:.4g}" if isinstance(v, float) else str(v)
-                                     for v in row) + " |\n"
+    body = "".join("| " + " | ".join(_cell(v) for v in row) + " |\n"
                    for row in table.itertuples(index=False))
     return header + body
+
+
+def _cell(value: Any) -> str:
+    """A table cell: floats to 4 significant digits, a missing number as a dash."""
+    if isinstance(value, float):
+        return "–" if math.isnan(value) else f"{value:.4g}"
+    return str(value)
 
 
 def _write_table(table: Any, out: Path, float_format: str | None = None) -> list[Path]:

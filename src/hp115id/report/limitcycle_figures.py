@@ -206,9 +206,27 @@ def extrapolation_table(extrapolations: list[Extrapolation]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+#: The paper's Table 2 (alpha = 12.9 deg, simulator) as printed: (approximate, numerical
+#: integration). Its phase convention is not stated; see :func:`table2`.
+PAPER_TABLE2 = {
+    "amplitude in roll rate [rad/s]": (2.5, 2.5),
+    "amplitude in yaw rate [rad/s]": (0.11, 0.12),
+    "phase of roll rate [deg]": (-68.7, -69.0),
+    "phase of yaw rate [deg]": (47.2, 42.0),
+}
+
+
 def table2(approx: LimitCycles, exact: LimitCycles) -> pd.DataFrame:
     """Amplitudes (rad/s, deg) and phases (deg, relative to beta) of the stable cycle by both
-    methods (the paper's Table 2)."""
+    methods beside the paper's Table 2.
+
+    Our phases are of first harmonics, ``x ~ |X| cos(omega t + phase)`` with sideslip's phase
+    zero (a lead is positive). The paper does not state its convention, so its phases are
+    printed as they are; the difference between the yaw- and the roll-rate phase does not
+    depend on the reference channel or on rates against angles and is added as its own row,
+    with the yaw/roll amplitude ratio, which does not depend on how the paper's amplitudes are
+    read (single or peak to peak: the roll-rate row peak to peak is added too).
+    """
     if approx.stable is None or exact.stable is None:
         raise InputFileError("table2: no stable limit cycle to tabulate (approx: "
                              f"{approx.reason}; exact: {exact.reason})")
@@ -222,5 +240,27 @@ def table2(approx: LimitCycles, exact: LimitCycles) -> pd.DataFrame:
         ("phase of roll rate [deg]", ca["p_phase_deg"], ce["p_phase_deg"]),
         ("phase of yaw rate [deg]", ca["r_phase_deg"], ce["r_phase_deg"]),
         ("frequency [Hz]", ca["omega_s"] / (2 * math.pi), ce["omega_s"] / (2 * math.pi)),
+        ("roll rate, peak to peak [rad/s]", 2 * ca["p_amp"], 2 * ce["p_amp"]),
+        ("yaw/roll rate amplitude ratio", ca["r_amp"] / ca["p_amp"], ce["r_amp"] / ce["p_amp"]),
+        ("phase of yaw rate less phase of roll rate [deg]",
+         _wrap_deg(ca["r_phase_deg"] - ca["p_phase_deg"]),
+         _wrap_deg(ce["r_phase_deg"] - ce["p_phase_deg"])),
     ]
-    return pd.DataFrame(rows, columns=["quantity", "approximate (averaging)", "exact orbit"])
+    frame = pd.DataFrame(rows, columns=["quantity", "approximate (averaging)", "exact orbit"])
+    paper = dict(PAPER_TABLE2)
+    (ra, rn), (ya, yn) = paper["amplitude in roll rate [rad/s]"], \
+        paper["amplitude in yaw rate [rad/s]"]
+    (pa, pn), (qa, qn) = paper["phase of roll rate [deg]"], paper["phase of yaw rate [deg]"]
+    paper.update({"yaw/roll rate amplitude ratio": (ya / ra, yn / rn),
+                  "phase of yaw rate less phase of roll rate [deg]":
+                      (_wrap_deg(qa - pa), _wrap_deg(qn - pn))})
+    nan = (math.nan, math.nan)
+    frame["paper: approximate"] = [paper.get(q, nan)[0] for q in frame.quantity]
+    frame["paper: numerical integration"] = [paper.get(q, nan)[1] for q in frame.quantity]
+    return frame
+
+
+def _wrap_deg(angle: float) -> float:
+    """An angle in (-180, 180] degrees."""
+    wrapped = (angle + 180.0) % 360.0 - 180.0
+    return 180.0 if wrapped == -180.0 else wrapped
