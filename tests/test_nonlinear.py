@@ -144,3 +144,22 @@ def test_fit_static_cli_contract(tmp_path, capsys) -> None:  # type: ignore[no-u
                         "n3>=1", "--constraint", "n3<=0.5", "--out", str(tmp_path / "x.json")],
                        capsys)
     assert code == 2 and "infeasible" in err
+
+
+def test_prediction_table_lines_up_fits_by_alpha() -> None:
+    """The quintic study's table: a row per alpha, sideslip and bank in degrees per fit, a
+    missing number where a fit predicts no cycle."""
+    import math
+
+    from hp115id.report.limitcycle_figures import prediction_table
+
+    def row(alpha: float, sigma: float | None) -> dict[str, object]:
+        return {"alpha_deg": alpha, "exists": sigma is not None, "sigma_s_rad": sigma,
+                "phi_amp": None if sigma is None else 2 * sigma, "reason": None}
+
+    table = prediction_table({"a": {"predictions": [row(22.0, 0.2), row(26.0, None)]},
+                              "b": {"predictions": [row(26.0, 0.3), row(22.0, 0.1)]}})
+    assert table["alpha [deg]"].tolist() == [22.0, 26.0]
+    assert table["a: sideslip [deg]"][0] == pytest.approx(math.degrees(0.2))
+    assert table["b: bank [deg]"][1] == pytest.approx(math.degrees(0.6))
+    assert math.isnan(table["a: sideslip [deg]"][1])

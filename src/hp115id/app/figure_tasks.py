@@ -11,7 +11,7 @@ from hp115id.errors import InputFileError, ParameterError
 
 FIGURE_KINDS = ("amplitude", "branch", "envelope", "table2", "extrapolation-table",
                 "n3-comparison", "derivatives", "responses", "uncertainty", "residuals",
-                "estimates-table", "model-table")
+                "estimates-table", "model-table", "prediction-table")
 
 
 def markdown_table(table: Any) -> str:
@@ -56,10 +56,14 @@ def figure(kind: str, out: str | Path, sweep_files: list[str] | None = None,
     extrapolations = [Path(p) for p in extrapolation_files or []]
     approx = Path(approx_file) if approx_file else None
     exact = Path(exact_file) if exact_file else None
-    table = _table(kind, aircraft, alpha_deg, variant, extrapolations, approx, exact,
-                   joint_fit, estimate_files, reference)
+    if kind == "prediction-table":
+        table = _prediction_table(labelled(prediction_files))
+    else:
+        table = _table(kind, aircraft, alpha_deg, variant, extrapolations, approx, exact,
+                       joint_fit, estimate_files, reference)
     if table is not None:
-        fmt = "%.4g" if kind in ("table2", "extrapolation-table", "n3-comparison") else None
+        fmt = "%.4g" if kind in ("table2", "extrapolation-table", "n3-comparison",
+                                 "prediction-table") else None
         written = _write_table(table, target, fmt)
         return Outcome(table, written, [f"wrote {written[0]} and {written[1]}"])
     fig = _figure(kind, labelled(sweep_files), labelled(branch_files), extrapolations,
@@ -115,6 +119,17 @@ def _table(kind: str, aircraft: str | Path | None, alpha_deg: float, variant: st
             raise ParameterError("figure table2 needs --approx and --exact")
         return lf.table2(LimitCycles.read(approx), LimitCycles.read(exact))
     return None
+
+
+def _prediction_table(predictions: dict[str, Path]) -> Any:
+    """Sideslip and bank amplitudes (deg) against alpha from ``predict-from-fits`` results,
+    one pair of columns per label (missing where a fit predicts no limit cycle)."""
+    from hp115id.config_files import read_json
+    from hp115id.report.limitcycle_figures import prediction_table
+
+    if not predictions:
+        raise ParameterError("figure prediction-table needs --predictions LABEL=JSON ...")
+    return prediction_table({k: read_json(p, "predictions") for k, p in predictions.items()})
 
 
 def _reference(path: str | Path | None) -> Any:

@@ -206,6 +206,23 @@ def extrapolation_table(extrapolations: list[Extrapolation]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def prediction_table(predictions: dict[str, dict[str, Any]]) -> pd.DataFrame:
+    """Sideslip and bank amplitudes (deg) of the limit cycles that fitted polynomials predict
+    (``hp115id predict-from-fits``), a row per alpha and a pair of columns per label; NaN
+    where a fit predicts none."""
+    rows: dict[float, dict[str, float]] = {}
+    for label, result in predictions.items():
+        for r in result["predictions"]:
+            row = rows.setdefault(round(float(r["alpha_deg"]), 6), {})
+            found = bool(r["exists"])
+            row[f"{label}: sideslip [deg]"] = (math.degrees(r["sigma_s_rad"]) if found
+                                               else math.nan)
+            row[f"{label}: bank [deg]"] = math.degrees(r["phi_amp"]) if found else math.nan
+    frame = pd.DataFrame.from_dict(rows, orient="index").sort_index()
+    frame.insert(0, "alpha [deg]", frame.index.to_numpy(dtype=float))
+    return frame.reset_index(drop=True)
+
+
 #: The paper's Table 2 (alpha = 12.9 deg, simulator) as printed: (approximate, numerical
 #: integration). Its phase convention is not stated; see :func:`table2`.
 PAPER_TABLE2 = {
