@@ -86,3 +86,29 @@ def test_estimate_cli_timevector(capsys: pytest.CaptureFixture[str], tmp_path,  
     data = json.loads(out)
     assert data["method"] == "timevector" and {"n1", "nr", "l1", "lp", "y1"} <= set(
         data["parameters"])
+
+
+def test_assumed_derivatives_come_from_another_estimate_with_their_sd(hp115: Aircraft) -> None:
+    """The bundled pipeline assumes n_p, l_r, y_p, y_r from equation error on the same record
+    (never the model the record was made with), and their standard errors widen the
+    time-vector estimates' (first-order propagation) against the same values taken as exact;
+    the estimates stay within 3 of their standard errors of the truth."""
+    from hp115id.estimation.time_vector import WEAK_DERIVATIVES, assumed_from
+
+    cfg = PipelineConfig.from_toml(ROOT / "pipelines" / "hp115.toml")
+    earlier: dict = {}
+    result = run_estimate(cfg, "timevector", earlier=earlier)
+    assert result.extra["assumed_from"] == "ee"
+    values, sds = assumed_from(earlier["ee"], "test")
+    assert result.extra["assumed"] == pytest.approx(values)
+    assert result.extra["assumed_sd"] == pytest.approx(sds)
+    assert set(sds) == set(WEAK_DERIVATIVES)
+    record = ingest_time_history(RAW / "dr_flight_a15.csv").frame
+    frame = record[record["time"] >= 8.0].reset_index(drop=True)
+    fc = hp115.at(math.radians(15), "flight")
+    exact = time_vector(frame, fc, values)
+    for name, est in result.estimates.items():
+        assert est["value"] == pytest.approx(exact.estimates[name]["value"], rel=1e-9)
+        assert est["se"] >= exact.estimates[name]["se"] * (1 - 1e-12)
+        assert abs(est["value"] - fc.derivatives()[name]) < 3 * est["se"], name
+    assert result.estimates["nr"]["se"] > 1.5 * exact.estimates["nr"]["se"]

@@ -22,7 +22,7 @@ from hp115id.estimation.output_error import StateSpaceOutputError
 from hp115id.estimation.paper_equation_error import paper_equation_error
 from hp115id.estimation.result import EstimationResult
 from hp115id.estimation.settings import DERIVATIVE_METHODS, EstimationSetup
-from hp115id.estimation.time_vector import time_vector
+from hp115id.estimation.time_vector import assumed_from, time_vector
 
 LINEAR = ("y1", "l1", "n1", "lp", "lr", "np", "nr")
 
@@ -80,7 +80,12 @@ def _estimate(method: str, frame: pd.DataFrame, fc: Any,
     if method == "ekf":
         return ExtendedKalmanEstimator(hp115_spec(fc), list(LINEAR), start=start,
                                        hold="zoh").fit(frame).result()
-    if method == "timevector":
-        return time_vector(frame[frame["time"] >= t_start].reset_index(drop=True), fc)
+    if method == "timevector":  # the weak derivatives from equation error, never the model
+        if not isinstance(ee, EstimationResult):
+            raise HP115Error("timevector: needs the equation-error estimate (list 'ee' before "
+                             "it in derivatives.methods) for the derivatives it assumes")
+        assumed, assumed_sd = assumed_from(ee, "derivatives")
+        return time_vector(frame[frame["time"] >= t_start].reset_index(drop=True), fc,
+                           assumed, assumed_sd)
     raise HP115Error(f"derivatives: unknown method {method!r} "
                      f"(use {', '.join(DERIVATIVE_METHODS)})")

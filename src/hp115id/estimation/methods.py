@@ -113,12 +113,15 @@ class FilterErrorConfig(_Strict):
 
 
 class TimeVectorConfig(_Strict):
-    """Time-vector method on a free oscillation (from ``t_start``), weak derivatives assumed
-    from the model unless given, with their standard deviations."""
+    """Time-vector method on a free oscillation (from ``t_start``). The weak derivatives
+    (n_p, l_r, y_p, y_r) are assumed: from another method's estimate with its standard errors
+    (``assumed_from``), else from the model (no uncertainty); ``assumed`` and ``assumed_sd``
+    override either by name."""
 
     record: str
     t_start: float | None = None
     t_end: float | None = None
+    assumed_from: Literal["ee", "oe", "ekf"] | None = None
     assumed: dict[str, float] = Field(default_factory=dict)
     assumed_sd: dict[str, float] = Field(default_factory=dict)
 

@@ -26,7 +26,7 @@ from hp115id.estimation.result import EstimationResult
 from hp115id.estimation.settings import EstimationSetup
 from hp115id.estimation.state_space import StateSpaceSpec
 from hp115id.estimation.structure import select_structure
-from hp115id.estimation.time_vector import describing_function_fit, time_vector
+from hp115id.estimation.time_vector import assumed_from, describing_function_fit, time_vector
 from hp115id.records.ingest import IngestOptions, ingest_time_history
 from hp115id.records.timehistory import TimeHistory
 
@@ -93,9 +93,15 @@ def run_time_vector(cfg: EstimationSetup, record: str | None, progress: bool,
     df = getattr(cfg.estimate, "describing_function", None)
     if tv is not None and (record is None or record == tv.record):
         th = load_record(cfg, tv.record)
+        assumed, assumed_sd = dict(tv.assumed), dict(tv.assumed_sd)
+        if tv.assumed_from is not None:
+            values, sds = assumed_from(earlier_result(cfg, tv.assumed_from, earlier),
+                                       "estimate.timevector.assumed_from")
+            assumed, assumed_sd = {**values, **assumed}, {**sds, **assumed_sd}
         result = time_vector(window(th, tv.t_start, tv.t_end),
-                             record_condition(cfg, tv.record), tv.assumed, tv.assumed_sd)
+                             record_condition(cfg, tv.record), assumed, assumed_sd)
         result.extra["record"] = th.provenance["source"]
+        result.extra["assumed_from"] = tv.assumed_from or "model"
         return result
     if df is not None:
         return _describing_function(cfg, df, record or df.record)

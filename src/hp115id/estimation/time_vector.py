@@ -147,10 +147,27 @@ def _from_vector(ph: Phasors, v: FloatArray) -> Phasors:
     return Phasors(complex(v[0], v[1]), ph.spiral, phasor, ph.cov, ph.names, ph.t0, ph.rms)
 
 
+#: The derivatives the vector polygons cannot close for, and so assume.
+WEAK_DERIVATIVES = ("np", "lr", "yp", "yr")
+
+
+def assumed_from(result: EstimationResult, where: str) -> tuple[dict[str, float],
+                                                                dict[str, float]]:
+    """The weak derivatives and their corrected standard errors from another method's
+    estimate (``where`` names it in the error when one is missing)."""
+    missing = [k for k in WEAK_DERIVATIVES if k not in result.estimates]
+    if missing:
+        raise ParameterError(f"{where}: the {result.method} estimate has no {missing} for the "
+                             "time-vector method to assume")
+    return ({k: float(result.estimates[k]["value"]) for k in WEAK_DERIVATIVES},
+            {k: float(result.estimates[k]["se_corrected"]) for k in WEAK_DERIVATIVES})
+
+
 def time_vector(record: pd.DataFrame, fc: FlightCondition,
                 assumed: Mapping[str, float] | None = None,
                 assumed_sd: Mapping[str, float] | None = None) -> EstimationResult:
-    """The whole method on one free oscillation: derivatives with propagated uncertainty."""
+    """The whole method on one free oscillation: derivatives with propagated uncertainty
+    (the phasors' covariance and each assumed derivative's sd, taken as independent)."""
     ph = fit_phasors(record)
     values = close_polygons(ph, fc, assumed)
     names = list(values)
@@ -181,6 +198,8 @@ def time_vector(record: pd.DataFrame, fc: FlightCondition,
     extra: dict[str, Any] = {"lambda": [lam.real, lam.imag], "spiral_root": ph.spiral,
                              "phi_kinematic_error": float(kinematic),
                              "assumed": base_assumed,
+                             "assumed_sd": {k: float(v) for k, v in
+                                            dict(assumed_sd or {}).items()},
                              "beta_amplitude_rad": abs(ph.phasor["beta"])}
     return EstimationResult("timevector", params, fit,
                             pd.DataFrame(cov, index=names, columns=names), extra=extra)
