@@ -112,3 +112,45 @@ def test_assumed_derivatives_come_from_another_estimate_with_their_sd(hp115: Air
         assert est["se"] >= exact.estimates[name]["se"] * (1 - 1e-12)
         assert abs(est["value"] - fc.derivatives()[name]) < 3 * est["se"], name
     assert result.estimates["nr"]["se"] > 1.5 * exact.estimates["nr"]["se"]
+
+
+@pytest.mark.parametrize(("name", "alpha_deg", "variant"), [
+    ("dr_flight_a15", 15.0, "flight"), ("dr_flight_a21", 21.0, "flight"),
+    ("dr_simulator_a9", 9.0, "simulator")])
+def test_free_oscillation_root_is_the_models(hp115: Aircraft, name: str, alpha_deg: float,
+                                             variant: str) -> None:
+    """Fig. 12's record points: the phasor fit's root of a bundled doublet record is the
+    linear model's Dutch-roll root to 6e-4 1/s in real part and 2e-4 Hz in frequency. The
+    records are of the nonlinear equations at 1-2 deg of sideslip, so the cubic yawing moment
+    moves the root by about that much; the fit's own (white-residual) standard deviations are
+    far smaller and do not cover it (measured: 2 to 10 of them)."""
+    from hp115id.estimation.time_vector import free_oscillation_root
+
+    record = ingest_time_history(RAW / f"{name}.csv").frame
+    root = free_oscillation_root(record, t_start=8.0)
+    dyn = LateralDynamics.from_condition(hp115.at(math.radians(alpha_deg), variant))
+    dutch_roll = lateral_modes(dyn).dutch_roll.eigenvalue
+    assert abs(root["real_part"] - dutch_roll.real) < 6e-4
+    assert abs(root["frequency_hz"] - dutch_roll.imag / (2 * math.pi)) < 2e-4
+    assert 0 < root["real_part_sd"] < 1e-3 and 0 < root["frequency_hz_sd"] < 1e-4
+
+
+def test_plot_modes_with_records_and_a_record_without_its_sidecar(
+        tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
+    from tests.test_cli import run
+
+    modes = ROOT / "data" / "processed" / "hp115" / "modes_flight.csv"
+    if not modes.is_file():
+        code, _, err = run(["modes", "--out", str(tmp_path / "modes.csv")], capsys)
+        assert code == 0, err
+        modes = tmp_path / "modes.csv"
+    code, _, err = run(["plot-modes", f"flight={modes}", "--out", str(tmp_path / "f12"),
+                          "--records", f"15={RAW / 'dr_flight_a15.csv'}", "--t-start", "8"],
+                         capsys)
+    assert code == 0, err
+    assert (tmp_path / "f12.png").is_file() and (tmp_path / "f12.svg").is_file()
+    bare = tmp_path / "bare.csv"
+    bare.write_bytes((RAW / "dr_flight_a15.csv").read_bytes())
+    code, _, err = run(["plot-modes", f"flight={modes}", "--out", str(tmp_path / "g"),
+                        "--records", f"x={bare}"], capsys)
+    assert code == 2 and "sidecar" in err and "Traceback" not in err

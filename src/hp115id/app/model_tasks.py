@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -19,6 +20,7 @@ from hp115id.app import (
     write_json,
     write_table_result,
 )
+from hp115id.errors import ParameterError
 from hp115id.model_summary import format_summary, model_summary
 
 
@@ -52,12 +54,33 @@ def modes(out: str | Path, aircraft: str | Path | None = None, variant: str = "f
                    [f"wrote {out}; Dutch-roll damping crosses zero at {where}"])
 
 
-def plot_modes(sweeps: list[str], out: str | Path) -> Outcome:
-    """Dutch-roll frequency and damping against alpha from ``modes`` CSVs (Fig. 12)."""
+def plot_modes(sweeps: list[str], out: str | Path, records: list[str] | None = None,
+               t_start: float = 0.0) -> Outcome:
+    """Dutch-roll frequency and damping against alpha from ``modes`` CSVs (Fig. 12), with the
+    root of each free-oscillation record (``LABEL=CSV``, from ``t_start`` s; its alpha and
+    variant from the record's JSON sidecar) by the time-vector method's phasor fit, with
+    error bars of two standard deviations."""
     from hp115id.modes_over_alpha import ModeSweep
     from hp115id.report.figures import mode_sweep_figure, save_figure
 
     writable(Path(out).with_suffix(".png"))
     results = {label: read_result(ModeSweep, path) for label, path in labelled(sweeps).items()}
-    written = save_figure(mode_sweep_figure(results), out)
-    return Outcome(None, written, [f"wrote {w}" for w in written])
+    points = [_record_root(label, Path(path), t_start)
+              for label, path in labelled(records or []).items()]
+    written = save_figure(mode_sweep_figure(results, points), out)
+    return Outcome(points, written, [f"wrote {w}" for w in written])
+
+
+def _record_root(label: str, path: Path, t_start: float) -> dict[str, Any]:
+    from hp115id.api import read_record
+    from hp115id.config_files import read_json
+    from hp115id.estimation.time_vector import free_oscillation_root
+
+    sidecar = path.with_suffix(".json")
+    meta = read_json(sidecar, "record sidecar") if sidecar.is_file() else {}
+    if "alpha_deg" not in meta:
+        raise ParameterError(f"{path}: plot-modes --records needs the record's trim alpha "
+                             f"in its sidecar {sidecar} ('alpha_deg')")
+    root = free_oscillation_root(read_record(path).frame, t_start)
+    return {"label": label, "alpha_deg": float(meta["alpha_deg"]),
+            "variant": str(meta.get("variant", "")), **root}

@@ -52,6 +52,11 @@ def plot_modes(
     sweeps: Annotated[list[str], typer.Argument(help="LABEL=CSV written by `hp115id modes`.")],
     out: Annotated[Path, typer.Option("--out", help="Figure path without extension "
                                       "(PNG and SVG are written).")],
+    records: Annotated[list[str] | None, typer.Option(
+        "--records", help="LABEL=CSV of a free-oscillation record (repeatable): its root by "
+        "the time-vector method, at the alpha in its JSON sidecar.")] = None,
+    t_start: Annotated[float, typer.Option(
+        "--t-start", help="Analyse the records from this time (s), after the input.")] = 0.0,
 ) -> None:
     """Figure of Dutch-roll frequency and damping against alpha (paper Fig. 12)."""
-    emit(tasks.plot_modes(sweeps, out))
+    emit(tasks.plot_modes(sweeps, out, records, t_start))

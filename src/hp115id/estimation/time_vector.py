@@ -147,6 +147,18 @@ def _from_vector(ph: Phasors, v: FloatArray) -> Phasors:
     return Phasors(complex(v[0], v[1]), ph.spiral, phasor, ph.cov, ph.names, ph.t0, ph.rms)
 
 
+def free_oscillation_root(record: pd.DataFrame, t_start: float = 0.0) -> dict[str, float]:
+    """The Dutch-roll root of a free oscillation (the record from ``t_start``) from the phasor
+    fit of step 1: its real part (1/s) and frequency (Hz) with their standard deviations
+    (from the fit's covariance)."""
+    piece = record[record["time"] >= t_start].reset_index(drop=True)
+    ph = fit_phasors(piece)
+    sigma_sd, omega_sd = np.sqrt(np.diag(ph.cov)[:2])
+    return {"real_part": float(ph.lam.real), "real_part_sd": float(sigma_sd),
+            "frequency_hz": float(ph.lam.imag / (2 * np.pi)),
+            "frequency_hz_sd": float(omega_sd / (2 * np.pi))}
+
+
 #: The derivatives the vector polygons cannot close for, and so assume.
 WEAK_DERIVATIVES = ("np", "lr", "yp", "yr")
 

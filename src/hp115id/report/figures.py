@@ -32,13 +32,17 @@ def save_figure(fig: Figure, stem: str | Path) -> list[Path]:
     return written
 
 
-def mode_sweep_figure(sweeps: dict[str, ModeSweep]) -> Figure:
+def mode_sweep_figure(sweeps: dict[str, ModeSweep],
+                      points: list[dict[str, Any]] | None = None) -> Figure:
     """Dutch-roll frequency and real part against alpha, one line per variant (paper Fig. 12).
 
     Parameters
     ----------
     sweeps : dict
         Label -> the modes against alpha (``hp115id modes``).
+    points : list of dict, optional
+        Roots of analysed records (``alpha_deg, variant, frequency_hz, frequency_hz_sd,
+        real_part, real_part_sd``), drawn with 2-sd error bars in their variant's colour.
     """
     fig, ax = plt.subplots(2, 1, sharex=True, figsize=(6.5, 5.5))
     # the variants' frequencies differ by well under 1 %: wide solid under narrow dashed lines
@@ -47,10 +51,23 @@ def mode_sweep_figure(sweeps: dict[str, ModeSweep]) -> Figure:
                                     {"lw": 1.3, "ls": ":"}]
     for i, (label, sweep) in enumerate(sweeps.items()):
         sweep.plot(ax=ax, label=label, **styles[i % len(styles)])
+    colours = {label: f"C{i}" for i, label in enumerate(sweeps)}
+    shown: set[str] = set()
+    for point in points or []:
+        variant = str(point.get("variant", ""))
+        tag = f"{variant} records, time-vector fit (±2 sd)"
+        for axis, key in ((ax[0], "frequency_hz"), (ax[1], "real_part")):
+            axis.errorbar(point["alpha_deg"], point[key], yerr=2 * point[f"{key}_sd"], fmt="o",
+                          ms=4, capsize=3, color=colours.get(variant, "k"),
+                          label=tag if tag not in shown else None)
+        shown.add(tag)
     ax[0].set_ylabel("frequency [Hz]")
     ax[1].set_ylabel("real part of root [1/s]\n(> 0: divergent)")
     ax[1].set_xlabel("trimmed angle of attack [deg]")
-    for a in ax:
-        a.legend(title="model variant")
+    # one legend, where neither the curves nor the record points are (both panels share it)
+    legend = ax[0].get_legend()
+    if legend is not None:
+        legend.remove()
+    ax[1].legend(title="model variant", loc="lower right", fontsize=8)
     fig.suptitle("Dutch roll at small amplitude: frequency and damping (cf. paper Fig. 12)")
     return fig
