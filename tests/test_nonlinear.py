@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -163,3 +164,28 @@ def test_prediction_table_lines_up_fits_by_alpha() -> None:
     assert table["a: sideslip [deg]"][0] == pytest.approx(math.degrees(0.2))
     assert table["b: bank [deg]"][1] == pytest.approx(math.degrees(0.6))
     assert math.isnan(table["a: sideslip [deg]"][1])
+
+
+def test_fig6_static_fits_figure_and_its_errors(tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    """`figure static-fits`: the three coefficients at the table's alpha nearest the one
+    asked for, PNG and SVG written; a label that is not a coefficient is a one-line error."""
+    from tests.test_cli import run
+
+    fits = []
+    for coefficient, degree in (("CY", "1"), ("Cl", "1"), ("Cn", "3")):
+        out = tmp_path / f"{coefficient}.json"
+        code, _, err = run(["fit-static", str(RAW / "tunnel_static.csv"), "--coefficient",
+                            coefficient, "--degree", degree, "--bootstrap", "0", "--out",
+                            str(out)], capsys)
+        assert code == 0, err
+        fits.append(f"{coefficient}={out}")
+    base = ["figure", "static-fits", "--reference", str(RAW / "tunnel_static.csv"),
+            "--alpha-deg", "14.3"]
+    code, _, err = run([*base, "--out", str(tmp_path / "fig6"),
+                        *[a for f in fits for a in ("--estimate", f)]], capsys)
+    assert code == 0, err
+    assert (tmp_path / "fig6.png").is_file() and (tmp_path / "fig6.svg").is_file()
+    code, _, err = run([*base, "--out", str(tmp_path / "bad"), "--estimate",
+                        f"Cm={tmp_path / 'Cn.json'}"], capsys)
+    assert code == 2 and "CY, Cl or Cn" in err

@@ -11,7 +11,7 @@ from hp115id.errors import InputFileError, ParameterError
 
 FIGURE_KINDS = ("amplitude", "branch", "envelope", "table2", "extrapolation-table",
                 "n3-comparison", "derivatives", "responses", "uncertainty", "residuals",
-                "estimates-table", "model-table", "prediction-table")
+                "estimates-table", "model-table", "prediction-table", "static-fits")
 
 
 def markdown_table(table: Any) -> str:
@@ -56,6 +56,12 @@ def figure(kind: str, out: str | Path, sweep_files: list[str] | None = None,
     extrapolations = [Path(p) for p in extrapolation_files or []]
     approx = Path(approx_file) if approx_file else None
     exact = Path(exact_file) if exact_file else None
+    if kind == "static-fits":
+        from hp115id.report.figures import save_figure
+
+        figure_ = _static_fits(reference, estimate_files, alpha_deg)
+        written = save_figure(figure_, target)
+        return Outcome(None, written, [f"wrote {w}" for w in written])
     if kind == "prediction-table":
         table = _prediction_table(labelled(prediction_files))
     else:
@@ -119,6 +125,25 @@ def _table(kind: str, aircraft: str | Path | None, alpha_deg: float, variant: st
             raise ParameterError("figure table2 needs --approx and --exact")
         return lf.table2(LimitCycles.read(approx), LimitCycles.read(exact))
     return None
+
+
+def _static_fits(table: str | Path | None, fit_files: list[str] | None, alpha_deg: float
+                 ) -> Any:
+    """Fig. 6: the tunnel table (``reference``) and ``COEFFICIENT=fit.json`` files
+    (``estimate_files``)."""
+    from hp115id.config_files import read_json
+    from hp115id.records.ingest import ingest_static_table
+    from hp115id.report.study_figures import static_fits_figure
+
+    fits = labelled(fit_files or [])
+    if table is None or not fits:
+        raise ParameterError("figure static-fits needs --reference TABLE.csv and "
+                             "--estimate COEFFICIENT=FIT.json ...")
+    unknown = sorted(set(fits) - {"CY", "Cl", "Cn"})
+    if unknown:
+        raise ParameterError(f"figure static-fits: labels must be CY, Cl or Cn, not {unknown}")
+    return static_fits_figure(ingest_static_table(table),
+                              {k: read_json(p, "fit") for k, p in fits.items()}, alpha_deg)
 
 
 def _prediction_table(predictions: dict[str, Path]) -> Any:

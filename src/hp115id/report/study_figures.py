@@ -6,7 +6,8 @@ residuals on a flight maneuver."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import math
+from typing import TYPE_CHECKING, Any
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -150,3 +151,70 @@ def residuals_figure(estimate: EstimationResult) -> Figure:
                  "predicted one (only biases re-estimated)", fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def static_fits_figure(table: Any, fits: dict[str, dict[str, Any]], alpha_deg: float
+                       ) -> Figure:
+    """C_Y, C_l, C_n against sideslip at one alpha (paper Fig. 6): the tunnel table's points,
+    each coefficient's constrained fit and its band of two standard deviations (first-order,
+    from the fit's coefficient covariance).
+
+    Parameters
+    ----------
+    table : StaticTable
+        The tunnel table (SI: alpha and beta in rad, standard coefficients).
+    fits : dict
+        Coefficient name (``CY``, ``Cl``, ``Cn``) -> its ``fit-static`` result (the JSON).
+    alpha_deg : float
+        The table's alpha to draw (the nearest in the table is taken).
+    """
+    from hp115id.nonlinear.conventions import COEFFICIENTS
+    from hp115id.nonlinear.fit import design
+
+    frame = table.frame
+    alphas = np.unique(np.round(np.degrees(frame["alpha"].to_numpy()), 6))
+    nearest = float(alphas[int(np.argmin(np.abs(alphas - alpha_deg)))])
+    rows = frame[np.isclose(np.degrees(frame["alpha"].to_numpy()), nearest)]
+    names = [c for c in ("CY", "Cl", "Cn") if c in fits]
+    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 3.8), squeeze=False)
+    grid = np.linspace(float(rows["beta"].min()), float(rows["beta"].max()), 121)
+    for ax, name in zip(axes[0], names, strict=True):
+        fit = next(f for f in fits[name]["fits"] if f["alpha_deg"] is not None
+                   and abs(f["alpha_deg"] - nearest) < 1e-6)
+        keys = list(fit["coefficients"])
+        coef = np.array([fit["coefficients"][k] for k in keys])
+        cov = _coefficient_covariance(fit, keys)
+        scale = COEFFICIENTS[name][1]  # paper normalisation per tunnel unit
+        X = design(grid, 2 * len(keys) - 1)
+        value = X @ coef / scale
+        sd = np.sqrt(np.einsum("ij,jk,ik->i", X, cov, X)) / scale
+        deg = np.degrees
+        ax.plot(deg(rows["beta"]), rows[name], "k.", ms=5, label="tunnel table")
+        ax.plot(deg(grid), value, "C0-", lw=1.5,
+                label=f"fit, degree {fit['degree']}: " + ", ".join(
+                    f"{k} = {v:.3g}" for k, v in fit["coefficients"].items())
+                + (" (y = C_Y / 2)" if name == "CY" else ""))
+        ax.fill_between(deg(grid), value - 2 * sd, value + 2 * sd, color="C0", alpha=0.25,
+                        label="±2 sd of the fit")
+        ax.set_xlabel("sideslip β [deg]")
+        ax.set_ylabel(f"{name} [-]")
+        ax.set_title(f"{name} at α = {nearest:g} deg", fontsize=9)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    fig.suptitle(f"Side force, rolling and yawing moment against sideslip at α = {nearest:g} "
+                 "deg, constrained odd-polynomial fits (cf. paper Fig. 6)", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def _coefficient_covariance(fit: dict[str, Any], keys: list[str]) -> np.ndarray:
+    """A fit's coefficient covariance (bootstrap), or without one the diagonal of its least
+    squares standard errors."""
+    full = fit.get("covariance") or {}
+    if all(a in full and all(b in full[a] for b in keys) for a in keys):
+        return np.array([[full[a][b] for b in keys] for a in keys])
+    for source in ("stderr", "ols_stderr"):  # the bootstrap's, else least squares'
+        se = [float((fit.get(source) or {}).get(k, math.nan)) for k in keys]
+        if all(math.isfinite(v) for v in se):
+            return np.diag(np.square(se))
+    return np.full((len(keys), len(keys)), math.nan)
