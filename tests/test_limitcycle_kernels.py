@@ -86,6 +86,7 @@ def test_batched_shooting_equals_one_at_a_time(aircraft):
     batch = kernels.shoot_many(np.array(starts), np.array(periods), np.array(coefs),
                                np.array(rates))
     assert [orbit is not None for orbit in batch] == [True] * len(alphas)
+    assert all(orbit.iterations >= 1 for orbit in batch)
     for orbit, single in zip(batch, singles, strict=True):
         assert orbit.period_s == pytest.approx(single.period_s, rel=1e-10)
         np.testing.assert_allclose(_sorted(orbit.multipliers),

@@ -180,12 +180,12 @@ def test_fig6_static_fits_figure_and_its_errors(tmp_path: Path,
                             str(out)], capsys)
         assert code == 0, err
         fits.append(f"{coefficient}={out}")
-    base = ["figure", "static-fits", "--reference", str(RAW / "tunnel_static.csv"),
+    base = ["figure", "static-fits", "--table", str(RAW / "tunnel_static.csv"),
             "--alpha-deg", "14.3"]
     code, _, err = run([*base, "--out", str(tmp_path / "fig6"),
-                        *[a for f in fits for a in ("--estimate", f)]], capsys)
+                        *[a for f in fits for a in ("--fit", f)]], capsys)
     assert code == 0, err
     assert (tmp_path / "fig6.png").is_file() and (tmp_path / "fig6.svg").is_file()
-    code, _, err = run([*base, "--out", str(tmp_path / "bad"), "--estimate",
+    code, _, err = run([*base, "--out", str(tmp_path / "bad"), "--fit",
                         f"Cm={tmp_path / 'Cn.json'}"], capsys)
     assert code == 2 and "CY, Cl or Cn" in err

@@ -46,7 +46,8 @@ def figure(kind: str, out: str | Path, sweep_files: list[str] | None = None,
            prediction_files: list[str] | None = None, joint_fit: str | Path | None = None,
            estimate_files: list[str] | None = None, record_files: list[str] | None = None,
            reference: str | Path | None = None, aircraft: str | Path | None = None,
-           alpha_deg: float = 21.0, variant: str = "flight") -> Outcome:
+           alpha_deg: float = 21.0, variant: str = "flight", table: str | Path | None = None,
+           fit_files: list[str] | None = None) -> Outcome:
     """Draw a figure or table of ``kind`` (:data:`FIGURE_KINDS`) from result files."""
     if kind not in FIGURE_KINDS:
         raise ParameterError(f"figure kind must be one of {', '.join(FIGURE_KINDS)}, "
@@ -59,7 +60,7 @@ def figure(kind: str, out: str | Path, sweep_files: list[str] | None = None,
     if kind == "static-fits":
         from hp115id.report.figures import save_figure
 
-        figure_ = _static_fits(reference, estimate_files, alpha_deg)
+        figure_ = _static_fits(table, fit_files, alpha_deg)
         written = save_figure(figure_, target)
         return Outcome(None, written, [f"wrote {w}" for w in written])
     if kind == "prediction-table":
@@ -129,16 +130,15 @@ def _table(kind: str, aircraft: str | Path | None, alpha_deg: float, variant: st
 
 def _static_fits(table: str | Path | None, fit_files: list[str] | None, alpha_deg: float
                  ) -> Any:
-    """Fig. 6: the tunnel table (``reference``) and ``COEFFICIENT=fit.json`` files
-    (``estimate_files``)."""
+    """Fig. 6: the tunnel table and its ``COEFFICIENT=fit.json`` files."""
     from hp115id.config_files import read_json
     from hp115id.records.ingest import ingest_static_table
     from hp115id.report.study_figures import static_fits_figure
 
     fits = labelled(fit_files or [])
     if table is None or not fits:
-        raise ParameterError("figure static-fits needs --reference TABLE.csv and "
-                             "--estimate COEFFICIENT=FIT.json ...")
+        raise ParameterError("figure static-fits needs --table TABLE.csv and "
+                             "--fit COEFFICIENT=FIT.json ...")
     unknown = sorted(set(fits) - {"CY", "Cl", "Cn"})
     if unknown:
         raise ParameterError(f"figure static-fits: labels must be CY, Cl or Cn, not {unknown}")

@@ -50,6 +50,11 @@ def figure(
         "--records", help="LABEL=CSV of a record (responses).")] = None,
     reference: Annotated[Path | None, typer.Option(
         help="Published estimates CSV (estimates-table).")] = None,
+    table: Annotated[Path | None, typer.Option(
+        help="Tunnel table CSV (static-fits).")] = None,
+    fit_files: Annotated[list[str] | None, typer.Option(
+        "--fit", help="COEFFICIENT=JSON of `hp115id fit-static`, CY, Cl or Cn (static-fits)."
+    )] = None,
     aircraft: AircraftOpt = None,
     alpha_deg: Annotated[float, typer.Option(help="Alpha of the comparison (deg).")] = 21.0,
     variant: VariantOpt = "flight",
@@ -58,11 +63,13 @@ def figure(
     (amplitude, branch, envelope, table2, extrapolation-table, n3-comparison), derivatives
     against alpha (--approx: the derivatives CSV), responses (--records), uncertainty
     (--approx/--exact: uncertainty summaries), residuals (--estimate: an output-error
-    result), estimates-table (--estimate LABEL=JSON ..., --reference CSV), model-table."""
+    result), estimates-table (--estimate LABEL=JSON ..., --reference CSV), model-table,
+    prediction-table (--prediction LABEL=JSON ...), static-fits (--table CSV, --fit
+    COEFFICIENT=JSON ..., --alpha-deg: paper Fig. 6)."""
     emit(figure_tasks.figure(
         kind.value, out, sweep_files, branch_files, list(extrapolation_files or []), record,
         approx_file, exact_file, title, prediction_files, joint_fit, estimate_files,
-        record_files, reference, aircraft, alpha_deg, variant))
+        record_files, reference, aircraft, alpha_deg, variant, table, fit_files))
 
 
 @app.command()

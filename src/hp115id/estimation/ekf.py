@@ -31,6 +31,7 @@ from tqdm import tqdm
 from hp115id.errors import ParameterError
 from hp115id.estimation.result import EstimationResult
 from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
+from hp115id.kernel_cache import check_kernel, kernel_array
 
 FloatArray = NDArray[np.float64]
 
@@ -325,11 +326,8 @@ class ExtendedKalmanEstimator:
         """One pass of the filter over the record (stored for the smoother)."""
         ekf = AugmentedStateEKF(model, free, theta)
         self._initialise(ekf, model, names, theta, free, z)
-        if self.kernel == "compiled":
+        if check_kernel(self.kernel, "ekf") == "compiled":
             return self._filter_compiled(ekf, t, w, z)
-        if self.kernel != "reference":
-            raise ParameterError(f"ekf: kernel must be compiled or reference, not "
-                                 f"{self.kernel!r}")
         N = len(t)
         xs, Ps, xp, Pp, Phis = [], [], [], [], []
         innovations = np.zeros((len(model.outputs), N))
@@ -362,11 +360,7 @@ class ExtendedKalmanEstimator:
         xp, Pp, Phis = np.empty((kept, na)), np.empty((kept, na, na)), np.empty((kept, na, na))
         innovations = np.empty((count, ny))
 
-        def c(a: Any, dtype: Any = np.float64) -> Any:
-            # a writable C-ordered copy: the kernel was compiled for those (a read-only
-            # view, such as the record's time column, would make numba compile it again)
-            return np.array(a, dtype=dtype, order="C")
-
+        c = kernel_array
         x, P = c(ekf.x[:, 0]).copy(), c(ekf.P).copy()
         ny_, ns = ekf._shape_out
         eq = sparse_gradients(ekf._eq_grad_free.reshape(-1, ekf.n, ns))

@@ -34,7 +34,6 @@ import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -44,6 +43,7 @@ from scipy.linalg import expm
 from hp115id.errors import ParameterError
 from hp115id.estimation.expressions import Expression, evaluate_constants
 from hp115id.estimation.model_spec import Combination, StateSpaceSpec
+from hp115id.kernel_cache import check_kernel, kernel_array
 
 FloatArray = NDArray[np.float64]
 _POWER = re.compile(r"^([A-Za-z_]\w*)\^(\d+)$")
@@ -184,6 +184,7 @@ class StateSpaceModel:
         steps as numba loops (:mod:`hp115id.estimation.simulation_kernels`), ``"reference"``
         in numpy.
         """
+        check_kernel(kernel, "simulate")
         theta = np.atleast_2d(theta)
         P, n = theta.shape[0], len(self.states)
         Ceq, Cout = self.matrices(theta)
@@ -223,14 +224,10 @@ class StateSpaceModel:
             from hp115id.estimation.simulation_kernels import lawson
 
             X = np.empty((P, N, n))
-            def c(a: Any, dtype: Any = np.float64) -> Any:  # writable, C-ordered (as compiled)
-                return np.array(a, dtype=dtype, order="C")
-
+            c = kernel_array
             lawson(c(E), c(E2), c(Cp), c(Bw), c(x0, dtype=float), ps.astype(np.int64), pe, h,
                    substeps, X)
             return X
-        if kernel != "reference":
-            raise ParameterError(f"kernel must be compiled or reference, not {kernel!r}")
 
         def mv(M: FloatArray, v: FloatArray) -> FloatArray:
             return np.matmul(M, v[:, :, None])[:, :, 0]
@@ -316,11 +313,8 @@ def _discrete(Ceq: FloatArray, w: FloatArray, x0: FloatArray, dt: float, n: int,
     if kernel == "compiled":
         from hp115id.estimation.simulation_kernels import discrete
 
-        discrete(np.array(Phi, order="C"), np.array(drive, order="C"),
-                 np.array(x0, dtype=float, order="C"), X)
+        discrete(kernel_array(Phi), kernel_array(drive), kernel_array(x0), X)
         return X
-    if kernel != "reference":
-        raise ParameterError(f"kernel must be compiled or reference, not {kernel!r}")
     x = x0.copy()
     X[:, 0] = x
     PhiT = np.transpose(Phi, (0, 2, 1))

@@ -23,6 +23,7 @@ from tqdm import tqdm
 from hp115id.aircraft import Aircraft
 from hp115id.dynamics import LateralDynamics
 from hp115id.errors import HP115Error, ParameterError
+from hp115id.kernel_cache import check_kernel
 from hp115id.limitcycle.exact import ShootingError, flow_with_monodromy, sample_orbit
 from hp115id.limitcycle.lateral import exact_orbit, predict_approx, reduced_field
 from hp115id.modes_over_alpha import divergence_alpha_rad
@@ -97,7 +98,7 @@ Flow = Callable[..., tuple[np.ndarray, np.ndarray | None, np.ndarray | None]]
 def _flow_of(kernel: str) -> Callable[[LateralDynamics], Flow]:
     """``flow(dyn)(z0, T, monodromy, samples) -> (z(T), M or None, orbit or None)`` for the
     compiled kernels or the reference (scipy's DOP853 through the Python field)."""
-    if kernel == "compiled":
+    if check_kernel(kernel, "continue_branch") == "compiled":
         from hp115id.limitcycle import kernels
 
         def compiled(dyn: LateralDynamics) -> Flow:
@@ -110,8 +111,6 @@ def _flow_of(kernel: str) -> Callable[[LateralDynamics], Flow]:
             return flow
 
         return compiled
-    if kernel != "reference":
-        raise ValueError(f"kernel must be compiled or reference, not {kernel!r}")
 
     def reference(dyn: LateralDynamics) -> Flow:
         f, jac = reduced_field(dyn)

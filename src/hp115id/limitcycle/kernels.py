@@ -242,15 +242,17 @@ def shoot_kernel(z: FloatArray, period_guess_s: float, coef: FloatArray, rates: 
 def shoot_many_kernel(z: FloatArray, period_s: FloatArray, coef: FloatArray,
                       rates: FloatArray, steps: int, tol: float, max_iter: int,
                       tableau_a: FloatArray, tableau_b: FloatArray, monodromy: FloatArray,
-                      samples: FloatArray, status: NDArray[np.int64]
-                      ) -> None:  # pragma: no cover - compiled
+                      samples: FloatArray, status: NDArray[np.int64],
+                      iterations: NDArray[np.int64]) -> None:  # pragma: no cover - compiled
     """:func:`shoot_kernel` over a batch: every array has a leading axis of N cases; ``z``
-    and ``period_s`` are the starts and receive the orbits."""
+    and ``period_s`` are the starts and receive the orbits, ``status`` and ``iterations``
+    each case's outcome and Newton iterations."""
     for c in range(z.shape[0]):
-        code, period, _, _ = shoot_kernel(z[c], period_s[c], coef[c], rates[c], steps, tol,
-                                          max_iter, tableau_a, tableau_b, monodromy[c],
-                                          samples[c])
+        code, period, used, _ = shoot_kernel(z[c], period_s[c], coef[c], rates[c], steps, tol,
+                                             max_iter, tableau_a, tableau_b, monodromy[c],
+                                             samples[c])
         status[c] = code
+        iterations[c] = used
         period_s[c] = period
 
 
@@ -262,7 +264,7 @@ def _warm_up() -> None:
                  np.empty(16), np.empty((4, 1)))
     shoot_many_kernel(np.zeros((0, 4)), np.zeros(0), np.zeros((0, 3, 1)), np.zeros((0, 9)), 1,
                       1e-10, 1, TABLEAU_A, TABLEAU_B, np.empty((0, 16)), np.empty((0, 4, 1)),
-                      np.empty(0, dtype=np.int64))
+                      np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64))
 
 
 def shoot_lateral(coef: FloatArray, rates: FloatArray, z0_guess: FloatArray,
@@ -360,9 +362,10 @@ def shoot_many(z0_guess: FloatArray, period_guess_s: FloatArray, coef: FloatArra
     monodromy = np.empty((count, 16))
     points = np.empty((count, 4, steps))
     status = np.empty(count, dtype=np.int64)
+    iterations = np.empty(count, dtype=np.int64)
     shoot_many_kernel(z, period, np.ascontiguousarray(coef, dtype=np.float64),
                       np.ascontiguousarray(rates, dtype=np.float64), steps, tol, max_iter,
-                      TABLEAU_A, TABLEAU_B, monodromy, points, status)
+                      TABLEAU_A, TABLEAU_B, monodromy, points, status, iterations)
     orbits: list[PeriodicOrbit | None] = []
     for c in range(count):
         if status[c] != CONVERGED:
@@ -371,5 +374,5 @@ def shoot_many(z0_guess: FloatArray, period_guess_s: FloatArray, coef: FloatArra
         orbits.append(PeriodicOrbit(
             z0=z[c].copy(), period_s=float(period[c]),
             multipliers=np.linalg.eigvals(monodromy[c].reshape(4, 4)),
-            samples=resample_periodic(points[c], samples), iterations=-1))
+            samples=resample_periodic(points[c], samples), iterations=int(iterations[c])))
     return orbits

@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from hp115id.dynamics import LateralDynamics
+from hp115id.kernel_cache import check_kernel
 from hp115id.limitcycle.averaging import AveragingResult, average
 from hp115id.limitcycle.exact import PeriodicOrbit, ShootingError, settle_onto_section, shoot
 from hp115id.limitcycle.operator import OddOperator, harmonic_gain
@@ -270,11 +271,6 @@ def predict_approx(dyn: LateralDynamics) -> LimitCycles:
     return LimitCycles("approx", result, cycles, *_condition_of(dyn))
 
 
-#: How exact orbits are computed: numba-compiled shooting (fixed-step 8th-order flow) or the
-#: reference (scipy's adaptive DOP853 through the Python field), which the tests compare.
-KERNELS = ("compiled", "reference")
-
-
 def exact_orbit(dyn: LateralDynamics, sigma_guess: float, omega_guess: float,
                 stable_guess: bool | None = None, samples: int = 256,
                 kernel: str = "compiled") -> LateralCycle:
@@ -283,10 +279,10 @@ def exact_orbit(dyn: LateralDynamics, sigma_guess: float, omega_guess: float,
     The start is the averaging orbit (beta = sigma sin(omega t), the other channels from their
     phasors) at the section beta = 0, beta' > 0. If Newton from there fails, the start is first
     relaxed onto the orbit by integrating forward (stable) or backward (unstable) in time.
-    ``kernel`` is one of :data:`KERNELS`.
+    ``kernel``: numba-compiled shooting (fixed-step 8th-order flow) or the reference (scipy's
+    adaptive DOP853 through the Python field), see :data:`hp115id.kernel_cache.KERNELS`.
     """
-    if kernel not in KERNELS:
-        raise ValueError(f"kernel must be one of {KERNELS}, not {kernel!r}")
+    check_kernel(kernel, "exact_orbit")
     f, jac = reduced_field(dyn)
     ph = phasors(dyn, sigma_guess, omega_guess)
     vec = np.array([1.0, ph["p"], ph["r"], ph["chi"]], dtype=complex)
