@@ -1,0 +1,152 @@
+"""What the frequency-domain estimators share: the band, the finite Fourier transform of a
+record by the chirp-z transform, and the covariance of estimates from transformed residuals.
+
+Transform: ``X(f) = integral_0^T x(t) exp(-j 2 pi f t) dt`` by the trapezoid rule on the
+record's samples (``t`` measured from the first sample, ``T`` the last sample's time), at the
+frequencies of a :class:`FrequencyBand`, computed with :func:`scipy.signal.czt`. With the
+trapezoid rule the transform of a derivative is exactly (to O(dt^2))
+
+    F[x'](f) = j w X(f) + x(T) exp(-j w T) - x(0),    w = 2 pi f,
+
+so the estimators carry the end terms instead of assuming the record starts and ends at rest.
+
+Covariance: on a band sampled finer than the record's resolution ``1/T`` (SIDPAC's 0.02 Hz on
+a 20-s record) neighbouring frequencies are correlated, and the conventional least-squares
+covariance, which treats them as independent, is optimistic. :func:`frequency_covariance`
+returns both: the conventional one and the sandwich for residuals that are white in time
+(their transforms' covariance ``Omega = W W^T``, ``W`` the transform's real and imaginary
+rows), which equals the conventional one on the grid ``k/T``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.signal import czt
+
+from hp115id.errors import ParameterError
+
+FloatArray = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
+
+
+@dataclass(frozen=True)
+class FrequencyBand:
+    """Frequencies ``low_hz, low_hz + step_hz, ..., <= high_hz`` (SIDPAC's example 7.1:
+    0.1-1.5 Hz in 0.02-Hz steps)."""
+
+    low_hz: float = 0.1
+    high_hz: float = 1.5
+    step_hz: float = 0.02
+
+    def __post_init__(self) -> None:
+        if not (0 < self.low_hz < self.high_hz and self.step_hz > 0):
+            raise ParameterError(f"band_hz: need 0 < low < high and step_hz > 0, got "
+                                 f"{self.low_hz:g}:{self.high_hz:g} step {self.step_hz:g}")
+
+    @property
+    def frequencies_hz(self) -> FloatArray:
+        count = int(np.floor((self.high_hz - self.low_hz) / self.step_hz + 1e-9)) + 1
+        return self.low_hz + self.step_hz * np.arange(count)
+
+    def check(self, dt_s: float, duration_s: float, parameters: int) -> None:
+        """Below Nyquist, and more real equations than parameters."""
+        if self.high_hz >= 0.5 / dt_s:
+            raise ParameterError(f"band_hz: {self.high_hz:g} Hz is not below the record's "
+                                 f"Nyquist frequency {0.5 / dt_s:g} Hz")
+        if duration_s <= 0:
+            raise ParameterError("the record has fewer than two samples")
+        if 2 * len(self.frequencies_hz) <= parameters:
+            raise ParameterError(f"band_hz: {len(self.frequencies_hz)} frequencies are too "
+                                 f"few for {parameters} parameters; widen the band or use a "
+                                 "smaller step_hz")
+
+
+def uniform_step(t: FloatArray, where: str) -> float:
+    """The sample interval of a uniformly sampled record, else a clear error."""
+    dt = np.diff(np.asarray(t, dtype=float))
+    if len(dt) < 2 or np.ptp(dt) > 1e-6 * float(dt[0]) or dt[0] <= 0:
+        raise ParameterError(f"{where}: the frequency-domain methods need uniformly sampled "
+                             "records (resample first)")
+    return float(dt[0])
+
+
+def fourier_transform(x: FloatArray, dt_s: float, frequencies_hz: FloatArray) -> ComplexArray:
+    """Trapezoid-rule finite Fourier transform of the rows of ``x`` (..., N) with time from
+    the first sample; shape (..., M)."""
+    x = np.asarray(x, dtype=float)
+    f = np.asarray(frequencies_hz, dtype=float)
+    a = np.exp(2j * np.pi * f[0] * dt_s)
+    step = f[1] - f[0] if len(f) > 1 else 1.0
+    w = np.exp(-2j * np.pi * step * dt_s)
+    X = np.asarray(czt(x, m=len(f), w=w, a=a, axis=-1))
+    T = dt_s * (x.shape[-1] - 1)
+    ends = 0.5 * (x[..., :1] + x[..., -1:] * np.exp(-2j * np.pi * f * T))
+    return np.asarray(dt_s * (X - ends))
+
+
+def transform_rows(count: int, dt_s: float, frequencies_hz: FloatArray) -> FloatArray:
+    """The real matrix ``W`` (2M, N) with ``[Re X; Im X] = W x`` (trapezoid weights)."""
+    t = dt_s * np.arange(count)
+    phase = 2 * np.pi * np.outer(frequencies_hz, t)
+    weights = np.full(count, dt_s)
+    weights[[0, -1]] *= 0.5
+    return np.vstack([np.cos(phase) * weights, -np.sin(phase) * weights])
+
+
+def end_terms(x: FloatArray, dt_s: float, frequencies_hz: FloatArray) -> ComplexArray:
+    """``x(T) exp(-j w T) - x(0)`` of the rows of ``x`` (..., N): the transform of a
+    derivative minus ``j w X``."""
+    T = dt_s * (x.shape[-1] - 1)
+    phase = np.exp(-2j * np.pi * np.asarray(frequencies_hz) * T)
+    return np.asarray(x[..., -1:] * phase - x[..., :1])
+
+
+def stack(z: ComplexArray) -> FloatArray:
+    """Complex (..., M) as real (..., 2M): real parts, then imaginary parts."""
+    return np.concatenate([z.real, z.imag], axis=-1)
+
+
+@dataclass(frozen=True)
+class FrequencyCovariance:
+    """Parameter covariance of a frequency-domain fit.
+
+    Attributes
+    ----------
+    conventional : ndarray
+        Frequencies treated as independent (SIDPAC's and Morelli's formula).
+    sandwich : ndarray
+        For residuals white in time, with the correlation of neighbouring frequencies.
+    residual_cov : ndarray
+        Time-domain residual covariance between the equations (E, E) that both use.
+    """
+
+    conventional: FloatArray
+    sandwich: FloatArray
+    residual_cov: FloatArray
+
+
+def residual_covariance(residuals: FloatArray, omega: FloatArray, parameters: int
+                        ) -> FloatArray:
+    """Time-domain covariance (E, E) of white residuals from their stacked transforms
+    ``residuals`` (E, 2M): ``E[r_e^T r_f] = S_ef trace(Omega)``, with a degrees-of-freedom
+    correction for the ``parameters`` estimated."""
+    E, rows = residuals.shape
+    dof = max(E * rows - parameters, 1) / (E * rows)
+    return np.asarray(residuals @ residuals.T / (np.trace(omega) * dof))
+
+
+def frequency_covariance(J: FloatArray, residual_cov: FloatArray, omega: FloatArray
+                         ) -> FrequencyCovariance:
+    """Covariance of ``theta`` fitted by ``min sum r^T (S^-1 kron I) r`` with stacked
+    sensitivities ``J`` (E, 2M, p), ``S = residual_cov`` (E, E), ``Omega`` (2M, 2M)."""
+    S_inv = np.linalg.inv(residual_cov)
+    M = np.einsum("ef,eap,faq->pq", S_inv, J, J)
+    M_inv = np.linalg.inv(M)
+    scale = np.trace(omega) / omega.shape[0]
+    weighted = np.einsum("ef,fbq->ebq", S_inv, np.matmul(omega, J))  # (S^-1 kron Omega) J
+    middle = np.einsum("eap,eaq->pq", J, weighted)
+    sandwich = M_inv @ middle @ M_inv
+    return FrequencyCovariance(M_inv * scale, 0.5 * (sandwich + sandwich.T), residual_cov)
