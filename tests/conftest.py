@@ -25,3 +25,11 @@ def reference_data_dir() -> Path:
     """``HP115ID_REFERENCE_DATA`` or the default ``../shared/reference-data``."""
     default = ROOT.parent / "shared" / "reference-data"
     return Path(os.environ.get("HP115ID_REFERENCE_DATA", default))
+
+
+def needs_reference(folder: str) -> pytest.MarkDecorator:
+    """Skip, with the reason, when the reference data set ``folder`` is absent."""
+    where = reference_data_dir()
+    return pytest.mark.skipif(not (where / folder).is_dir(),
+                              reason=f"reference data {folder} not found under {where} "
+                                     "(set HP115ID_REFERENCE_DATA)")

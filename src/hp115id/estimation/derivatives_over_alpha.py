@@ -3,8 +3,12 @@ truth of the model that made them (the report's counterpart of the paper's Figs.
 
 For each record of ``[derivatives]``: equation error on the paper's model, output error
 (seven linear derivatives and the initial state, started from equation error), the EKF (the
-same derivatives, started from equation error) and the time-vector method on the free
-oscillation from ``t_start``. A method that fails on a record is reported in the table's
+same derivatives, started from equation error), the time-vector method on the free
+oscillation from ``t_start``, and the methods SIDPAC and FVSysID add: Fourier-transform
+regression on the paper's model with its cubic terms, frequency-domain output error (the
+seven derivatives, from equation error), recursive least squares on equation error's
+regression, recursive Fourier-transform regression and the UKF (as the EKF); the frequency
+methods on SIDPAC's band 0.1-1.5 Hz. A method that fails on a record is reported in the table's
 ``error`` column, not fatal.
 """
 
@@ -87,5 +91,32 @@ def _estimate(method: str, frame: pd.DataFrame, fc: Any,
         assumed, assumed_sd = assumed_from(ee, "derivatives")
         return time_vector(frame[frame["time"] >= t_start].reset_index(drop=True), fc,
                            assumed, assumed_sd)
+    if method in ("ftr", "rftr", "fdoe", "rls", "ukf"):
+        return _sidpac_fvsysid(method, frame, fc, start)
     raise HP115Error(f"derivatives: unknown method {method!r} "
                      f"(use {', '.join(DERIVATIVE_METHODS)})")
+
+
+def _sidpac_fvsysid(method: str, frame: pd.DataFrame, fc: Any, start: dict[str, float]
+                    ) -> EstimationResult:
+    """The frequency-domain and recursive methods on one record."""
+    from hp115id.estimation.fourier_regression import FourierRegression
+    from hp115id.estimation.frequency_output_error import FrequencyOutputError
+    from hp115id.estimation.recursive import (
+        RecursiveFourierRegression,
+        recursive_paper_equation_error,
+    )
+    from hp115id.estimation.ukf import UnscentedKalmanEstimator
+
+    if method == "ftr":
+        return FourierRegression(hp115_spec(fc), hold="zoh").fit(frame).result()
+    if method == "rftr":
+        return RecursiveFourierRegression(FourierRegression(hp115_spec(fc), hold="zoh")).fit(
+            frame).result()
+    if method == "fdoe":
+        return FrequencyOutputError(hp115_spec(fc, linear=True), list(LINEAR),
+                                    start=start, hold="zoh").fit(frame).result()
+    if method == "rls":
+        return recursive_paper_equation_error(frame, fc)
+    return UnscentedKalmanEstimator(hp115_spec(fc), list(LINEAR), start=start,
+                                    hold="zoh").fit(frame).result()

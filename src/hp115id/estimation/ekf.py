@@ -376,26 +376,8 @@ class ExtendedKalmanEstimator:
 
     def _initialise(self, ekf: AugmentedStateEKF, model: StateSpaceModel, names: list[str],
                     theta: FloatArray, free: list[int], z: FloatArray) -> None:
-        n = len(model.states)
-        sd_meas = white_noise_sd(z)
-        for i, o in enumerate(model.outputs):
-            sd_meas[i] = self.measurement_sd.get(o, sd_meas[i])
-        if np.any(sd_meas <= 0):
-            raise ParameterError("ekf: a measurement has zero noise; give measurement_sd")
-        ekf.R = np.diag(sd_meas**2)
-        x0 = np.zeros(n)
-        p0 = np.array([self.state_sd.get(s, 1.0) ** 2 for s in model.states])
-        for i, s in enumerate(model.states):
-            if s in model.outputs:
-                j = model.outputs.index(s)
-                x0[i], p0[i] = z[j, 0], sd_meas[j] ** 2
-        ekf.x = np.concatenate([x0, theta[free]])[:, None]
-        prior = [self.start_sd.get(nm, max(0.5 * abs(theta[j]), 0.1))
-                 for nm, j in zip(names, free, strict=True)]
-        ekf.P = np.diag(np.concatenate([p0, np.square(prior)]))
-        q = [self.process_noise.get(s, 0.0) for s in model.states]
-        ekf.Q = np.diag(np.square(np.concatenate([q, np.full(len(free),
-                                                             self.parameter_noise)])))
+        start = filter_start(model, names, theta, free, z, self)
+        ekf.x, ekf.P, ekf.Q, ekf.R = start.x[:, None], start.P, start.Q, start.R
 
     def result(self) -> EstimationResult:
         """As an :class:`EstimationResult` (se: the filter's parameter sd; the filter has no
@@ -410,6 +392,43 @@ class ExtendedKalmanEstimator:
                       "r2": float(1 - np.sum(v**2) / np.sum(zc**2))}
         return EstimationResult("ekf", params, fit, self.cov_, True, 1,
                                 {"smoothed": self.smooth, "fit_is": "innovations"})
+
+
+@dataclass(frozen=True)
+class FilterStart:
+    """A Kalman filter's start on the augmented state: ``x`` (na,), ``P`` (na, na), process
+    noise density squared ``Q`` (na, na) and measurement covariance ``R``."""
+
+    x: FloatArray
+    P: FloatArray
+    Q: FloatArray
+    R: FloatArray
+
+
+def filter_start(model: StateSpaceModel, names: list[str], theta: FloatArray,
+                 free: list[int], z: FloatArray, settings: Any) -> FilterStart:
+    """The start of the EKF and the UKF: a measured state at its first sample with the
+    measurement's variance, others at 0 with ``state_sd``; the parameters at ``theta`` with
+    ``start_sd`` (default 50 % of |start|, at least 0.1); ``R`` from ``measurement_sd`` or
+    the record's second differences. ``settings`` is the estimator (its noise fields)."""
+    n = len(model.states)
+    sd_meas = white_noise_sd(z)
+    for i, o in enumerate(model.outputs):
+        sd_meas[i] = settings.measurement_sd.get(o, sd_meas[i])
+    if np.any(sd_meas <= 0):
+        raise ParameterError("a measurement has zero noise; give measurement_sd")
+    x0 = np.zeros(n)
+    p0 = np.array([settings.state_sd.get(s, 1.0) ** 2 for s in model.states])
+    for i, s in enumerate(model.states):
+        if s in model.outputs:
+            j = model.outputs.index(s)
+            x0[i], p0[i] = z[j, 0], sd_meas[j] ** 2
+    prior = [settings.start_sd.get(nm, max(0.5 * abs(theta[j]), 0.1))
+             for nm, j in zip(names, free, strict=True)]
+    q = [settings.process_noise.get(s, 0.0) for s in model.states]
+    Q = np.diag(np.square(np.concatenate([q, np.full(len(free), settings.parameter_noise)])))
+    return FilterStart(np.concatenate([x0, theta[free]]),
+                       np.diag(np.concatenate([p0, np.square(prior)])), Q, np.diag(sd_meas**2))
 
 
 def _rts(xs: list[FloatArray], Ps: list[FloatArray], xp: list[FloatArray],

@@ -2,9 +2,10 @@
 record by the chirp-z transform, and the covariance of estimates from transformed residuals.
 
 Transform: ``X(f) = integral_0^T x(t) exp(-j 2 pi f t) dt`` by the trapezoid rule on the
-record's samples (``t`` measured from the first sample, ``T`` the last sample's time), at the
-frequencies of a :class:`FrequencyBand`, computed with :func:`scipy.signal.czt`. With the
-trapezoid rule the transform of a derivative is exactly (to O(dt^2))
+record's samples with its Euler-Maclaurin end correction (``t`` measured from the first
+sample, ``T`` the last sample's time), at the frequencies of a :class:`FrequencyBand`,
+computed with :func:`scipy.signal.czt`. The transform of a derivative is then (to O(dt^4)
+for a smooth signal; the plain trapezoid rule is O(dt^2), 2 % at 1.5 Hz with 0.05-s samples)
 
     F[x'](f) = j w X(f) + x(T) exp(-j w T) - x(0),    w = 2 pi f,
 
@@ -49,7 +50,7 @@ class FrequencyBand:
     @property
     def frequencies_hz(self) -> FloatArray:
         count = int(np.floor((self.high_hz - self.low_hz) / self.step_hz + 1e-9)) + 1
-        return self.low_hz + self.step_hz * np.arange(count)
+        return np.asarray(self.low_hz + self.step_hz * np.arange(count), dtype=float)
 
     def check(self, dt_s: float, duration_s: float, parameters: int) -> None:
         """Below Nyquist, and more real equations than parameters."""
@@ -74,17 +75,49 @@ def uniform_step(t: FloatArray, where: str) -> float:
 
 
 def fourier_transform(x: FloatArray, dt_s: float, frequencies_hz: FloatArray) -> ComplexArray:
-    """Trapezoid-rule finite Fourier transform of the rows of ``x`` (..., N) with time from
-    the first sample; shape (..., M)."""
+    """Finite Fourier transform of the rows of ``x`` (..., N) with time from the first
+    sample, shape (..., M): the trapezoid rule with its Euler-Maclaurin end correction
+    (:func:`end_correction`). Equally spaced frequencies by the chirp-z transform, others by
+    the direct sum."""
     x = np.asarray(x, dtype=float)
     f = np.asarray(frequencies_hz, dtype=float)
-    a = np.exp(2j * np.pi * f[0] * dt_s)
     step = f[1] - f[0] if len(f) > 1 else 1.0
-    w = np.exp(-2j * np.pi * step * dt_s)
-    X = np.asarray(czt(x, m=len(f), w=w, a=a, axis=-1))
+    if len(f) > 2 and np.ptp(np.diff(f)) > 1e-9 * abs(step):  # not a chirp-z grid
+        phase = np.exp(-2j * np.pi * np.outer(dt_s * np.arange(x.shape[-1]), f))
+        X = x @ phase
+    else:
+        a = np.exp(2j * np.pi * f[0] * dt_s)
+        X = np.asarray(czt(x, m=len(f), w=np.exp(-2j * np.pi * step * dt_s), a=a, axis=-1))
     T = dt_s * (x.shape[-1] - 1)
     ends = 0.5 * (x[..., :1] + x[..., -1:] * np.exp(-2j * np.pi * f * T))
-    return np.asarray(dt_s * (X - ends))
+    return np.asarray(dt_s * (X - ends) + end_correction(x, dt_s, f))
+
+
+def end_correction(x: FloatArray, dt_s: float, frequencies_hz: FloatArray) -> ComplexArray:
+    """The Euler-Maclaurin term that makes the trapezoid rule fourth-order for a smooth
+    signal: ``-(dt^2 / 12) [g'(T) - g'(0)]``, ``g = x exp(-j w t)``, with the end slopes of
+    ``x`` by second-order one-sided differences (the trapezoid rule's own error sits only at
+    the ends of the record; inside it is spectrally accurate)."""
+    f = np.asarray(frequencies_hz, dtype=float)
+    jw = 2j * np.pi * f
+    T = dt_s * (x.shape[-1] - 1)
+    slope0 = (-3 * x[..., :1] + 4 * x[..., 1:2] - x[..., 2:3]) / (2 * dt_s)
+    slopeT = (3 * x[..., -1:] - 4 * x[..., -2:-1] + x[..., -3:-2]) / (2 * dt_s)
+    g0 = slope0 - jw * x[..., :1]
+    gT = (slopeT - jw * x[..., -1:]) * np.exp(-jw * T)
+    return np.asarray(-(dt_s**2 / 12) * (gT - g0))
+
+
+def held_transform(u: FloatArray, dt_s: float, frequencies_hz: FloatArray) -> ComplexArray:
+    """Exact finite Fourier transform of the rows of ``u`` (..., N) held constant from each
+    sample to the next (zero-order hold: steps at the samples, as the simulator flies a
+    doublet), over the record ``[0, T]``."""
+    u = np.asarray(u, dtype=float)
+    f = np.asarray(frequencies_hz, dtype=float)
+    jw = 2j * np.pi * f
+    held = fourier_transform(u[..., :-1], dt_s, f) + 0.5 * dt_s * (
+        u[..., :1] + u[..., -2:-1] * np.exp(-jw * dt_s * (u.shape[-1] - 2)))
+    return np.asarray(held * (1 - np.exp(-jw * dt_s)) / (jw * dt_s))
 
 
 def transform_rows(count: int, dt_s: float, frequencies_hz: FloatArray) -> FloatArray:

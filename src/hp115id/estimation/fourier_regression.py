@@ -34,6 +34,7 @@ from hp115id.estimation.fourier import (
     end_terms,
     fourier_transform,
     frequency_covariance,
+    held_transform,
     residual_covariance,
     stack,
     transform_rows,
@@ -72,6 +73,38 @@ class Regression:
     frequencies_hz: FloatArray
 
 
+@dataclass(frozen=True)
+class EquationSet:
+    """A record's equations before they are transformed (:meth:`FourierRegression.equations`):
+    the signals, states and measured outputs in time, and each kept equation's fixed part
+    ``base`` (E, n_sig) and parameter part ``grad`` (E, p, n_sig). The recursive form
+    transforms growing prefixes of the record and calls :meth:`regression` on them."""
+
+    equations: tuple[str, ...]
+    parameters: tuple[str, ...]
+    dt: float
+    signals: FloatArray
+    states: FloatArray
+    measured: FloatArray
+    n_states: int
+    base: FloatArray
+    grad: FloatArray
+    rows: list[int]
+    band: FrequencyBand
+    held_rows: tuple[int, ...] = ()
+
+    def regression(self, S: ComplexArray, end: ComplexArray, Z: ComplexArray,
+                   omega: FloatArray) -> Regression:
+        """The regression from the transforms of the signals ``S`` (n_sig, M), the states'
+        end terms (n, M), the measured outputs ``Z`` and the noise covariance ``omega``."""
+        f = self.band.frequencies_hz
+        lhs = np.concatenate([2j * np.pi * f * S[:self.n_states] + end, Z])[self.rows]
+        target = lhs - self.base @ S
+        regress = np.einsum("eks,sm->ekm", self.grad, S)
+        return Regression(self.equations, self.parameters, stack(target),
+                          np.moveaxis(stack(regress), 1, 2), omega, f)
+
+
 def _measured_states(model: StateSpaceModel, record: pd.DataFrame) -> FloatArray:
     """States (n, N) from the record's channels of the same names."""
     missing = [s for s in model.states if s not in record]
@@ -83,12 +116,29 @@ def _measured_states(model: StateSpaceModel, record: pd.DataFrame) -> FloatArray
     return x - x[:, :1] if model.perturbation == "first" else x
 
 
+def live_parameters(model: StateSpaceModel, signals: FloatArray) -> list[int]:
+    """Indices of the parameters that multiply a signal that is not zero throughout the record
+    (``signals`` (n_sig, N)): a control that never moves says nothing of its derivatives."""
+    live = np.any(signals != 0, axis=1)
+    grads = np.concatenate([model.eq_grad, model.out_grad], axis=1)  # (P, rows, n_sig)
+    return [k for k in range(len(model.parameters)) if np.any(grads[k][:, live])]
+
+
+def held_rows(model: StateSpaceModel, hold: str) -> tuple[int, ...]:
+    """The rows of the model's signals that are inputs, when they are held between samples."""
+    if hold not in ("linear", "zoh"):
+        raise ParameterError(f"hold must be 'linear' or 'zoh', got {hold!r}")
+    n = len(model.states)
+    return tuple(range(n, n + len(model.inputs))) if hold == "zoh" else ()
+
+
 def solve_weighted(target: FloatArray, regressors: FloatArray, weights: FloatArray
-                   ) -> FloatArray:
-    """``theta`` minimising ``sum r^T (weights kron I) r`` (weights (E, E))."""
+                   ) -> tuple[FloatArray, FloatArray]:
+    """``theta`` minimising ``sum r^T (weights kron I) r`` (weights (E, E)), and the
+    information matrix."""
     M = np.einsum("ef,eap,faq->pq", weights, regressors, regressors)
     b = np.einsum("ef,eap,fa->p", weights, regressors, target)
-    return np.asarray(np.linalg.solve(M, b))
+    return np.asarray(np.linalg.solve(M, b)), M
 
 
 @dataclass
@@ -100,7 +150,8 @@ class FourierRegression:
     spec : StateSpaceSpec
         The model (every state measured).
     free : sequence of str, optional
-        Estimated parameters (default: every parameter of the equations used); the others
+        Estimated parameters (default: every parameter of the equations used, except those
+        of signals that are zero throughout, such as a control that never moves); the others
         stay at their start values.
     start : mapping
         Values of the parameters that are not estimated.
@@ -108,6 +159,9 @@ class FourierRegression:
         The frequencies.
     outputs : bool
         Also use the measurement equations of outputs that are not states.
+    hold : {"linear", "zoh"}
+        The inputs between samples: linear (trapezoid rule, as for the states) or held
+        (exact transform of steps at the samples, as a simulator's doublet or 3-2-1-1).
     """
 
     spec: StateSpaceSpec
@@ -115,7 +169,8 @@ class FourierRegression:
     start: Mapping[str, float] = field(default_factory=dict)
     band: FrequencyBand = field(default_factory=FrequencyBand)
     outputs: bool = True
-    max_iter: int = 30
+    hold: str = "linear"
+    max_iter: int = 200
     params_: dict[str, float] = field(default_factory=dict, init=False)
     stderr_: dict[str, float] = field(default_factory=dict, init=False)
     stderr_corrected_: dict[str, float] = field(default_factory=dict, init=False)
@@ -125,48 +180,53 @@ class FourierRegression:
     iterations_: int = field(default=0, init=False)
     held_: dict[str, float] = field(default_factory=dict, init=False)
 
-    def regression(self, record: pd.DataFrame) -> Regression:
-        """The transformed equations of ``record`` (see the module docstring)."""
+    def equations(self, record: pd.DataFrame) -> EquationSet:
+        """The equations of ``record`` in the time domain, ready to transform."""
         model = StateSpaceModel.build(self.spec, record, "model")
         t, w, z = model.data(record, "record")
         dt = uniform_step(t, "ftr")
         x = _measured_states(model, record)
-        f = self.band.frequencies_hz
         signals = model.signal_values(x.T, w.T).T  # (n_sig, N)
-        S = fourier_transform(signals, dt, f)
-        X = S[:len(model.states)]
-        jw = 2j * np.pi * f
-        left = [jw * X + end_terms(x, dt, f)]
-        rows_eq = [(f"d{s}/dt", model.eq0[i], model.eq_grad[:, i]) for i, s in
-                   enumerate(model.states)]
-        rows = list(rows_eq)
+        rows = [(f"d{s}/dt", model.eq0[i], model.eq_grad[:, i])
+                for i, s in enumerate(model.states)]
+        picked: list[int] = []
         if self.outputs:
-            Z = fourier_transform(z, dt, f)
             picked = [i for i, o in enumerate(model.outputs)
                       if o not in model.states and np.any(model.out_grad[:, i])]
-            left.append(Z[picked])
             rows += [(model.outputs[i], model.out0[i], model.out_grad[:, i]) for i in picked]
-        lhs = np.concatenate(left)
-        used = [k for k, p in enumerate(model.parameters)
-                if any(np.any(g[k]) for _, _, g in rows)]
-        free = [model.parameters.index(n) for n in self.free] if self.free else used
         unknown = [n for n in (self.free or []) if n not in model.parameters]
         if unknown:
             raise ParameterError(f"ftr: unknown parameter(s) {unknown} (the model has "
                                  f"{list(model.parameters)})")
+        live = np.any(signals != 0, axis=1)  # a control that never moves says nothing
+        used = [k for k in live_parameters(model, signals)
+                if any(np.any(g[k][live]) for _, _, g in rows)]
+        free = [model.parameters.index(n) for n in self.free] if self.free else used
         theta = np.array([self.start.get(p, model.start.get(p, 0.0))
                           for p in model.parameters])
         held = [k for k in range(len(theta)) if k not in free]
         self.held_ = {model.parameters[k]: float(theta[k]) for k in held}
-        base = np.stack([c0 + theta[held] @ g[held] for _, c0, g in rows])  # (E, n_sig)
-        target = lhs - base @ S
-        regress = np.einsum("eks,sm->ekm", np.stack([g[free] for _, _, g in rows]), S)
-        keep = [e for e in range(len(rows)) if np.any(regress[e])]
+        grad = np.stack([g[free] for _, _, g in rows])  # (E, p, n_sig)
+        keep = [e for e in range(len(rows)) if np.any(grad[e])]
         self.band.check(dt, t[-1] - t[0], len(free))
-        return Regression(tuple(rows[e][0] for e in keep),
-                          tuple(model.parameters[k] for k in free),
-                          stack(target[keep]), np.moveaxis(stack(regress[keep]), 1, 2),
-                          (W := transform_rows(len(t), dt, f)) @ W.T, f)
+        return EquationSet(tuple(rows[e][0] for e in keep),
+                           tuple(model.parameters[k] for k in free), dt, signals, x,
+                           z[picked], len(model.states),
+                           np.stack([rows[e][1] + theta[held] @ rows[e][2][held]
+                                     for e in keep]), grad[keep], keep, self.band,
+                           held_rows(model, self.hold))
+
+    def regression(self, record: pd.DataFrame) -> Regression:
+        """The transformed equations of ``record`` (see the module docstring)."""
+        eqs = self.equations(record)
+        f = self.band.frequencies_hz
+        count = eqs.signals.shape[1]
+        S = fourier_transform(eqs.signals, eqs.dt, f)
+        if eqs.held_rows:
+            S[list(eqs.held_rows)] = held_transform(eqs.signals[list(eqs.held_rows)], eqs.dt, f)
+        return eqs.regression(S, end_terms(eqs.states, eqs.dt, f),
+                              fourier_transform(eqs.measured, eqs.dt, f),
+                              (W := transform_rows(count, eqs.dt, f)) @ W.T)
 
     def fit(self, record: pd.DataFrame) -> FourierRegression:
         """Estimate on one record; returns ``self``."""
@@ -235,22 +295,24 @@ class WeightedFit:
         return J / self.shape[:, :, None]
 
 
-def weighted_fit(reg: Regression, max_iter: int = 30) -> WeightedFit:
+def weighted_fit(reg: Regression, max_iter: int = 200, tol: float = 1e-4) -> WeightedFit:
     """Iteratively reweighted least squares: each equation's residuals are weighted by the
     inverse of their sd at each frequency (:func:`noise_shape`) and the equations by the
-    inverse of their residual covariance, iterated to a fixed point."""
+    inverse of their residual covariance, iterated until no estimate moves by more than
+    ``tol`` of its standard error."""
     E, twoM = reg.target.shape
     shape = np.ones((E, twoM))
     S = np.diag(np.mean(reg.target**2, axis=1) / np.trace(reg.omega) + 1e-300)
     theta = np.zeros(len(reg.parameters))
     for iteration in range(1, max_iter + 1):
-        theta_new = solve_weighted(reg.target / shape, reg.regressors / shape[:, :, None],
-                                   np.linalg.inv(S))
+        theta_new, M = solve_weighted(reg.target / shape, reg.regressors / shape[:, :, None],
+                                      np.linalg.inv(S))
+        se = np.sqrt(np.diag(np.linalg.inv(M)) * np.trace(reg.omega) / reg.omega.shape[0])
         residuals = reg.target - reg.regressors @ theta_new
         shape = noise_shape(residuals, reg.frequencies_hz)
         S = residual_covariance(residuals / shape, reg.omega, len(theta_new))
         S = S + 1e-12 * np.eye(E) * np.trace(S) / E
-        done = np.allclose(theta_new, theta, rtol=1e-8, atol=1e-12)
+        done = bool(np.all(np.abs(theta_new - theta) <= tol * se))
         theta = theta_new
         if done:
             return WeightedFit(theta, S, shape, iteration)

@@ -17,7 +17,7 @@ neighbouring frequencies for residuals white in time (``se_corrected``; see
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,12 +30,19 @@ from hp115id.estimation.fourier import (
     FrequencyBand,
     fourier_transform,
     frequency_covariance,
+    held_transform,
     residual_covariance,
     stack,
     transform_rows,
     uniform_step,
 )
-from hp115id.estimation.fourier_regression import SpectralFit, band_dict, frequency_result
+from hp115id.estimation.fourier_regression import (
+    SpectralFit,
+    band_dict,
+    frequency_result,
+    held_rows,
+    live_parameters,
+)
 from hp115id.estimation.result import EstimationResult
 from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
 
@@ -103,14 +110,17 @@ class FrequencyOutputError:
     spec : StateSpaceSpec
         The model (linear in the states: no powers).
     free : sequence of str, optional
-        Estimated parameters (default: every model parameter); ``<state>0`` estimates an
-        initial state.
+        Estimated parameters (default: every model parameter, except those of an input
+        that never moves); ``<state>0`` estimates an initial state.
     start : mapping
         Start values (over the model file's).
     band : FrequencyBand
         The frequencies.
     max_iter : int
         Gauss-Newton iterations at most.
+    hold : {"linear", "zoh"}
+        The inputs between samples (see :class:`~hp115id.estimation.fourier_regression.
+        FourierRegression`).
     """
 
     spec: StateSpaceSpec
@@ -119,6 +129,7 @@ class FrequencyOutputError:
     band: FrequencyBand = field(default_factory=FrequencyBand)
     max_iter: int = 50
     progress: bool = False
+    hold: str = "linear"
     params_: dict[str, float] = field(default_factory=dict, init=False)
     stderr_: dict[str, float] = field(default_factory=dict, init=False)
     stderr_corrected_: dict[str, float] = field(default_factory=dict, init=False)
@@ -132,16 +143,19 @@ class FrequencyOutputError:
     def _problem(self, record: pd.DataFrame) -> tuple[_Problem, FloatArray, float, int]:
         model = StateSpaceModel.build(self.spec, record, "model")
         if not model.is_linear:
-            raise ParameterError("fdoe needs a model linear in the states (it has powers "
-                                 f"{[model.signals[len(model.states) + len(model.inputs) + 1 + j] for j in range(len(model.powers))]}); "
-                                 "Fourier-transform regression (ftr) takes them")
+            powers = model.signals[len(model.states) + len(model.inputs) + 1:]
+            raise ParameterError(f"fdoe needs a model linear in the states (it has powers "
+                                 f"{list(powers)}); Fourier-transform regression (ftr) "
+                                 "takes them")
         known = [*model.parameters, *(f"{s}0" for s in model.states)]
-        names = list(self.free) if self.free else list(model.parameters)
+        t, w, z = model.data(record, "record")
+        names = list(self.free) if self.free else [
+            model.parameters[k] for k in live_parameters(
+                model, np.vstack([np.ones((len(model.states), len(t))), w]))]
         unknown = [n for n in names if n not in known]
         if unknown:
             raise ParameterError(f"fdoe: unknown parameter(s) {unknown} (the model has "
                                  f"{known})")
-        t, w, z = model.data(record, "record")
         dt = uniform_step(t, "fdoe")
         f = self.band.frequencies_hz
         free = [model.parameters.index(n) for n in names if n in model.parameters]
@@ -149,7 +163,12 @@ class FrequencyOutputError:
         self.band.check(dt, t[-1] - t[0], len(free) + len(x0_free) + len(model.states))
         theta = np.array([self.start.get(p, model.start.get(p, 0.0)) for p in model.parameters])
         T = dt * (len(t) - 1)
-        problem = _Problem(model, 2j * np.pi * f, fourier_transform(w, dt, f),
+        W = np.asarray(fourier_transform(w, dt, f), dtype=complex)
+        rows = [r - len(model.states) for r in held_rows(model, self.hold)]
+        if rows:
+            W[rows] = held_transform(w[rows], dt, f)
+        jw: ComplexArray = np.asarray(2j * np.pi * f, dtype=complex)
+        problem = _Problem(model, jw, W,
                            fourier_transform(z, dt, f), np.exp(-2j * np.pi * f * T), free,
                            x0_free, theta)
         end = [float(z[model.outputs.index(s), -1]) if s in model.outputs else 0.0
@@ -168,37 +187,11 @@ class FrequencyOutputError:
             Y, sens = problem.outputs(v)
             return target - stack(Y), np.moveaxis(stack(np.moveaxis(sens, 2, 1)), 1, 2)
 
-        r, J = residual(vector)
-        S = residual_covariance(r, omega, len(vector))
-        cost = _cost(r, S)
-        damping, self.converged_ = 0.0, False
-        bar = tqdm(total=self.max_iter, desc="fdoe", unit="iter", leave=False,
-                   disable=not self.progress)
-        iteration = 0
-        for iteration in range(1, self.max_iter + 1):
-            bar.update(1)
-            S_inv = np.linalg.inv(S)
-            M = np.einsum("ef,eap,faq->pq", S_inv, J, J)
-            g = np.einsum("ef,eap,fa->p", S_inv, J, r)
-            while True:
-                step = np.linalg.solve(M + damping * np.diag(np.diag(M)), g)
-                trial = vector + step
-                r_new, J_new = residual(trial)
-                new_cost = _cost(r_new, S)
-                if new_cost <= cost * (1 + 1e-12) or damping > 1e6:
-                    break
-                damping = max(10 * damping, 1e-4)
-            vector, r, J = trial, r_new, J_new
-            S_new = residual_covariance(r, omega, len(vector))
-            change = abs(cost - new_cost) / max(cost, 1e-300)
-            cost, S = _cost(r, S_new), S_new
-            damping *= 0.1
-            if change < 1e-10 and np.all(np.abs(step) <= 1e-7 * (np.abs(vector) + 1e-9)) \
-                    or change < 1e-12:
-                self.converged_ = True
-                break
-        bar.close()
-        self._finish(problem, vector, J, S, omega, target, iteration)
+        with tqdm(total=self.max_iter, desc="fdoe", unit="iter", leave=False,
+                  disable=not self.progress) as bar:
+            vector, J, S, iterations, self.converged_ = gauss_newton(
+                residual, vector, omega, self.max_iter, bar.update)
+        self._finish(problem, vector, J, S, omega, target, iterations)
         return self
 
     def _finish(self, problem: _Problem, vector: FloatArray, J: FloatArray, S: FloatArray,
@@ -228,6 +221,37 @@ class FrequencyOutputError:
                                 self.iterations_, {"band_hz": band_dict(self.band),
                                                    "end_state": self.end_state_},
                                 self.converged_)
+
+
+def gauss_newton(residual: Callable[[FloatArray], tuple[FloatArray, FloatArray]],
+                 vector: FloatArray, omega: FloatArray, max_iter: int,
+                 tick: Callable[[int], object]) -> tuple[FloatArray, FloatArray, FloatArray,
+                                                        int, bool]:
+    """Minimise ``sum r^T (S^-1 kron I) r`` with ``S`` re-estimated after each step
+    (Levenberg damping when a step does not lower the cost); stop when no parameter moves by
+    more than 1e-4 of its standard error. Returns the estimate, its sensitivities, ``S``, the
+    iterations and whether it converged."""
+    r, J = residual(vector)
+    S = residual_covariance(r, omega, len(vector))
+    cost, damping = _cost(r, S), 0.0
+    for iteration in range(1, max_iter + 1):
+        tick(1)
+        S_inv = np.linalg.inv(S)
+        M = np.einsum("ef,eap,faq->pq", S_inv, J, J)
+        g = np.einsum("ef,eap,fa->p", S_inv, J, r)
+        while True:
+            step = np.linalg.solve(M + damping * np.diag(np.diag(M)), g)
+            r_new, J_new = residual(vector + step)
+            if _cost(r_new, S) <= cost * (1 + 1e-12) or damping > 1e6:
+                break
+            damping = max(10 * damping, 1e-4)
+        vector, r, J = vector + step, r_new, J_new
+        S = residual_covariance(r, omega, len(vector))
+        cost, damping = _cost(r, S), 0.1 * damping
+        se = np.sqrt(np.diag(np.linalg.inv(M)) * np.trace(omega) / omega.shape[0])
+        if np.all(np.abs(step) <= 1e-4 * se):
+            return vector, J, S, iteration, True
+    return vector, J, S, max_iter, False
 
 
 def _cost(r: FloatArray, S: FloatArray) -> float:

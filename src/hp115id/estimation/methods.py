@@ -137,6 +137,74 @@ class DescribingFunctionConfig(_Strict):
     degree: int = 3
 
 
+class _FrequencyBandSettings(_Strict):
+    """The band of the frequency-domain methods (SIDPAC's example 7.1: 0.1-1.5 Hz in 0.02-Hz
+    steps) and the record window."""
+
+    band_hz: tuple[float, float] = (0.1, 1.5)
+    step_hz: float = Field(0.02, gt=0)
+    t_start: float | None = None
+    t_end: float | None = None
+    hold: Literal["linear", "zoh"] = "linear"
+
+
+class FourierRegressionConfig(_FrequencyBandSettings):
+    """Fourier-transform regression (equation error in the frequency domain): a state-space
+    ``model`` whose states are all measured channels (without one, the paper's at the
+    record's alpha, ``linear`` or with its cubic terms); inputs linear between samples or
+    held (``hold``); ``free`` parameters (default every
+    one in the equations), the others at ``start`` or another method's estimate
+    (``start_from``); ``outputs = false`` leaves out the measurement equations (``ay``)."""
+
+    record: str
+    model: StateSpaceSpec | str | None = None
+    linear: bool = False
+    gust_length_m: None = None
+    free: list[str] = Field(default_factory=list)
+    start: dict[str, float] = Field(default_factory=dict)
+    start_from: Literal["ee", "oe"] | None = None
+    outputs: bool = True
+
+
+class FrequencyOutputErrorConfig(_FrequencyBandSettings):
+    """Frequency-domain output error on a linear state-space ``model`` (without one, the
+    paper's linear model at the record's alpha); started from ``start`` or another
+    method's estimates (``start_from``)."""
+
+    record: str
+    model: StateSpaceSpec | str | None = None
+    linear: Literal[True] = True
+    gust_length_m: None = None
+    free: list[str] = Field(default_factory=list)
+    start: dict[str, float] = Field(default_factory=dict)
+    start_from: Literal["ee", "oe", "ftr"] | None = None
+    max_iter: int = Field(50, ge=1)
+
+
+class RecursiveLeastSquaresConfig(_Strict):
+    """Recursive least squares on the equation-error regressors of ``[estimate.ee]`` (its
+    ``models``; the same record unless ``record`` is given), with a ``forgetting`` factor."""
+
+    record: str | None = None
+    forgetting: float = Field(1.0, ge=0.9, le=1.0)
+
+
+class RecursiveFourierConfig(_Strict):
+    """Recursive Fourier-transform regression on the model and band of ``[estimate.ftr]``:
+    transforms updated every sample, the regression solved every ``update_s`` from
+    ``start_s``."""
+
+    record: str | None = None
+    update_s: float = Field(0.1, gt=0)
+    start_s: float = Field(2.0, ge=0)
+
+
+class UnscentedKalmanConfig(ExtendedKalmanConfig):
+    """The unscented Kalman filter, with the EKF's settings (no smoother)."""
+
+    smooth: Literal[False] = False
+
+
 @dataclass(frozen=True)
 class Method:
     """One estimation method.
@@ -172,6 +240,15 @@ REGISTRY: dict[str, Method] = {m.name: m for m in (
            "filter error"),
     Method("timevector", TimeVectorConfig, "hp115id.estimation.run:run_time_vector",
            "time vector", {"describing_function": DescribingFunctionConfig}),
+    Method("ftr", FourierRegressionConfig, "hp115id.estimation.run_frequency:run_ftr",
+           "Fourier-transform regression"),
+    Method("fdoe", FrequencyOutputErrorConfig, "hp115id.estimation.run_frequency:run_fdoe",
+           "frequency-domain output error"),
+    Method("rls", RecursiveLeastSquaresConfig, "hp115id.estimation.run_recursive:run_rls",
+           "recursive least squares"),
+    Method("rftr", RecursiveFourierConfig, "hp115id.estimation.run_frequency:run_rftr",
+           "recursive Fourier-transform regression"),
+    Method("ukf", UnscentedKalmanConfig, "hp115id.estimation.run_recursive:run_ukf", "UKF"),
 )}
 
 #: every estimation method, by name

@@ -88,11 +88,11 @@ def _paper_map(fc: FlightCondition, names: list[str]) -> tuple[list[str], FloatA
     return [n for n, k in zip(out, keep, strict=True) if k], T[keep], c[keep]
 
 
-def paper_equation_error(record: pd.DataFrame, fc: FlightCondition,
-                         window_s: float = 1.0) -> EstimationResult:
-    """Equation error on one HP 115 record at the condition ``fc`` (its trim alpha); a
-    control that does not move in the record is left out (its derivatives are not
-    reported)."""
+def paper_regression(record: pd.DataFrame, fc: FlightCondition, window_s: float = 1.0
+                     ) -> tuple[pd.DataFrame, dict[str, dict[str, str]]]:
+    """The regression the paper's equation error solves: the record with the smoothed
+    states and derivatives (``beta_eq``, ``p_dot``, ``r_dot``) added, and the regressors of
+    each row (a control that does not move is left out)."""
     missing = [c for c in ("time", "beta", "p", "r", "phi", "da", "dr") if c not in record]
     if missing:
         raise ParameterError(f"equation error: record lacks channel(s) {missing}")
@@ -111,15 +111,32 @@ def paper_equation_error(record: pd.DataFrame, fc: FlightCondition,
     quiet = [u for u in ("da", "dr") if np.ptp(frame[u].to_numpy(dtype=float)) == 0]
     rows = {out: {n: reg for n, reg in terms.items() if reg not in quiet}
             for out, terms in ROWS.items()}
-    ee = EquationError(rows).fit(frame)
-    names = [n for n in ee.params_ if not n.endswith("_0")]
+    return frame, rows
+
+
+def to_paper(fc: FlightCondition, dimensional: dict[str, float],
+             covariances: list[FloatArray]) -> tuple[list[str], FloatArray, list[FloatArray]]:
+    """The paper's derivatives from the dimensional ones (biases dropped) and each given
+    covariance of the dimensional ones mapped likewise."""
+    names = [n for n in dimensional if not n.endswith("_0")]
     out, T, c = _paper_map(fc, names)
-    theta = np.array([ee.params_[n] for n in names])
-    cov = ee.cov_.loc[names, names].to_numpy()
-    corrected = ee.cov_corrected_.loc[names, names].to_numpy()
-    values = T @ theta + c
-    paper_cov = T @ cov @ T.T
-    paper_cov_c = T @ corrected @ T.T
+    values = T @ np.array([dimensional[n] for n in names]) + c
+    index = [list(dimensional).index(n) for n in names]
+    mapped = [T @ cov[np.ix_(index, index)] @ T.T for cov in covariances]
+    return out, values, mapped
+
+
+def paper_equation_error(record: pd.DataFrame, fc: FlightCondition,
+                         window_s: float = 1.0) -> EstimationResult:
+    """Equation error on one HP 115 record at the condition ``fc`` (its trim alpha); a
+    control that does not move in the record is left out (its derivatives are not
+    reported)."""
+    frame, rows = paper_regression(record, fc, window_s)
+    ee = EquationError(rows).fit(frame)
+    order = list(ee.params_)
+    out, values, (paper_cov, paper_cov_c) = to_paper(
+        fc, ee.params_, [ee.cov_.loc[order, order].to_numpy(),
+                         ee.cov_corrected_.loc[order, order].to_numpy()])
     params = {n: {"value": float(values[i]), "se": float(np.sqrt(paper_cov[i, i])),
                   "se_corrected": float(np.sqrt(paper_cov_c[i, i]))}
               for i, n in enumerate(out)}

@@ -135,19 +135,27 @@ def run_ekf(cfg: EstimationSetup, record: str | None, progress: bool,
         return earlier_result(cfg, method, earlier)
 
     start = start_values(cfg, ek.start_from, ek.free, ek.start, estimate)
-    process = ek.process_noise
-    if process == "fem":
-        fem = estimate("fem")
-        process = {k[2:]: p["value"] for k, p in fem.estimates.items() if k.startswith("q_")}
-    measurement = ek.measurement_sd
-    if measurement == "oe":
-        measurement = estimate("oe").extra["noise_sd"]
+    process, measurement = filter_noise(ek, estimate)
     est = ExtendedKalmanEstimator(spec, ek.free or None, start, ek.start_sd, measurement,
                                   process, smooth=ek.smooth, hold=ek.hold, progress=progress)
     result = est.fit(frame).result()
     result.extra.update({"record": name, "process_noise": process,
                          "history": est.history_.to_dict(orient="list")})
     return result
+
+
+def filter_noise(settings: Any, estimate: Any) -> tuple[dict[str, float], dict[str, float]]:
+    """A Kalman filter's process noise by state (``"fem"``: filter error's estimates) and
+    measurement sd by output (``"oe"``: output error's residual sd); ``estimate(method)``
+    gives another method's result."""
+    process = settings.process_noise
+    if process == "fem":
+        process = {k[2:]: p["value"] for k, p in estimate("fem").estimates.items()
+                   if k.startswith("q_")}
+    measurement = settings.measurement_sd
+    if measurement == "oe":
+        measurement = estimate("oe").extra["noise_sd"]
+    return process, measurement
 
 
 def start_values(cfg: EstimationSetup, method: str | None, free: list[str],

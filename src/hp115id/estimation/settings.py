@@ -54,7 +54,7 @@ def _estimate_config() -> type[BaseModel]:
 EstimateConfig = _estimate_config()
 
 
-DerivativeMethod = Literal["ee", "oe", "ekf", "timevector"]
+DerivativeMethod = Literal["ee", "oe", "ekf", "timevector", "ftr", "fdoe", "rls", "rftr", "ukf"]
 #: the methods the derivatives-over-alpha study runs on every record (a subset of METHODS)
 DERIVATIVE_METHODS: tuple[DerivativeMethod, ...] = typing.get_args(DerivativeMethod)
 

@@ -25,9 +25,12 @@ if TYPE_CHECKING:
 PANELS = (("n1", "n_v = n1 (yawing moment / sideslip)"), ("nr", "n_r (yaw damping)"),
           ("l1", "l_v = l1 (rolling moment / sideslip)"), ("lp", "l_p (roll damping)"),
           ("np", "n_p"), ("y1", "y_v = y1 (side force / sideslip)"))
-MARKERS = {"ee": "s", "oe": "o", "ekf": "^", "timevector": "D"}
+MARKERS = {"ee": "s", "oe": "o", "ekf": "^", "timevector": "D", "ftr": "v", "fdoe": "P",
+           "rls": "x", "rftr": "*", "ukf": "<"}
 LABELS = {"ee": "equation error", "oe": "output error", "ekf": "EKF",
-          "timevector": "time vector"}
+          "timevector": "time vector", "ftr": "Fourier-transform regression",
+          "fdoe": "frequency-domain output error", "rls": "recursive least squares",
+          "rftr": "recursive Fourier regression", "ukf": "UKF"}
 
 
 def derivatives_figure(estimates: pd.DataFrame, model: ModeSweep) -> Figure:
@@ -53,7 +56,7 @@ def derivatives_figure(estimates: pd.DataFrame, model: ModeSweep) -> Figure:
             sub = frame[(frame.method == method) & (frame.parameter == param)]
             if sub.empty:
                 continue
-            offset = (k - (len(methods) - 1) / 2) * 0.15
+            offset = (k - (len(methods) - 1) / 2) * min(0.15, 1.2 / len(methods))
             ax.errorbar(sub.alpha_deg + offset, sub.value, yerr=2 * sub.se_corrected,
                         fmt=MARKERS[method], ms=4, capsize=2, label=LABELS[method])
         ax.set_title(title, fontsize=9)

@@ -1,0 +1,78 @@
+"""Runners of the frequency-domain methods (``ftr``, ``fdoe``, ``rftr``): the pipeline
+section read, the record windowed, the model chosen (a state-space model of the file, or the
+paper's at the record's alpha), start values taken from another method."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from hp115id.estimation.fourier import FrequencyBand
+from hp115id.estimation.fourier_regression import FourierRegression
+from hp115id.estimation.frequency_output_error import FrequencyOutputError
+from hp115id.estimation.recursive import RecursiveFourierRegression
+from hp115id.estimation.result import EstimationResult
+from hp115id.estimation.run import (
+    earlier_result,
+    load_record,
+    model_for,
+    section,
+    start_values,
+    window,
+)
+from hp115id.estimation.settings import EstimationSetup
+
+
+def band_of(settings: Any) -> FrequencyBand:
+    """The section's band."""
+    low, high = settings.band_hz
+    return FrequencyBand(float(low), float(high), float(settings.step_hz))
+
+
+def _ftr(cfg: EstimationSetup, name: str, earlier: dict[str, EstimationResult]
+         ) -> FourierRegression:
+    ftr = section(cfg, "ftr")
+    spec = model_for(cfg, ftr, name, "estimate.ftr.model")
+    start = start_values(cfg, ftr.start_from, [], ftr.start,
+                         lambda m: earlier_result(cfg, m, earlier))
+    return FourierRegression(spec, ftr.free or None, start, band_of(ftr), ftr.outputs, ftr.hold)
+
+
+def run_ftr(cfg: EstimationSetup, record: str | None, progress: bool,
+            earlier: dict[str, EstimationResult]) -> EstimationResult:
+    """Fourier-transform regression on the section's record (or ``record``)."""
+    ftr = section(cfg, "ftr")
+    name = record or ftr.record
+    frame = window(load_record(cfg, name), ftr.t_start, ftr.t_end)
+    result = _ftr(cfg, name, earlier).fit(frame).result()
+    result.extra["record"] = name
+    return result
+
+
+def run_rftr(cfg: EstimationSetup, record: str | None, progress: bool,
+             earlier: dict[str, EstimationResult]) -> EstimationResult:
+    """Recursive Fourier-transform regression: ``[estimate.ftr]``'s model and band,
+    ``[estimate.rftr]``'s update interval."""
+    ftr, rftr = section(cfg, "ftr"), section(cfg, "rftr")
+    name = record or rftr.record or ftr.record
+    frame = window(load_record(cfg, name), ftr.t_start, ftr.t_end)
+    recursive = RecursiveFourierRegression(_ftr(cfg, name, earlier), rftr.update_s,
+                                           rftr.start_s, progress)
+    result = recursive.fit(frame).result()
+    result.extra["record"] = name
+    return result
+
+
+def run_fdoe(cfg: EstimationSetup, record: str | None, progress: bool,
+             earlier: dict[str, EstimationResult]) -> EstimationResult:
+    """Frequency-domain output error on the section's record (or ``record``)."""
+    fd = section(cfg, "fdoe")
+    name = record or fd.record
+    frame = window(load_record(cfg, name), fd.t_start, fd.t_end)
+    spec = model_for(cfg, fd, name, "estimate.fdoe.model")
+    start = start_values(cfg, fd.start_from, fd.free, fd.start,
+                         lambda m: earlier_result(cfg, m, earlier))
+    est = FrequencyOutputError(spec, fd.free or None, start, band_of(fd), fd.max_iter,
+                               progress, fd.hold)
+    result = est.fit(frame).result()
+    result.extra["record"] = name
+    return result

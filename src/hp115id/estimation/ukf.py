@@ -1,0 +1,193 @@
+"""Unscented Kalman filter with the unknown parameters as augmented states (FVSysID chapter
+7; filterpy 2.0's :class:`~filterpy.kalman.UnscentedKalmanFilter`), on the same model
+description and with the same start and noise settings as the EKF
+(:func:`~hp115id.estimation.ekf.filter_start`).
+
+The sigma points (:class:`~filterpy.kalman.MerweScaledSigmaPoints`, ``alpha = 1, beta = 2,
+kappa = 0``: points at ``+- sqrt(L)`` sd, no negative weights on the mean) are propagated
+through the model by RK4 over each sample, all at once (:meth:`AugmentedStateUKF.
+compute_process_sigmas` is the one method overridden; filterpy's ``predict`` and ``update``
+are used as they are, with the covariance kept symmetric positive definite after each
+update). No Jacobians: the UKF captures the product of parameters and states (the bilinear
+terms that the EKF linearises) to second order.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
+from numpy.typing import NDArray
+from tqdm import tqdm
+
+from hp115id.errors import ParameterError
+from hp115id.estimation.ekf import _spd, filter_start
+from hp115id.estimation.result import EstimationResult
+from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
+
+FloatArray = NDArray[np.float64]
+
+
+class AugmentedStateUKF(UnscentedKalmanFilter):
+    """filterpy's UKF on ``(x, theta_free)`` of a state-space model.
+
+    Parameters
+    ----------
+    model : StateSpaceModel
+        The model.
+    free : sequence of int
+        Indices of the estimated model parameters; the others stay at ``theta``.
+    theta : ndarray
+        All model parameters (start values).
+    """
+
+    x: FloatArray
+    P: FloatArray
+    Q: FloatArray
+    R: FloatArray
+
+    def __init__(self, model: StateSpaceModel, free: Sequence[int], theta: FloatArray) -> None:
+        n, k = len(model.states), len(free)
+        points = MerweScaledSigmaPoints(n + k, alpha=1.0, beta=2.0, kappa=0.0)
+        super().__init__(dim_x=n + k, dim_z=len(model.outputs), dt=1.0, hx=self._hx,
+                         fx=self._fx, points=points)
+        self.model, self.n = model, n
+        free_idx = np.asarray(free, dtype=int)
+        fixed = np.setdiff1d(np.arange(len(theta)), free_idx)
+        theta = np.asarray(theta, dtype=float)
+        ns = len(model.signals)
+        self._eq_base = (model.eq0 + np.tensordot(theta[fixed], model.eq_grad[fixed], 1))
+        self._out_base = (model.out0 + np.tensordot(theta[fixed], model.out_grad[fixed], 1))
+        self._eq_grad = model.eq_grad[free_idx]    # (k, n, ns)
+        self._out_grad = model.out_grad[free_idx]  # (k, ny, ns)
+        self._ns = ns
+        self._powers = model.powers
+
+    def _signals(self, x: FloatArray, w: FloatArray) -> FloatArray:
+        """Signals (S, ns) of states ``x`` (S, n) with inputs ``w`` (m + 1,)."""
+        parts = [x, np.broadcast_to(w, (x.shape[0], len(w)))]
+        if self._powers:
+            parts.append(np.stack([x[:, i] ** p for i, p in self._powers], axis=1))
+        return np.concatenate(parts, axis=1)
+
+    def _fx(self, sigma: FloatArray, dt: float, w0: FloatArray, w1: FloatArray) -> FloatArray:
+        return self.propagate(sigma[None], dt, w0, w1)[0]
+
+    def propagate(self, sigmas: FloatArray, dt: float, w0: FloatArray, w1: FloatArray
+                  ) -> FloatArray:
+        """RK4 over one sample for every sigma point (S, L) at once; inputs linear."""
+        n = self.n
+        theta = sigmas[:, n:]
+        Ceq = self._eq_base + np.tensordot(theta, self._eq_grad, 1)  # (S, n, ns)
+        wm = 0.5 * (w0 + w1)
+
+        def f(x: FloatArray, w: FloatArray) -> FloatArray:
+            return np.einsum("sij,sj->si", Ceq, self._signals(x, w))
+
+        x = sigmas[:, :n]
+        k1 = f(x, w0)
+        k2 = f(x + 0.5 * dt * k1, wm)
+        k3 = f(x + 0.5 * dt * k2, wm)
+        k4 = f(x + dt * k3, w1)
+        return np.hstack([x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4), theta])
+
+    def _hx(self, sigma: FloatArray, w: FloatArray) -> FloatArray:
+        theta = sigma[self.n:]
+        Cout = self._out_base + np.tensordot(theta, self._out_grad, 1)
+        return np.asarray(Cout @ self._signals(sigma[None, :self.n], w)[0])
+
+    def compute_process_sigmas(self, dt: float, fx: Any = None, **fx_args: Any) -> None:
+        """filterpy's, with all sigma points propagated in one call."""
+        sigmas = self.points_fn.sigma_points(self.x, self.P)
+        self.sigmas_f = self.propagate(sigmas, dt, fx_args["w0"], fx_args["w1"])
+
+    def update(self, z: Any, R: Any = None, UT: Any = None, hx: Any = None,
+               **hx_args: Any) -> None:
+        """filterpy's update, then the covariance made symmetric positive definite."""
+        super().update(z, R, UT, hx, **hx_args)
+        self.P = _spd(self.P)
+
+
+@dataclass
+class UnscentedKalmanEstimator:
+    """Parameter estimation by the augmented-state UKF on one record.
+
+    Parameters are those of :class:`~hp115id.estimation.ekf.ExtendedKalmanEstimator`
+    (``free``, ``start``, ``start_sd``, ``measurement_sd``, ``process_noise``, ``state_sd``,
+    ``parameter_noise``, ``hold``).
+    """
+
+    spec: StateSpaceSpec
+    free: Sequence[str] | None = None
+    start: Mapping[str, float] = field(default_factory=dict)
+    start_sd: Mapping[str, float] = field(default_factory=dict)
+    measurement_sd: Mapping[str, float] = field(default_factory=dict)
+    process_noise: Mapping[str, float] = field(default_factory=dict)
+    state_sd: Mapping[str, float] = field(default_factory=dict)
+    parameter_noise: float = 0.0
+    hold: str = "linear"
+    progress: bool = False
+    params_: dict[str, float] = field(default_factory=dict, init=False)
+    stderr_: dict[str, float] = field(default_factory=dict, init=False)
+    cov_: pd.DataFrame = field(default_factory=pd.DataFrame, init=False)
+    history_: pd.DataFrame = field(default_factory=pd.DataFrame, init=False)
+    innovations_: FloatArray = field(default_factory=lambda: np.zeros(0), init=False)
+    outputs_: tuple[str, ...] = field(default=(), init=False)
+    z_: FloatArray = field(default_factory=lambda: np.zeros(0), init=False)
+
+    def fit(self, record: pd.DataFrame) -> UnscentedKalmanEstimator:
+        """Filter the record; the estimates are the final values."""
+        model = StateSpaceModel.build(self.spec, record, "model")
+        names = list(self.free) if self.free else list(model.parameters)
+        unknown = [n for n in names if n not in model.parameters]
+        if unknown:
+            raise ParameterError(f"ukf: unknown parameter(s) {unknown} (the model has "
+                                 f"{list(model.parameters)})")
+        t, w, z = model.data(record, "record")
+        theta = np.array([self.start.get(p, model.start.get(p, 0.0)) for p in model.parameters])
+        free = [model.parameters.index(nm) for nm in names]
+        ukf = AugmentedStateUKF(model, free, theta)
+        begin = filter_start(model, names, theta, free, z, self)
+        ukf.x, ukf.P, ukf.R = begin.x.copy(), begin.P.copy(), begin.R
+        N, n = len(t), len(model.states)
+        states, variances = np.empty((N, len(begin.x))), np.empty((N, len(begin.x)))
+        innovations = np.empty((len(model.outputs), N))
+        for k in tqdm(range(N), desc="ukf", unit="sample", leave=False,
+                      disable=not self.progress):
+            if k > 0:
+                dt = float(t[k] - t[k - 1])
+                ukf.Q = begin.Q * dt
+                ukf.predict(dt=dt, w0=w[:, k - 1],
+                            w1=w[:, k - 1] if self.hold == "zoh" else w[:, k])
+            ukf.update(z[:, k], w=w[:, k])
+            if not np.all(np.isfinite(ukf.x)):
+                raise ParameterError("ukf: the filter diverged; give better start values or "
+                                     "smaller start_sd")
+            innovations[:, k] = ukf.y
+            states[k], variances[k] = ukf.x, np.diag(ukf.P)
+        X, sd = states[:, n:].T, np.sqrt(variances[:, n:]).T
+        self.params_ = dict(zip(names, X[:, -1].tolist(), strict=True))
+        self.stderr_ = dict(zip(names, sd[:, -1].tolist(), strict=True))
+        self.cov_ = pd.DataFrame(ukf.P[n:, n:], index=names, columns=names)
+        self.history_ = pd.DataFrame({"time": t, **{nm: X[i] for i, nm in enumerate(names)},
+                                      **{f"{nm}_sd": sd[i] for i, nm in enumerate(names)}})
+        self.innovations_, self.outputs_, self.z_ = innovations, model.outputs, z
+        return self
+
+    def result(self) -> EstimationResult:
+        """As an :class:`EstimationResult` (se: the filter's parameter sd, repeated as
+        se_corrected); ``fit`` is of the innovations."""
+        params = {nm: {"value": v, "se": self.stderr_[nm], "se_corrected": self.stderr_[nm]}
+                  for nm, v in self.params_.items()}
+        fit = {}
+        for i, o in enumerate(self.outputs_):
+            v = self.innovations_[i]
+            zc = self.z_[i] - self.z_[i].mean()
+            fit[o] = {"rms": float(np.sqrt(np.mean(v**2))),
+                      "r2": float(1 - np.sum(v**2) / np.sum(zc**2))}
+        return EstimationResult("ukf", params, fit, self.cov_, True, 1,
+                                {"fit_is": "innovations", "sigma_points": "Merwe, alpha 1"})

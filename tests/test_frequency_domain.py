@@ -1,0 +1,247 @@
+"""Frequency-domain estimation (Fourier-transform regression, frequency-domain output error)
+against truth: transforms against direct sums and exact integrals, estimates on simulated HP
+115 records with known parameters over 50 noise seeds, SIDPAC's Twin Otter set-up against our
+time-domain output error."""
+
+from __future__ import annotations
+
+import json
+import math
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import hp115id
+from hp115id.errors import ParameterError
+from hp115id.estimation.fourier import (
+    FrequencyBand,
+    end_correction,
+    end_terms,
+    fourier_transform,
+    frequency_covariance,
+    held_transform,
+    transform_rows,
+)
+from hp115id.estimation.fourier_regression import FourierRegression
+from hp115id.estimation.frequency_output_error import FrequencyOutputError
+from hp115id.estimation.hp115_model import hp115_spec
+from hp115id.estimation.run import run_estimate
+from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
+from hp115id.pipeline_config import PipelineConfig
+from hp115id.records.ingest import ingest_time_history
+from tests.conftest import ROOT, needs_reference
+from tests.test_cli import run
+
+NOISE = {"beta": 0.002, "p": 0.005, "r": 0.003, "phi": 0.003, "psi": 0.003, "ay": 0.05}
+SEEDS = 50
+
+
+@cache
+def clean_record(alpha_deg: float = 15.0, duration_s: float = 30.0, dt_s: float = 0.05
+                 ) -> tuple[StateSpaceSpec, pd.DataFrame, dict[str, float]]:
+    """The paper's linear model at ``alpha_deg`` flown with orthogonal multisines on aileron
+    and rudder (0.1-1.5 Hz, 3 deg): every state and ay, noiseless, and the truth. Flown on a
+    finer time base than it is recorded, as an aircraft flies between its samples."""
+    fc = hp115id.load_aircraft().at(alpha_deg=alpha_deg)
+    spec = hp115_spec(fc, linear=True)
+    fine = 5  # flown at dt_s / 5 (inputs linear in between), recorded at dt_s
+    design = hp115id.design_input(("aileron", "rudder"), band_hz=(0.1, 1.5),
+                                  duration_s=duration_s, dt_s=dt_s / fine, amplitude_deg=3.0)
+    t = np.arange(0.0, duration_s + 1e-9, dt_s / fine)
+    u = np.vstack([np.interp(t, design.time_s, s, period=duration_s)
+                   for s in design.signals_rad])
+    outputs = {s: {s: 1.0} for s in spec.states} | {"ay": spec.outputs["ay"]}
+    model = StateSpaceModel.build(spec.model_copy(update={"outputs": outputs}))
+    theta = np.array([model.start.get(p, 0.0) for p in model.parameters])
+    y = model.simulate(theta, t, np.vstack([u, np.ones(len(t))]))[0][:, ::fine]
+    frame = pd.DataFrame({"time": t[::fine], **{o: y[i] for i, o in enumerate(model.outputs)},
+                          "da": u[0, ::fine], "dr": u[1, ::fine]})
+    return spec, frame, dict(zip(model.parameters, theta.tolist(), strict=True))
+
+
+def noisy(frame: pd.DataFrame, seed: int) -> pd.DataFrame:
+    rng = np.random.default_rng(seed)
+    out = frame.copy()
+    for channel, sd in NOISE.items():
+        out[channel] = out[channel] + sd * rng.standard_normal(len(out))
+    return out
+
+
+# ------------------------------------------------------------------ transforms
+def test_chirp_z_transform_is_the_corrected_trapezoid_sum_and_differentiates_to_4th_order(
+        ) -> None:
+    f = FrequencyBand(0.1, 1.5, 0.02).frequencies_hz
+
+    def signal(dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = np.arange(0, 20.0 + 1e-9, dt)
+        x = np.exp(-0.1 * t) * np.sin(2 * np.pi * 0.4 * t) + 0.3
+        xdot = np.exp(-0.1 * t) * (-0.1 * np.sin(2 * np.pi * 0.4 * t)
+                                   + 2 * np.pi * 0.4 * np.cos(2 * np.pi * 0.4 * t))
+        return t, x, xdot
+
+    dt = 0.02
+    t, x, xdot = signal(dt)
+    w = np.full(len(t), dt)
+    w[[0, -1]] *= 0.5
+    direct = (w * x) @ np.exp(-2j * np.pi * np.outer(t, f))
+    np.testing.assert_allclose(fourier_transform(x, dt, f) - end_correction(x, dt, f), direct,
+                               rtol=1e-10, atol=1e-12)
+    errors = []
+    for step in (0.05, 0.025):
+        _, x, xdot = signal(step)
+        via_jw = 2j * np.pi * f * fourier_transform(x, step, f) + end_terms(x, step, f)
+        errors.append(np.max(np.abs(fourier_transform(xdot, step, f) - via_jw)))
+    assert errors[0] < 1e-5 * np.max(np.abs(via_jw))
+    assert errors[0] / errors[1] == pytest.approx(16.0, rel=0.15)  # O(dt^4)
+
+
+def test_held_transform_is_exact_for_steps_at_the_samples() -> None:
+    dt = 0.05
+    t = np.arange(0, 20.0 + 1e-9, dt)
+    u = np.where((t >= 8) & (t < 9.2), 1.0, 0.0) - np.where((t >= 9.2) & (t < 10.4), 1.0, 0.0)
+    f = np.array([0.1, 0.37, 1.2])
+    jw = 2j * np.pi * f
+    exact = ((np.exp(-jw * 8) - np.exp(-jw * 9.2)) - (np.exp(-jw * 9.2) - np.exp(-jw * 10.4))) / jw
+    np.testing.assert_allclose(held_transform(u, dt, f), exact, atol=1e-12)
+    assert np.max(np.abs(fourier_transform(u, dt, f) - exact)) > 1e-2  # why zoh exists
+
+
+def test_on_the_record_s_own_grid_the_sandwich_is_the_conventional_covariance() -> None:
+    dt, T = 0.05, 20.0
+    count = round(T / dt) + 1
+    T_rec = dt * (count - 1)
+    f = np.arange(2, 30) / T_rec  # independent frequencies
+    omega = (W := transform_rows(count, dt, f)) @ W.T
+    rng = np.random.default_rng(1)
+    J = rng.standard_normal((2, 2 * len(f), 3))
+    cov = frequency_covariance(J, np.array([[1.0, 0.3], [0.3, 2.0]]), omega)
+    np.testing.assert_allclose(cov.sandwich, cov.conventional, rtol=0.01,
+                               atol=0.01 * np.max(np.diag(cov.conventional)))
+
+
+def test_on_a_fine_grid_the_sandwich_matches_monte_carlo_and_the_conventional_does_not(
+        ) -> None:
+    """White noise in time, transformed on SIDPAC's 0.02-Hz grid over a 20-s record (finer
+    than its 0.05-Hz resolution), fitted by smooth sensitivities: the scatter of 4000 fits
+    against both covariances."""
+    dt, count = 0.05, 401
+    f = FrequencyBand(0.1, 1.5, 0.02).frequencies_hz
+    jw = 2j * np.pi * f
+    G = np.stack([1 / (jw + 0.5), 1 / (jw**2 + 0.3 * jw + 4.0), jw / (jw + 2.0)], axis=-1)
+    J = np.concatenate([G.real, G.imag])[None]  # (1, 2M, 3)
+    W = transform_rows(count, dt, f)
+    cov = frequency_covariance(J, np.eye(1), W @ W.T)
+    noise = np.random.default_rng(0).standard_normal((4000, count)) @ W.T
+    fits = np.linalg.solve(J[0].T @ J[0], J[0].T @ noise.T).T
+    scatter = np.var(fits, axis=0, ddof=1)
+    np.testing.assert_allclose(scatter / np.diag(cov.sandwich), 1.0, atol=0.1)
+    assert np.max(scatter / np.diag(cov.conventional)) > 1.5  # optimistic by up to 2.5
+
+
+# ------------------------------------------------------------------ truth, 50 seeds
+@pytest.mark.parametrize("method", ["ftr", "fdoe"])
+def test_truth_recovered_and_scatter_matches_the_standard_errors(method: str) -> None:
+    spec, frame, truth = clean_record()
+    values, ses = [], []
+    for seed in range(SEEDS):
+        record = noisy(frame, seed)
+        est = FourierRegression(spec) if method == "ftr" else FrequencyOutputError(spec)
+        p = est.fit(record).result().parameters
+        values.append(p["value"].to_dict())
+        ses.append(p["se_corrected"].to_dict())
+    v, se = pd.DataFrame(values), pd.DataFrame(ses)
+    true = pd.Series(truth).reindex(v.columns).fillna(0.0)  # the record has no output biases
+    z = (v - true) / se
+    assert (z.abs().iloc[0] < 3).all(), z.iloc[0]  # one record: truth within 3 se
+    assert (z.abs() < 3).to_numpy().mean() > 0.98  # and over the seeds
+    ratio = v.std(ddof=1) / se.mean()
+    assert ratio.between(0.7, 1.4).all(), ratio.round(2).to_dict()
+    bias = (v.mean() - true) / (v.std(ddof=1) / math.sqrt(SEEDS))
+    assert (bias.abs() < 4).all(), bias.round(1).to_dict()
+
+
+def test_fourier_regression_finds_the_cubic_yawing_moment_of_the_3211_maneuver() -> None:
+    """The bundled 12-deg 3-2-1-1 record (flown with the cubic model): the regression is
+    linear in n3, so it is estimated like the linear derivatives; with 4 deg of sideslip at
+    most it is weakly determined (0.80 +- 0.49 against the truth 0.80)."""
+    th = ingest_time_history("data/raw/hp115/maneuver_flight_a12_3211.csv")
+    truth = th.provenance.get("metadata", {}).get("true_parameters") or json.loads(
+        Path("data/raw/hp115/maneuver_flight_a12_3211.json").read_text())["true_parameters"]
+    fc = hp115id.load_aircraft().at(alpha_deg=12.0)
+    result = FourierRegression(hp115_spec(fc), hold="zoh").fit(th.frame).result()
+    n3 = result.estimates["n3"]
+    assert abs(n3["value"] - truth["n"][1]) < 2 * n3["se_corrected"]
+    assert n3["se_corrected"] < truth["n"][1]
+    named = fc.derivatives()
+    for name in ("y1", "l1", "n1", "lp", "nr"):
+        p = result.estimates[name]
+        assert abs(p["value"] - named[name]) < 3 * p["se_corrected"], name
+
+
+# ------------------------------------------------------------------ errors
+def test_ftr_needs_every_state_measured_and_fdoe_a_linear_model() -> None:
+    spec, frame, _ = clean_record()
+    with pytest.raises(ParameterError, match=r"psi"):
+        FourierRegression(spec).fit(frame.drop(columns=["psi"]))
+    cubic = hp115_spec(hp115id.load_aircraft().at(alpha_deg=15.0))
+    with pytest.raises(ParameterError, match="linear in the states"):
+        FrequencyOutputError(cubic).fit(frame)
+    with pytest.raises(ParameterError, match="Nyquist"):
+        FourierRegression(spec, band=FrequencyBand(0.1, 12.0, 0.1)).fit(frame)
+    with pytest.raises(ParameterError, match="band_hz"):
+        FrequencyBand(1.5, 0.1)
+
+
+def test_cli_frequency_method_on_a_bad_band_is_a_one_line_error(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    config = tmp_path / "p.toml"
+    config.write_text(
+        'name = "p"\naircraft = "' + str(Path("data/raw/hp115/aircraft.toml").resolve())
+        + '"\n[records.m]\nsrc = "' + str(Path("data/raw/hp115/maneuver_flight_a12_3211.csv")
+                                         .resolve()) + '"\nalpha_deg = 12.0\n'
+        '[estimate.ftr]\nrecord = "m"\nband_hz = [0.1, 30.0]\n', encoding="utf-8")
+    code, _, err = run(["estimate", str(config), "--method", "ftr", "--quiet"], capsys)
+    assert code == 2 and "Nyquist" in err and "Traceback" not in err, err
+
+
+# ------------------------------------------------------------------ SIDPAC's Twin Otter
+#: Parameters the frequency-domain fits place further than two of their (corrected) standard
+#: errors from the time-domain output error on maneuver 17, with the distance measured in
+#: those standard errors (see the issue note). Real flight data: the band 0.1-1.5 Hz sees a
+#: smaller rudder rolling moment Cl_dr than the whole-record fit (0.024-0.027 against 0.041;
+#: time-domain equation error 0.030, the EKF and the UKF 0.035), and Fourier-transform
+#: regression also carries the measured states' errors and their kinematic inconsistency.
+#: Kept here so that a change that closes (or opens) a gap shows up.
+KNOWN_GAPS = {"ftr": {"CY_beta": -2.7, "Cl_beta": 3.1, "Cl_r": -3.3, "Cl_dr": -8.2,
+                      "Cl_0": -2.0, "Cn_beta": 3.1, "Cn_p": 3.1, "Cn_r": -5.2, "Cn_da": 3.1,
+                      "bias_phidot": -2.2},
+              "fdoe": {"Cl_r": -3.3, "Cl_dr": -8.2, "Cn_dr": -2.5, "Cn_0": 3.5,
+                       "bias_phidot": -3.5}}
+
+
+@needs_reference("sidpac-twin-otter-lateral")
+@pytest.mark.parametrize("method", ["ftr", "fdoe"])
+def test_twin_otter_frequency_domain_beside_time_domain_output_error(
+        method: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / f"{method}.json"
+    code, _, err = run(["estimate", "pipelines/twin_otter.toml", "--method", method,
+                              "--out", str(out), "--quiet"], capsys)
+    assert code == 0, err
+    fd = json.loads(out.read_text())
+    assert set(fd) >= {"method", "converged", "iterations", "parameters", "fit"}
+    assert fd["converged"] and fd["extra"]["band_hz"] == {"low": 0.1, "high": 1.5,
+                                                          "step": 0.02}
+    oe = run_estimate(PipelineConfig.from_toml(ROOT / "pipelines" / "twin_otter.toml"),
+                      "oe").estimates
+    for name, p in fd["parameters"].items():
+        o = oe[name]
+        if o["se"] >= 0.2 * abs(o["value"]):
+            continue
+        z = (p["value"] - o["value"]) / p["se_corrected"]
+        if name in KNOWN_GAPS[method]:
+            assert z == pytest.approx(KNOWN_GAPS[method][name], abs=0.1), name
+        else:
+            assert abs(z) < 2, (name, z)
