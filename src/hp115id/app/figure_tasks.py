@@ -11,7 +11,8 @@ from hp115id.errors import InputFileError, ParameterError
 
 FIGURE_KINDS = ("amplitude", "branch", "envelope", "table2", "extrapolation-table",
                 "n3-comparison", "derivatives", "responses", "uncertainty", "residuals",
-                "estimates-table", "model-table", "prediction-table", "static-fits")
+                "estimates-table", "model-table", "prediction-table", "static-fits",
+                "spectra", "histories")
 
 
 def markdown_table(table: Any) -> str:
@@ -212,10 +213,28 @@ def _figure(kind: str, sweeps: dict[str, Path], branches: dict[str, Path],
             raise ParameterError("figure uncertainty needs --approx summary_approx.csv")
         return sf.uncertainty_figure(read_result(UncertaintyResult, approx),
                                      read_result(UncertaintyResult, exact) if exact else None)
-    estimates = list(_estimates(estimate_files).values())
-    if not estimates:
-        raise ParameterError("figure residuals needs --estimate LABEL=JSON")
-    return sf.residuals_figure(estimates[0])
+    named = _estimates(estimate_files)
+    if not named:
+        raise ParameterError(f"figure {kind} needs --estimate LABEL=JSON")
+    if kind in ("spectra", "histories"):
+        return _estimation_figure(kind, named)
+    return sf.residuals_figure(next(iter(named.values())))
+
+
+def _estimation_figure(kind: str, named: dict[str, Any]) -> Any:
+    """The Fourier-domain fit, or the recursive histories with the first result that has no
+    history (a batch estimate) as the reference line."""
+    from hp115id.report import estimation_figures as ef
+
+    if kind == "spectra":
+        return ef.spectra_figure(named)
+    recursive = {k: r for k, r in named.items() if "history" in r.extra}
+    batch = next((r for r in named.values() if "history" not in r.extra), None)
+    if not recursive:
+        raise ParameterError("figure histories needs a recursive result (rls, rftr, ekf, ukf)")
+    first = next(iter(recursive.values()))
+    names = [n for n in first.estimates if not n.endswith("_0") and not n.startswith("bias")]
+    return ef.histories_figure(recursive, names[:8], batch)
 
 
 def _derivatives_figure(table: Path | None, sweeps: dict[str, Path],
