@@ -64,10 +64,11 @@ def derivatives_figure(estimates: pd.DataFrame, model: ModeSweep) -> Figure:
         ax.grid(True, alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("trimmed angle of attack [deg]")
-    axes[0, 0].legend(fontsize=7, loc="best")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=5, fontsize=7)
     fig.suptitle("Derivatives from each method against the model that made the records, "
                  "±2 corrected standard errors (cf. paper Figs. 3-5)", fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     return fig
 
 
