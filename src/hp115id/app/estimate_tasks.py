@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from hp115id.app import Outcome, labelled, output
 from hp115id.errors import ParameterError
@@ -11,8 +12,9 @@ from hp115id.errors import ParameterError
 
 def estimate(config: str | Path, method: str = "ee", record: str | None = None,
              out: str | Path | None = None, use: list[str] | None = None,
-             quiet: bool = False) -> Outcome:
-    """Estimate aerodynamic derivatives from a pipeline's records; writes the full result."""
+             quiet: bool = False, settings: list[str] | None = None) -> Outcome:
+    """Estimate aerodynamic derivatives from a pipeline's records; writes the full result.
+    ``settings`` (``KEY=VALUE``, the value in TOML) override the method's section."""
     from hp115id.estimation.methods import METHODS
     from hp115id.estimation.result import EstimationResult
     from hp115id.estimation.run import run_estimate
@@ -23,13 +25,16 @@ def estimate(config: str | Path, method: str = "ee", record: str | None = None,
     if out is not None:
         output(out, (".json",))
     cfg = PipelineConfig.from_toml(config)
+    if settings:
+        override_section(cfg, method, settings)
     earlier = {m: EstimationResult.read(path) for m, path in labelled(use).items()}
     result = run_estimate(cfg, method, record, progress=not quiet, earlier=earlier)
     target = Path(out) if out else cfg.resolve(cfg.project) / "data" / "processed" / cfg.name \
         / f"estimate_{method}.json"
     output(target, (".json",))
     result.to_json(target)
-    outcome = Outcome(result, [target], json=result.to_dict())
+    outcome = Outcome(result, [target], json=result.to_dict(),
+                      warnings=list(result.extra.get("warnings") or []))
     if not result.converged:  # a failed computation: exit code 1, the result kept
         outcome.failures.append(
             f"{result.method} did not converge in {result.iterations} iterations (the "
@@ -40,6 +45,33 @@ def estimate(config: str | Path, method: str = "ee", record: str | None = None,
                              f"corrected {p['se_corrected']:.5f}")
     outcome.lines.append(f"wrote {target}")
     return outcome
+
+
+def override_section(cfg: Any, method: str, settings: list[str]) -> None:
+    """Replace keys of ``[estimate.METHOD]`` (``KEY=VALUE``, VALUE in TOML: ``eigen``,
+    ``0.5``, ``["n1", "n3"]``), validated as the file's are."""
+    import tomllib
+
+    from pydantic import ValidationError
+
+    section = getattr(cfg.estimate, method, None)
+    if section is None:
+        raise ParameterError(f"--set: pipeline {cfg.name!r} has no [estimate.{method}] section")
+    values = section.model_dump(exclude_unset=True)
+    for item in settings:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise ParameterError(f"--set {item!r}: give KEY=VALUE")
+        try:
+            values[key.strip()] = tomllib.loads(f"v = {text}")["v"]
+        except tomllib.TOMLDecodeError:
+            values[key.strip()] = text  # a bare word: a string
+    try:
+        setattr(cfg.estimate, method, type(section).model_validate(values))
+    except ValidationError as exc:
+        problem = exc.errors()[0]
+        where = ".".join(str(p) for p in problem["loc"])
+        raise ParameterError(f"--set: estimate.{method}.{where}: {problem['msg']}") from None
 
 
 def derivatives(config: str | Path, out: str | Path, quiet: bool = False) -> Outcome:

@@ -32,10 +32,13 @@ def estimate(
         "--use", help="METHOD=RESULT.json: an earlier result this method starts from (its "
         "start_from, noise from oe or fem) instead of running that method again.")] = None,
     quiet: QuietOpt = False,
+    settings: Annotated[list[str] | None, typer.Option(
+        "--set", help="KEY=VALUE (TOML value): override a key of the method's "
+        "[estimate.METHOD] section, e.g. --set stabilization=eigen.")] = None,
 ) -> None:
     """Estimate aerodynamic derivatives from a pipeline's records."""
-    emit(estimate_tasks.estimate(config, method.value, record, out, use, quiet), quiet,
-         as_json)
+    emit(estimate_tasks.estimate(config, method.value, record, out, use, quiet, settings),
+         quiet, as_json)
 
 
 @app.command()

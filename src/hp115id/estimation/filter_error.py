@@ -34,12 +34,13 @@ FloatArray = NDArray[np.float64]
 
 
 def kalman_predictions(model: StateSpaceModel, theta: FloatArray, q: FloatArray,
-                       r_sd: FloatArray, w: FloatArray, z: FloatArray, dt: float
-                       ) -> FloatArray:
+                       r_sd: FloatArray, w: FloatArray, z: FloatArray, dt: float,
+                       hold: str = "zoh") -> FloatArray:
     """One-step-ahead output predictions (P, n_out, N) of a steady-state Kalman filter.
 
     ``theta`` (P, n_parameters), ``q`` (P, n_states) process-noise densities, ``r_sd``
-    (n_out,) measurement sd; inputs held over each sample (the filter's discretisation).
+    (n_out,) measurement sd; inputs held over each sample (``"zoh"``) or linear between
+    samples (``"linear"``: the exact first-order-hold discretisation, as output error's).
     """
     Ceq, Cout = model.matrices(theta)
     P, n = theta.shape[0], len(model.states)
@@ -47,11 +48,12 @@ def kalman_predictions(model: StateSpaceModel, theta: FloatArray, q: FloatArray,
     Y = np.empty((P, z.shape[0], z.shape[1]))
     R = np.diag(np.asarray(r_sd, dtype=float) ** 2)
     for j in range(P):
-        big = np.zeros((n + m, n + m))
+        big = np.zeros((n + 2 * m, n + 2 * m))
         big[:n, :n] = Ceq[j, :, :n] * dt
-        big[:n, n:] = Ceq[j, :, n:n + m] * dt
+        big[:n, n:n + m] = Ceq[j, :, n:n + m] * dt
+        big[n:n + m, n + m:] = np.eye(m)
         E = expm(big)
-        Phi, Gam = E[:n, :n], E[:n, n:]
+        Phi, Gam, Gam1 = E[:n, :n], E[:n, n:n + m], E[:n, n + m:]
         C, D = Cout[j, :, :n], Cout[j, :, n:n + m]
         Q = np.diag(np.asarray(q[j], dtype=float) ** 2 * dt) + 1e-14 * np.eye(n)
         try:
@@ -62,6 +64,8 @@ def kalman_predictions(model: StateSpaceModel, theta: FloatArray, q: FloatArray,
         K = Pp @ C.T @ np.linalg.inv(C @ Pp @ C.T + R)
         x = np.zeros(n)
         drive = Gam @ w  # (n, N)
+        if hold == "linear":
+            drive[:, :-1] += Gam1 @ np.diff(w, axis=1)
         feed = D @ w
         for k in range(z.shape[1]):
             y = C @ x + feed[:, k]
@@ -86,6 +90,8 @@ class FilterError:
         By name (``q_<state>`` included; default start 0.01).
     measurement_sd : mapping
         Output -> measurement sd (default: from the record).
+    hold : {"zoh", "linear"}
+        Inputs between samples in the filter's discretisation.
     """
 
     spec: StateSpaceSpec
@@ -96,6 +102,7 @@ class FilterError:
     measurement_sd: Mapping[str, float] = field(default_factory=dict)
     max_iter: int = 50
     progress: bool = False
+    hold: str = "zoh"
     params_: dict[str, float] = field(default_factory=dict, init=False)
     stderr_: dict[str, float] = field(default_factory=dict, init=False)
     fit_: MLFit | None = field(default=None, init=False)
@@ -132,7 +139,7 @@ class FilterError:
             theta[:, idx] = thetas[:, :len(names)]
             q = np.zeros((len(thetas), len(model.states)))
             q[:, q_idx] = thetas[:, len(names):]
-            return kalman_predictions(model, theta, q, r_sd, w, z, float(dt[0]))
+            return kalman_predictions(model, theta, q, r_sd, w, z, float(dt[0]), self.hold)
 
         theta0 = np.array([self.start.get(n, model.start.get(n, 0.01 if n in q_names else 0.0))
                            for n in all_names])

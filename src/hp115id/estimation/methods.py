@@ -37,12 +37,17 @@ class EquationErrorConfig(_Strict):
     """Equation error: which record, and per output the parameter -> regressor map
     (``models``), or ``model = "paper"`` for the HP 115 records (state derivatives by
     smoothed differentiation, the paper's derivative names). ``selection`` chooses the
-    regressors of each output among ``candidates`` (stepwise or orthogonal functions)."""
+    regressors of each output among ``candidates`` (stepwise or orthogonal functions).
+    ``derivatives`` names channels whose time derivatives (smoothed differentiation over
+    ``derivative_window_s``) become channels ``<name>_dot``; ``state_space_model`` names a
+    model under ``[models]`` whose eigenvalues at the estimates are reported."""
 
     record: str
     model: Literal["coefficients", "paper"] = "coefficients"
     models: dict[str, dict[str, str]] = Field(default_factory=dict)
     derivative_window_s: float = Field(1.0, gt=0)
+    derivatives: list[str] = Field(default_factory=list)
+    state_space_model: str | None = None
     selection: Literal["stepwise", "orthogonal"] | None = None
     candidates: dict[str, dict[str, str]] = Field(default_factory=dict)
     f_in: float = Field(4.0, gt=0)
@@ -53,7 +58,9 @@ class OutputErrorConfig(_Strict):
     """Output error: on the paper's model (no ``model``) or on a state-space ``model``
     (:class:`StateSpaceSpec`); free parameters, start values and bounds by name; further
     ``records`` fitted at once; ``predict`` records with only ``per_record`` parameters
-    re-estimated; ``start_from = "ee"`` starts from the equation-error estimates."""
+    re-estimated; ``start_from = "ee"`` starts from the equation-error estimates. For an
+    unstable model, ``stabilization`` (:mod:`hp115id.estimation.stabilization`) with its gain
+    or shift ``stabilization_value`` (1/s)."""
 
     record: str
     records: list[str] = Field(default_factory=list)
@@ -70,6 +77,8 @@ class OutputErrorConfig(_Strict):
     t_start: float | None = None
     t_end: float | None = None
     model: StateSpaceSpec | str | None = None
+    stabilization: Literal["decoupling", "artificial", "eigen"] | None = None
+    stabilization_value: float | None = Field(None, gt=0)
 
 
 class ExtendedKalmanConfig(_Strict):
@@ -110,6 +119,7 @@ class FilterErrorConfig(_Strict):
     start_from: Literal["ee", "oe"] | None = None
     bounds: Annotated[Bounds, AfterValidator(check_bounds)] = Field(default_factory=dict)
     measurement_sd: dict[str, float] = Field(default_factory=dict)
+    hold: Literal["linear", "zoh"] = "zoh"
 
 
 class TimeVectorConfig(_Strict):

@@ -72,6 +72,11 @@ class StateSpaceOutputError:
     kernel : {"compiled", "reference"}
         The model's simulations by the numba loop or numpy (see
         :meth:`~hp115id.estimation.state_space.StateSpaceModel.simulate`).
+    stabilization : {None, "decoupling", "artificial", "eigen"}
+        For an unstable model (:mod:`hp115id.estimation.stabilization`); ``None`` is plain
+        output error, which warns when its model grows by more than 10 over the record.
+    stabilization_value : float, optional
+        The artificial stabilization's gain or the eigenvalue shift (1/s).
     """
 
     spec: StateSpaceSpec
@@ -84,6 +89,8 @@ class StateSpaceOutputError:
     max_iter: int = 50
     progress: bool = False
     kernel: str = "compiled"
+    stabilization: str | None = None
+    stabilization_value: float | None = None
     params_: dict[str, float] = field(default_factory=dict, init=False)
     stderr_: dict[str, float] = field(default_factory=dict, init=False)
     stderr_corrected_: dict[str, float] = field(default_factory=dict, init=False)
@@ -92,6 +99,8 @@ class StateSpaceOutputError:
     outputs_: tuple[str, ...] = field(default=(), init=False)
     measured_: list[FloatArray] = field(default_factory=list, init=False)
     times_: dict[str, FloatArray] = field(default_factory=dict, init=False)
+    warnings_: list[str] = field(default_factory=list, init=False)
+    stabilized_: dict[str, float | str] = field(default_factory=dict, init=False)
 
     def fit(self, records: pd.DataFrame | Mapping[str, pd.DataFrame]) -> StateSpaceOutputError:
         """Fit one record (a frame) or several (name -> frame) at once; returns ``self``."""
@@ -127,7 +136,29 @@ class StateSpaceOutputError:
         self.stderr_corrected_ = dict(zip(names, np.sqrt(np.diag(fit.cov_corrected)).tolist(),
                                           strict=True))
         self.cov_ = pd.DataFrame(fit.cov, index=names, columns=names)
+        self.warnings_ = self._growth(models, layouts, named, fit.theta, theta0)
         return self
+
+    def _growth(self, models: dict[str, StateSpaceModel], layouts: list[_Layout],
+                named: Mapping[str, pd.DataFrame], theta: FloatArray, theta0: FloatArray
+                ) -> list[str]:
+        """Plain output error on a model that grows over the record: a warning each for the
+        start and the estimate (stabilized fits are not warned)."""
+        from hp115id.estimation.stabilization import growth_warning
+
+        if self.stabilization is not None:
+            return []
+        found = []
+        for label, vector in (("start", theta0), ("estimate", theta)):
+            for (rec, model), lay in zip(models.items(), layouts, strict=True):
+                full = lay.base_theta.copy()
+                for g, j in lay.theta_slots:
+                    full[j] = vector[g]
+                warning = growth_warning(model, full, float(lay.t[-1] - lay.t[0]))
+                if warning:
+                    found.append(f"output error ({label}, {rec}): {warning}")
+                    break
+        return found
 
     def _initial(self, full: str, model: StateSpaceModel, layouts: list[_Layout],
                  records: list[str]) -> float:
@@ -148,6 +179,12 @@ class StateSpaceOutputError:
                 names: list[str], several: bool) -> _Layout:
         t, w, z = model.data(frame, f"record {rec}")
         base_theta = np.array([self._start_value(n, model) for n in model.parameters])
+        if self.stabilization is not None:
+            from hp115id.estimation.stabilization import stabilize
+
+            done = stabilize(model, frame, t, w, z, self.stabilization, base_theta,
+                             self.stabilization_value)
+            model, w, z, self.stabilized_ = done.model, done.w, done.z, done.detail
         base_x0 = np.array([self._start_value(f"{s}0", model) for s in model.states])
         theta_slots, x0_slots = [], []
         for g, full in enumerate(names):
@@ -209,4 +246,5 @@ class StateSpaceOutputError:
              "noise_updates": self.fit_.noise_updates,
              "noise_sd": dict(zip(self.outputs_, np.sqrt(self.fit_.noise_cov).tolist(),
                                   strict=True)),
-             "histories": self.histories(kind, names)})
+             "histories": self.histories(kind, names),
+             "stabilization": self.stabilized_ or None, "warnings": list(self.warnings_)})

@@ -24,7 +24,7 @@ from hp115id.estimation.paper_equation_error import paper_equation_error
 from hp115id.estimation.paper_output_error import PaperOutputError
 from hp115id.estimation.result import EstimationResult
 from hp115id.estimation.settings import EstimationSetup
-from hp115id.estimation.state_space import StateSpaceSpec
+from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
 from hp115id.estimation.structure import select_structure
 from hp115id.estimation.time_vector import assumed_from, describing_function_fit, time_vector
 from hp115id.records.ingest import IngestOptions, ingest_time_history
@@ -82,7 +82,29 @@ def run_estimate(cfg: EstimationSetup, method: str, record: str | None = None,
     module, _, function = REGISTRY[method].runner.partition(":")
     runner = getattr(importlib.import_module(module), function)
     result: EstimationResult = runner(cfg, record, progress, {} if earlier is None else earlier)
+    attach_eigenvalues(cfg, method, record, result)
     return result
+
+
+def attach_eigenvalues(cfg: EstimationSetup, method: str, record: str | None,
+                       result: EstimationResult) -> None:
+    """``extra["eigenvalues"]`` ([re, im] pairs, 1/s): of ``A`` of the section's state-space
+    model (``model``, or equation error's ``state_space_model``) at the estimates, the other
+    parameters at their start values. Nothing when the section names no such model."""
+    settings = getattr(cfg.estimate, method, None)
+    named = getattr(settings, "state_space_model", None) or getattr(settings, "model", None)
+    if settings is None or named is None or named == "paper" or (
+            isinstance(named, str) and named not in cfg.models):
+        return
+    spec = cfg.model_spec(named, f"estimate.{method}.model")
+    frame = load_record(cfg, record or settings.record).frame
+    model = StateSpaceModel.build(spec, frame, f"estimate.{method}.model")
+    theta = np.array([result.estimates.get(p, {}).get("value", model.start.get(p, 0.0))
+                      for p in model.parameters])
+    Ceq, _ = model.matrices(theta)
+    values = np.linalg.eigvals(Ceq[0][:, :len(model.states)])
+    values = values[np.lexsort((values.imag, -values.real))]
+    result.extra["eigenvalues"] = [[float(v.real), float(v.imag)] for v in values]
 
 
 def run_time_vector(cfg: EstimationSetup, record: str | None, progress: bool,
@@ -185,7 +207,7 @@ def run_filter_error(cfg: EstimationSetup, record: str | None, progress: bool,
     start = start_values(cfg, fe.start_from, fe.free, fe.start,
                    lambda m: earlier_result(cfg, m, earlier))
     est = FilterError(spec, fe.free or None, fe.process_noise, start, fe.bounds,
-                      fe.measurement_sd, progress=progress)
+                      fe.measurement_sd, progress=progress, hold=fe.hold)
     result = est.fit(load_record(cfg, name).frame).result()
     result.extra["record"] = name
     return result
@@ -203,6 +225,8 @@ def run_equation_error(cfg: EstimationSetup, record: str | None, progress: bool 
         result = paper_equation_error(th.frame, record_condition(cfg, name), ee.derivative_window_s)
         result.extra["record"] = th.provenance["source"]
         return result
+    if ee.derivatives:
+        th = with_derivatives(th, ee.derivatives, ee.derivative_window_s)
     models = {out: dict(terms) for out, terms in ee.models.items()}
     selections = {}
     if ee.selection is not None:
@@ -221,6 +245,22 @@ def run_equation_error(cfg: EstimationSetup, record: str | None, progress: bool 
     if selections:
         result.extra["selection"] = {"method": ee.selection, "outputs": selections}
     return result
+
+
+def with_derivatives(th: TimeHistory, channels: list[str], window_s: float) -> TimeHistory:
+    """The record with ``<channel>_dot`` channels: smoothed derivatives (local cubics)."""
+    from hp115id.estimation.paper_equation_error import smoothed_derivative
+
+    missing = [c for c in channels if c not in th.frame]
+    if missing:
+        raise ParameterError(f"estimate.ee.derivatives: channel(s) {missing} are not in the "
+                             f"record (channels: {list(th.frame.columns)})")
+    frame = th.frame.copy()
+    t = frame["time"].to_numpy(dtype=float)
+    for c in channels:
+        frame[f"{c}_dot"] = smoothed_derivative(t, frame[c].to_numpy(dtype=float), window_s)
+    return TimeHistory(frame, th.units | {f"{c}_dot": f"{th.units.get(c, '')}/s"
+                                          for c in channels}, th.provenance)
 
 
 def run_output_error(cfg: EstimationSetup, record: str | None, progress: bool,
@@ -270,7 +310,8 @@ def _state_space_oe(oe_cfg: Any, spec: StateSpaceSpec, start: dict[str, float],
                     noise_rule: str, progress: bool) -> StateSpaceOutputError:
     return StateSpaceOutputError(spec, oe_cfg.free or None, oe_cfg.per_record, start,
                                  oe_cfg.bounds, noise_rule, oe_cfg.hold, oe_cfg.max_iter,
-                                 progress)
+                                 progress, stabilization=oe_cfg.stabilization,
+                                 stabilization_value=oe_cfg.stabilization_value)
 
 
 def _describing_function(cfg: EstimationSetup, df: Any, name: str) -> EstimationResult:

@@ -20,6 +20,13 @@ def estimates_table(estimates: dict[str, EstimationResult],
             row = rows.setdefault(name, {"parameter": name})
             row[f"{label}"] = f"{p['value']:.5f}"
             row[f"{label} se (corrected)"] = f"{p['se']:.5f} ({p['se_corrected']:.5f})"
+    for label, result in estimates.items():
+        for output, stats in result.fit.items():
+            row = rows.setdefault(f"R² {output}", {"parameter": f"R² {output}"})
+            row[label] = f"{stats['r2']:.4f}"
+        for k, (re, im) in enumerate(result.extra.get("eigenvalues") or [], start=1):
+            row = rows.setdefault(f"eigenvalue {k} [1/s]", {"parameter": f"eigenvalue {k} [1/s]"})
+            row[label] = f"{re:.4f}" + (f" {'+-'[im < 0]} {abs(im):.4f}j" if im else "")
     if reference is not None:
         ref = reference
         value_col, se_col, corr_col = ref.columns[1], ref.columns[2], ref.columns[3]
