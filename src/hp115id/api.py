@@ -197,8 +197,10 @@ def estimate(model: Mapping[str, Any] | str | None = None,
         name of one in ``pipeline``, or None for the paper's lateral model at ``alpha_deg``.
     records : TimeHistory, path, or dict of them
         The record(s); the first is the one the method fits (``record`` in the section).
-    method : {"ee", "oe", "ekf", "fem", "timevector"}
-        Equation error, output error, extended Kalman filter, filter error, time vector.
+    method : {"ee", "oe", "ekf", "fem", "timevector", "ftr", "fdoe", "rls", "rftr", "ukf"}
+        Equation error, output error, extended Kalman filter, filter error, time vector,
+        Fourier-transform regression, frequency-domain output error, recursive least
+        squares, recursive Fourier-transform regression, unscented Kalman filter.
     aircraft : path, optional
         The model file for the paper's model (default: the bundled HP 115).
     alpha_deg : float, optional

@@ -187,7 +187,7 @@ class AugmentedStateEKF(ExtendedKalmanFilter):
         self.P = 0.5 * (P + P.T)
         self._updates += 1
         if self._updates % 10 == 0 or np.min(np.diag(self.P)) <= 0:
-            self.P = _spd(self.P)
+            self.P = spd(self.P)
         self._log_likelihood = self._likelihood = self._mahalanobis = None
         self.z = z
         self.x_post = self.x
@@ -220,7 +220,7 @@ def _floor_eigenvalues(P: FloatArray, floor: float = 1e-30) -> FloatArray:
     return np.asarray((vectors * np.maximum(values, floor)) @ vectors.T)
 
 
-def _spd(P: FloatArray, floor: float = 1e-30) -> FloatArray:
+def spd(P: FloatArray, floor: float = 1e-30) -> FloatArray:
     """Symmetric, positive definite (eigenvalues floored) copy of ``P``."""
     P = 0.5 * (P + P.T)
     try:
@@ -441,5 +441,5 @@ def _rts(xs: list[FloatArray], Ps: list[FloatArray], xp: list[FloatArray],
         # become known and correlated.
         G = np.linalg.lstsq(Pp[k + 1], Phis[k + 1] @ Ps[k], rcond=1e-13)[0].T
         xs_s[k] = xs[k] + G @ (xs_s[k + 1] - xp[k + 1])
-        Ps_s[k] = _spd(Ps[k] + G @ (Ps_s[k + 1] - Pp[k + 1]) @ G.T)
+        Ps_s[k] = spd(Ps[k] + G @ (Ps_s[k + 1] - Pp[k + 1]) @ G.T)
     return xs_s, Ps_s

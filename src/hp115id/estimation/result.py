@@ -22,7 +22,8 @@ class EstimationResult(Result):
     Attributes
     ----------
     method : str
-        ``ee``, ``oe``, ``ekf``, ``fem`` or ``timevector`` (see :data:`METHODS`).
+        ``ee``, ``oe``, ``ekf``, ``fem``, ``timevector``, ``ftr``, ``fdoe``, ``rls``,
+        ``rftr`` or ``ukf`` (see :data:`METHODS`).
     estimates : dict
         Name -> ``{"value", "se", "se_corrected"}`` (se: conventional; se_corrected: for
         coloured residuals, Morelli's method). :attr:`parameters` is the same as a table.

@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from hp115id.errors import ParameterError
-from hp115id.estimation.ekf import _spd, filter_start
+from hp115id.estimation.ekf import spd, filter_start
 from hp115id.estimation.result import EstimationResult
 from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
 
@@ -109,7 +109,7 @@ class AugmentedStateUKF(UnscentedKalmanFilter):
                **hx_args: Any) -> None:
         """filterpy's update, then the covariance made symmetric positive definite."""
         super().update(z, R, UT, hx, **hx_args)
-        self.P = _spd(self.P)
+        self.P = spd(self.P)
 
 
 @dataclass
