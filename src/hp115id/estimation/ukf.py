@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from hp115id.errors import ParameterError
-from hp115id.estimation.ekf import spd, filter_start
+from hp115id.estimation.ekf import filter_start, spd
 from hp115id.estimation.result import EstimationResult
 from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
 
