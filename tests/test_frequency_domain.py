@@ -28,7 +28,7 @@ from hp115id.estimation.fourier import (
 from hp115id.estimation.fourier_regression import FourierRegression
 from hp115id.estimation.frequency_output_error import FrequencyOutputError
 from hp115id.estimation.hp115_model import hp115_spec
-from hp115id.estimation.run import run_estimate
+from hp115id.estimation.run import load_record, run_estimate
 from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
 from hp115id.pipeline_config import PipelineConfig
 from hp115id.records.ingest import ingest_time_history
@@ -245,3 +245,39 @@ def test_twin_otter_frequency_domain_beside_time_domain_output_error(
             assert z == pytest.approx(KNOWN_GAPS[method][name], abs=0.1), name
         else:
             assert abs(z) < 2, (name, z)
+
+
+@needs_reference("sidpac-twin-otter-lateral")
+def test_on_twin_otter_inputs_with_the_model_true_the_frequency_methods_find_cl_dr() -> None:
+    """Where the model holds, the gap is not there: maneuver 17's own inputs fed to the
+    time-domain output-error model (its estimates as the truth), white noise at output
+    error's residual levels, 5 seeds. Both frequency methods recover every parameter (93 %
+    within 2 se, as many as chance allows) and C_l,dr within 2 se every time, so the 8-se gap
+    on the flight record comes from the record (what the model leaves out), not the method."""
+    cfg = PipelineConfig.from_toml(ROOT / "pipelines" / "twin_otter.toml")
+    frame = load_record(cfg, "totter_f1_017").frame
+    spec = cfg.models["twin_otter_lateral"]
+    oe = run_estimate(cfg, "oe")
+    truth = {k: v["value"] for k, v in oe.estimates.items()}
+    outputs = {s: {s: 1.0} for s in spec.states} | {"ay": spec.outputs["ay"]}
+    model = StateSpaceModel.build(spec.model_copy(update={"outputs": outputs}), frame)
+    t, w, _ = model.data(frame)
+    y = model.simulate(np.array([[truth.get(p, 0.0) for p in model.parameters]]), t, w)[0]
+    z: dict[str, list[dict[str, float]]] = {"ftr": [], "fdoe": []}
+    for seed in range(5):
+        rng = np.random.default_rng(seed)
+        record = frame.copy()
+        for i, o in enumerate(model.outputs):
+            e = oe.extra["noise_sd"].get(o, 1e-3) * rng.standard_normal(len(t))
+            e[0] = 0.0  # perturbations are taken from the first sample
+            record[o] = frame[o].iloc[0] + y[i] + e
+        for method, est in (("ftr", FourierRegression(spec)),
+                            ("fdoe", FrequencyOutputError(spec, start=truth))):
+            got = est.fit(record).result().estimates
+            z[method].append({n: (p["value"] - truth[n]) / p["se_corrected"]
+                              for n, p in got.items()})
+    for method, rows in z.items():
+        table = pd.DataFrame(rows).abs()
+        assert (table < 2).to_numpy().mean() >= 0.9, method
+        assert table.to_numpy().max() < 3.5, (method, table.max().round(1).to_dict())
+        assert (table["Cl_dr"] < 2).all(), method
