@@ -1,5 +1,5 @@
 """Reports: built only from saved stage outputs, valid and self-contained HTML that renders in
-headless Chromium, a PDF with the expected pages."""
+headless Chromium, a PDF printed from it whose text stays inside its cells and pages."""
 
 from __future__ import annotations
 
@@ -15,7 +15,14 @@ import pytest
 from hp115id.app.pipeline_tasks import run_stage_task
 from hp115id.errors import InputFileError
 from hp115id.pipeline import Pipeline
-from hp115id.report.content import gather
+from hp115id.report.content import (
+    FigureItem,
+    HeadlineItem,
+    ReportContent,
+    Section,
+    TableItem,
+    gather,
+)
 from hp115id.report.render import inline_svg
 from tests.conftest import HP115_TOML, ROOT
 
@@ -175,13 +182,90 @@ def test_the_template_types_no_numbers() -> None:
     assert not re.findall(r"\d", body)
 
 
-def test_pdf_has_a_title_page_and_one_page_per_table_and_figure(
+def test_pdf_is_the_printed_html_with_every_table_and_figure(
         built: tuple[Path, Pipeline]) -> None:
+    import pypdfium2 as pdfium
+
     folder, _ = built
-    data = (folder / "reports" / "r.pdf").read_bytes()
-    assert data.startswith(b"%PDF")
-    pages = len(re.findall(rb"/Type\s*/Page\b", data))
-    assert pages == 1 + 1 + 1
+    pdf = pdfium.PdfDocument(folder / "reports" / "r.pdf")
+    text = "".join(pdf[i].get_textpage().get_text_range() for i in range(len(pdf)))
+    assert "Test report" in text and "Headline numbers" in text
+    assert "Table 1." in text and "Figure 1." in text
+    assert re.search(r"page 1 of \d+", text)
+
+
+def _hard_report(tmp_path: Path) -> ReportContent:
+    """A report built to overflow: a long title and intro, commands with no spaces to break
+    at, a 17-column table of long headers and cells, a figure."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 1], label="a line")
+    ax.set_xlabel("time [s]")
+    ax.legend()
+    svg, png = tmp_path / "f.svg", tmp_path / "f.png"
+    fig.savefig(svg)
+    fig.savefig(png)
+    plt.close(fig)
+    long = "hp115id run pipelines/hp115.toml --stage limit_cycle_exact_at_twenty_one_degrees_" \
+           "with_a_name_far_longer_than_any_column_of_any_table_could_hold_on_one_line --force"
+    headline = [HeadlineItem(f"Limit cycle at 21 deg, sideslip amplitude (exact orbit {k})",
+                             "12.3456789", "deg", long) for k in range(6)]
+    header = ["parameter", *[f"OE, artificial stabilization {k} se (corrected)"
+                             for k in range(16)]]
+    rows = [[f"Meta_{r}", *[f"-12.81010 (0.00595) {k}" for k in range(15)], long]
+            for r in range(40)]
+    narrow = TableItem(1, "t1", "A narrow table", "Table 2", ["a", "b"], [["1", "2"]], long)
+    wide = TableItem(2, "t2", "A wide table " * 8, "not in the paper", header, rows, long)
+    figure = FigureItem(1, "f", "A figure " * 10, "Fig. 13", svg, png, long)
+    title = "Real flight data: SIDPAC's Twin Otter, FVSysID's ATTAS and turbulence case, " * 2
+    return ReportContent(title, "An introduction that goes on. " * 30, headline,
+                         [Section("Section " * 6, "text " * 80, [figure], [narrow, wide])],
+                         "hard", "pipelines/hard.toml")
+
+
+def test_pdf_text_stays_inside_its_cells_and_pages(tmp_path: Path) -> None:
+    """Lay the hard report out and check every line of text against the table cell that holds
+    it and the page; then render the pages and check the text's boxes lie on them."""
+    import pypdfium2 as pdfium
+    from weasyprint.formatting_structure import boxes
+
+    from hp115id.report.render import print_document, render_pdf
+
+    content = _hard_report(tmp_path)
+    document = print_document(content)
+    cells = checked = 0
+    for page in document.pages:
+        root = page._page_box
+        inside = (root.content_box_x() - 0.5, root.content_box_x() + root.width + 0.5)
+        for box in root.descendants():
+            if isinstance(box, boxes.TextBox) and box.text.strip():  # within the margins
+                assert inside[0] <= box.position_x, box.text
+                assert box.position_x + box.width <= inside[1], box.text
+            if not isinstance(box, boxes.TableCellBox):
+                continue
+            cells += 1
+            left = box.border_box_x()
+            right = left + box.border_width()
+            for text in box.descendants():
+                if isinstance(text, boxes.TextBox) and text.text.strip():
+                    checked += 1
+                    assert left - 0.5 <= text.position_x, text.text
+                    assert text.position_x + text.width <= right + 0.5, text.text
+    assert cells > 17 * 40 and checked > cells
+    out = tmp_path / "hard.pdf"
+    pages = render_pdf(content, out)
+    pdf = pdfium.PdfDocument(out)
+    assert len(pdf) == pages >= 3
+    for i in range(pages):
+        page = pdf[i]
+        width, height = page.get_size()
+        bitmap = page.render(scale=0.5).to_numpy()
+        assert bitmap.min() < 128  # something is drawn
+        textpage = page.get_textpage()
+        for k in range(textpage.count_chars()):
+            x0, y0, x1, y1 = textpage.get_charbox(k)
+            assert -1 <= x0 and x1 <= width + 1 and -1 <= y0 and y1 <= height + 1
 
 
 def test_missing_stage_output_is_a_clear_error(built: tuple[Path, Pipeline],

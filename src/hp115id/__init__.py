@@ -27,6 +27,8 @@ _EXPORTS = {
     "estimate": "hp115id.api", "fit_static": "hp115id.api", "extrapolate": "hp115id.api",
     "propagate_uncertainty": "hp115id.api", "bundled_aircraft_path": "hp115id.api",
     "design_input": "hp115id.api", "MultisineDesign": "hp115id.input_design",
+    "calibrate": "hp115id.api", "Calibration": "hp115id.calibration",
+    "FactsFile": "hp115id.calibration",
     "Aircraft": "hp115id.aircraft", "FlightCondition": "hp115id.aircraft",
     "LimitCycles": "hp115id.limitcycle.lateral", "LateralCycle": "hp115id.limitcycle.lateral",
     "AlphaSweep": "hp115id.limitcycle.over_alpha", "Branch": "hp115id.limitcycle.continuation",
@@ -43,8 +45,10 @@ __all__ = [
     "Aircraft",
     "AlphaSweep",
     "Branch",
+    "Calibration",
     "EstimationResult",
     "Extrapolation",
+    "FactsFile",
     "FlightCondition",
     "HP115Error",
     "InputFileError",
@@ -61,6 +65,7 @@ __all__ = [
     "UncertaintyResult",
     "__version__",
     "bundled_aircraft_path",
+    "calibrate",
     "design_input",
     "estimate",
     "extrapolate",
@@ -77,6 +82,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from hp115id.aircraft import Aircraft, FlightCondition
     from hp115id.api import (
         bundled_aircraft_path,
+        calibrate,
         design_input,
         estimate,
         extrapolate,
@@ -88,6 +94,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
         read_table,
         sweep_alpha,
     )
+    from hp115id.calibration import Calibration, FactsFile
     from hp115id.errors import HP115Error, InputFileError, ModelError, ParameterError
     from hp115id.estimation.result import EstimationResult
     from hp115id.input_design import MultisineDesign

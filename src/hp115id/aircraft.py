@@ -142,10 +142,14 @@ class SideslipPolynomials(_Strict):
 
 
 class Variant(_Strict):
-    """A named modification of the model (the paper's simulator used 1/2 y(beta))."""
+    """A named modification of the model (the paper's simulator used 1/2 y(beta); its tunnel
+    model also had larger lift and rolling moment due to sideslip): factors on the side force,
+    rolling moment and yawing moment due to sideslip at every alpha."""
 
     description: str = ""
     side_force_scale: float = 1.0
+    rolling_moment_scale: float = 1.0
+    yawing_moment_scale: float = 1.0
 
 
 class Aircraft(_Strict):
@@ -193,6 +197,15 @@ class Aircraft(_Strict):
         from hp115id.config_files import read_toml, validate
 
         return validate(cls, read_toml(path, "aircraft"), path)
+
+    def to_toml_text(self, header: str = "") -> str:
+        """The model as TOML that :meth:`from_toml` reads back to an equal model (``header``:
+        comment lines at the top, e.g. where the numbers come from)."""
+        from hp115id.config_files import toml_text
+
+        data = self.model_dump(mode="json", exclude_none=True)
+        ordered = {"name": data.pop("name")} | data
+        return toml_text(ordered, header)
 
     def scaled(self, factors: dict[str, float]) -> Aircraft:
         """The same aircraft with derivatives multiplied by factors at every alpha.
@@ -291,8 +304,8 @@ class Aircraft(_Strict):
             g1=g * math.cos(theta),
             g2=-g * math.sin(theta),
             y=odd(self.sideslip.y, var.side_force_scale),
-            l=odd(self.sideslip.l),
-            n=odd(self.sideslip.n),
+            l=odd(self.sideslip.l, var.rolling_moment_scale),
+            n=odd(self.sideslip.n, var.yawing_moment_scale),
             yp=rot["yp"], yr=rot["yr"], lp=rot["lp"], lr=rot["lr"], np=rot["np"], nr=rot["nr"],
             controls=ctl,
         ))
@@ -325,8 +338,9 @@ class Aircraft(_Strict):
             "m": self.inertia.mass_kg, "Ix": self.inertia.Ix_kgm2, "Iz": self.inertia.Iz_kgm2,
             "Ixz": self.inertia.Ixz_kgm2, "S": self.geometry.S_m2, "s": self.geometry.s_m,
             "g1": g * np.cos(alphas), "g2": -g * np.sin(alphas),
-            "y": odd(self.sideslip.y, var.side_force_scale), "l": odd(self.sideslip.l),
-            "n": odd(self.sideslip.n),
+            "y": odd(self.sideslip.y, var.side_force_scale),
+            "l": odd(self.sideslip.l, var.rolling_moment_scale),
+            "n": odd(self.sideslip.n, var.yawing_moment_scale),
         }
         batch.update({k: poly(self.rotary[k]) * ones for k in ROTARY_NAMES})
         return FlightCondition(**batch)

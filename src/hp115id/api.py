@@ -442,3 +442,33 @@ __all__ = ["bundled_aircraft_path", "design_input", "estimate", "extrapolate", "
            "limit_cycles",
            "load_aircraft", "propagate_uncertainty", "read_record", "read_table",
            "sweep_alpha"]
+
+
+def calibrate(facts: str | Path | Any, aircraft: Aircraft | str | Path | None = None,
+              exact: bool = True) -> Any:
+    """Fit a model's free sideslip coefficients to stated facts (the paper's: neutral damping
+    at 19 deg in flight, 0.4 Hz, +-30 deg of bank at 21 deg, ...).
+
+    Parameters
+    ----------
+    facts : path or FactsFile
+        A facts TOML (``[[fact]]`` with quantity, alpha_deg, variant, value, tolerance, quote,
+        where; ``[[free]]`` with name, low, high: see :mod:`hp115id.calibration`), or one read.
+    aircraft : Aircraft or path, optional
+        The starting model (default: the bundled HP 115).
+    exact : bool
+        Check the calibrated model's cycle facts on exact periodic orbits too.
+
+    Returns
+    -------
+    Calibration
+        ``.aircraft`` (the calibrated model; ``.to_toml_text()`` writes it), ``.parameters``
+        (start, value, sd per coefficient), ``.correlation``, ``.facts`` (per fact the stated
+        value, the model's before and after, the residual in tolerances) and ``.conflicts``.
+    """
+    from hp115id.calibration import FactsFile
+    from hp115id.calibration import calibrate as fit
+
+    model = aircraft if isinstance(aircraft, Aircraft) else load_aircraft(aircraft)
+    facts_file = facts if isinstance(facts, FactsFile) else FactsFile.read(facts)
+    return fit(model, facts_file, exact=exact)

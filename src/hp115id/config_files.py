@@ -87,3 +87,44 @@ def validate(model: type[M], raw: Any, source: str | Path) -> M:
         where = ".".join(str(p) for p in first["loc"]) or "(top level)"
         more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
         raise InputFileError(f"{source}: {where}: {first['msg']}{more}") from None
+
+
+def toml_text(data: dict[str, Any], header: str = "") -> str:
+    """TOML for nested tables of numbers, strings, booleans and (nested) lists of them, which
+    :func:`tomllib.loads` reads back to ``data`` exactly (floats as ``repr`` writes them).
+    ``header`` becomes comment lines at the top."""
+    lines = [f"# {line}".rstrip() for line in header.splitlines()]
+    if lines:
+        lines.append("")
+
+    def value(v: Any, where: str) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, int | float):
+            if v != v or v in (float("inf"), float("-inf")):
+                raise ValueError(f"{where}: TOML has no finite form of {v!r}")
+            return repr(float(v)) if isinstance(v, float) else str(v)
+        if isinstance(v, str):
+            return json.dumps(v, ensure_ascii=False)
+        if isinstance(v, list | tuple):
+            return "[" + ", ".join(value(x, where) for x in v) + "]"
+        raise ValueError(f"{where}: cannot write a {type(v).__name__} to TOML")
+
+    def table(d: dict[str, Any], path: list[str]) -> None:
+        scalars = {k: v for k, v in d.items() if not isinstance(v, dict)}
+        if path and (scalars or not d):
+            lines.append("[" + ".".join(_key(p) for p in path) + "]")
+        for k, v in scalars.items():
+            lines.append(f"{_key(k)} = {value(v, '.'.join([*path, k]))}")
+        if scalars:
+            lines.append("")
+        for k, v in d.items():
+            if isinstance(v, dict):
+                table(v, [*path, k])
+
+    table(data, [])
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def _key(name: str) -> str:
+    return name if name.replace("_", "").replace("-", "").isalnum() else json.dumps(name)

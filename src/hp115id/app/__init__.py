@@ -76,6 +76,7 @@ TASKS: dict[str, str] = {
     "estimate": "hp115id.app.estimate_tasks:estimate",
     "derivatives": "hp115id.app.estimate_tasks:derivatives",
     "fit_static": "hp115id.app.fit_tasks:fit_static",
+    "calibrate": "hp115id.app.fit_tasks:calibrate",
     "predict_from_fits": "hp115id.app.fit_tasks:predict_from_fits",
     "figure": "hp115id.app.figure_tasks:figure",
     "report": "hp115id.app.report_tasks:report",

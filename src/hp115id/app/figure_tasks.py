@@ -30,7 +30,7 @@ def _cell(value: Any) -> str:
     return str(value)
 
 
-def _write_table(table: Any, out: Path, float_format: str | None = None) -> list[Path]:
+def write_table(table: Any, out: Path, float_format: str | None = None) -> list[Path]:
     from hp115id.io import write_text_atomic
 
     csv, md = out.with_suffix(".csv"), out.with_suffix(".md")
@@ -72,7 +72,7 @@ def figure(kind: str, out: str | Path, sweep_files: list[str] | None = None,
     if table is not None:
         fmt = "%.4g" if kind in ("table2", "extrapolation-table", "n3-comparison",
                                  "prediction-table") else None
-        written = _write_table(table, target, fmt)
+        written = write_table(table, target, fmt)
         return Outcome(table, written, [f"wrote {written[0]} and {written[1]}"])
     fig = _figure(kind, labelled(sweep_files), labelled(branch_files), extrapolations,
                   record, approx, exact, title, labelled(prediction_files), estimate_files,

@@ -1,9 +1,11 @@
-"""Tasks on tunnel tables: ``fit-static`` and ``predict-from-fits``."""
+"""Tasks that fit the model: ``fit-static`` and ``predict-from-fits`` (tunnel tables) and
+``calibrate`` (stated facts)."""
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 from hp115id.app import Outcome, aircraft_from, count, output, write_json
 from hp115id.errors import ParameterError
@@ -60,3 +62,50 @@ def predict_from_fits(fits: list[str | Path], aircraft: str | Path | None = None
         else:
             lines.append(f"alpha = {r['alpha_deg']:g} deg: no stable limit cycle")
     return Outcome(result, write_json(result, out), lines, json=result)
+
+
+def calibrate(facts: str | Path, out: str | Path, aircraft: str | Path | None = None,
+              table: str | Path | None = None, exact: bool = True) -> Outcome:
+    """Fit the facts file's free coefficients to its facts through the averaging method;
+    write the calibrated model (TOML) and, with ``table``, the facts table (CSV + Markdown):
+    per fact the stated value, the model's before and after (averaging, exact orbits) and the
+    residual in tolerances."""
+    from hp115id.calibration import FactsFile
+    from hp115id.calibration import calibrate as fit
+    from hp115id.io import write_text_atomic
+
+    target = output(out, (".toml",), inputs=(facts,))
+    if table is not None:
+        output(table, (".md", ".csv"), "--table")
+    cal = fit(aircraft_from(aircraft), FactsFile.read(facts), exact=exact)
+    header = (f"Calibrated by hp115id calibrate {facts} from "
+              f"{aircraft or 'the bundled HP 115 model'}:\n"
+              + "\n".join(f"  {k} = {v['value']:.6g} +- {v['sd']:.2g} (was {v['start']:.6g})"
+                          for k, v in cal.parameters.items())
+              + f"\n{int(cal.facts['met'].sum())} of {len(cal.facts)} facts met within their "
+                "tolerance (see the facts file for each fact's place in the paper).")
+    write_text_atomic(target, cal.aircraft.to_toml_text(header))
+    written = [target]
+    if table is not None:
+        written += _facts_table(cal, Path(table))
+    lines = [f"{row.fact}: stated {row.stated:g}, model {row.model:.4g} "
+             f"(was {row.model_before:.4g}), residual {row.residual:+.2f} tolerances"
+             + ("" if row.met else "  NOT MET") for row in cal.facts.itertuples()]
+    lines += [f"{k} = {v['value']:.6g} +- {v['sd']:.2g} (was {v['start']:.6g})"
+              for k, v in cal.parameters.items()]
+    alone = "no single other fact (the free coefficients cannot meet it)"
+    lines += [f"{fact} conflicts with: {', '.join(others) or alone}"
+              for fact, others in cal.conflicts.items()]
+    lines.append(f"wrote {', '.join(str(w) for w in written)}")
+    return Outcome(cal, written, lines, json=cal.to_dict())
+
+
+def _facts_table(cal: Any, table: Path) -> list[Path]:
+    from hp115id.app.figure_tasks import write_table
+
+    frame = cal.facts.rename(columns={
+        "stated": "paper", "model_before": "model before", "model": "model (averaging)",
+        "model_exact": "model (exact orbit)", "residual": "residual [tolerances]"})
+    frame = frame[["fact", "paper", "tolerance", "model before", "model (averaging)",
+                   "model (exact orbit)", "residual [tolerances]", "met", "where"]]
+    return write_table(frame, table.with_suffix(".md"))

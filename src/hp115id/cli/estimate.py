@@ -1,5 +1,5 @@
-"""Commands of estimation and fitting: ``estimate``, ``derivatives``, ``fit-static``,
-``predict-from-fits``."""
+"""Commands of estimation and fitting: ``estimate``, ``derivatives``, ``calibrate``,
+``fit-static``, ``predict-from-fits``."""
 
 from __future__ import annotations
 
@@ -50,6 +50,24 @@ def derivatives(
     """Derivatives against alpha from every method on the pipeline's Dutch-roll records,
     beside the model's truth (one row per record, method and parameter)."""
     emit(estimate_tasks.derivatives(config, out, quiet), quiet)
+
+
+@app.command()
+def calibrate(
+    facts: Annotated[Path, typer.Argument(help="Facts TOML ([[fact]] and [[free]] tables, "
+                                          "e.g. data/raw/hp115/facts.toml).")],
+    out: Annotated[Path, typer.Option("--out", help="The calibrated model (TOML).")],
+    aircraft: AircraftOpt = None,
+    table: Annotated[Path | None, typer.Option(
+        help="Also write the facts table here (Markdown and CSV).")] = None,
+    exact: Annotated[bool, typer.Option(
+        "--exact/--no-exact", help="Check the cycle facts on exact orbits.")] = True,
+    as_json: JsonOpt = False,
+) -> None:
+    """Fit the free sideslip coefficients of a model to stated facts (neutral damping, frequency,
+    bank and yaw amplitudes, ...) through the averaging method; per fact the value reached and
+    its residual in tolerances, the coefficients' uncertainty, and which facts conflict."""
+    emit(fit_tasks.calibrate(facts, out, aircraft, table, exact), as_json=as_json)
 
 
 @app.command("fit-static")

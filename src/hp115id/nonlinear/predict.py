@@ -41,19 +41,20 @@ def predict_from_fits(aircraft: Aircraft, variant: str, fit_files: list[dict[str
                       method: str = "approx") -> list[dict[str, Any]]:
     """The limit cycle at every alpha of the Cn fits, with y and l replaced where fitted too.
 
-    The variant's side-force scale applies to a fitted y as it does to the model's (the
-    ``simulator`` variant halves it)."""
+    The variant's factors apply to fitted y, l, n as they do to the model's (the
+    ``simulator`` variant halves y)."""
     coeffs = coefficients_by_alpha(fit_files)
-    scale = aircraft.variant(variant).side_force_scale
+    var = aircraft.variant(variant)
+    scale = var.side_force_scale
     predict = predict_exact if method == "exact" else predict_approx
     rows = []
     for alpha_deg in sorted(coeffs["n"]):
         fc = aircraft.at(math.radians(alpha_deg), variant)
-        changes: dict[str, Any] = {"n": np.array(coeffs["n"][alpha_deg])}
+        changes: dict[str, Any] = {"n": var.yawing_moment_scale * np.array(coeffs["n"][alpha_deg])}
         if alpha_deg in coeffs.get("y", {}):
             changes["y"] = scale * np.array(coeffs["y"][alpha_deg])
         if alpha_deg in coeffs.get("l", {}):
-            changes["l"] = np.array(coeffs["l"][alpha_deg])
+            changes["l"] = var.rolling_moment_scale * np.array(coeffs["l"][alpha_deg])
         fitted = predict(LateralDynamics.from_condition(fc.replace(**changes)))
         stable = fitted.stable
         stable_truth = predict(LateralDynamics.from_condition(fc)).stable

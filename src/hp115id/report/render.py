@@ -1,23 +1,21 @@
 """Render a :class:`ReportContent` as one self-contained HTML file (figures inlined as SVG,
-styles inline, no network) and as a PDF (matplotlib ``PdfPages``: a title page with the
-headline table, one page per table and one per figure)."""
+styles inline, no network) and as a PDF: the same HTML printed by WeasyPrint with its print
+styles (A4, tables that fit the page or split across pages, figures as vector graphics)."""
 
 from __future__ import annotations
 
 import re
-import textwrap
 from importlib.metadata import version
 from pathlib import Path
+from typing import Any
 
-import matplotlib.image as mpimg
-import matplotlib.pyplot as plt
 from jinja2 import Environment, PackageLoader, select_autoescape
-from matplotlib.backends.backend_pdf import PdfPages
 
 from hp115id.io import atomic_write, write_text_atomic
-from hp115id.report.content import ReportContent, TableItem
+from hp115id.report.content import ReportContent
 
-A4 = (8.27, 11.69)
+#: tables with more columns than this are printed on landscape pages, in a smaller font
+WIDE_COLUMNS = 8
 
 
 def inline_svg(path: Path) -> str:
@@ -34,67 +32,41 @@ def inline_svg(path: Path) -> str:
                          svg))
 
 
-def render_html(content: ReportContent, out: Path) -> None:
-    """Write the HTML report (atomically)."""
+def html_text(content: ReportContent) -> str:
+    """The report as one self-contained HTML page (screen and print styles)."""
     env = Environment(loader=PackageLoader("hp115id.report", "templates"),
                       autoescape=select_autoescape(["html", "j2"]))
     template = env.get_template("report.html.j2")
     svgs = {f.number: inline_svg(f.svg) for f in content.figures}
-    write_text_atomic(out, template.render(report=content, svgs=svgs,
-                                           version=version("hp115id")))
+    return template.render(report=content, svgs=svgs, version=version("hp115id"),
+                           wide_columns=WIDE_COLUMNS)
 
 
-def _wrap(text: str, width: int = 95) -> str:
-    return "\n".join(textwrap.wrap(text, width))
-
-
-def _table_page(pdf: PdfPages, title: str, header: list[str], rows: list[list[str]],
-                note: str = "") -> None:
-    fig = plt.figure(figsize=A4)
-    fig.text(0.06, 0.95, _wrap(title, 90), fontsize=10, va="top", weight="bold")
-    ax = fig.add_axes((0.04, 0.08, 0.92, 0.8))
-    ax.axis("off")
-    if rows:
-        table = ax.table(cellText=rows, colLabels=header, loc="upper center",
-                         cellLoc="left")
-        table.auto_set_font_size(False)
-        table.set_fontsize(7 if len(header) <= 6 else 5.5)
-        table.scale(1.0, 1.3)
-    if note:
-        fig.text(0.06, 0.04, _wrap(note, 110), fontsize=6.5, color="#555")
-    pdf.savefig(fig)
-    plt.close(fig)
+def render_html(content: ReportContent, out: Path) -> None:
+    """Write the HTML report (atomically)."""
+    write_text_atomic(out, html_text(content))
 
 
 def render_pdf(content: ReportContent, out: Path) -> int:
-    """Write the PDF report (atomically); returns the number of pages."""
-    pages = 0
-    with atomic_write(out, "wb") as handle, PdfPages(handle) as pdf:
-        rows = [[h.label, f"{h.value} {h.unit}".strip(), _wrap(h.command, 60)]
-                for h in content.headline]
-        _table_page(pdf, f"{content.title}\n\n{_wrap(content.intro)}\n\nHeadline numbers",
-                    ["quantity", "value", "reproduce with"], rows,
-                    f"Pipeline {content.config}: every figure, table and number is read from "
-                    "the files its stage wrote.")
-        pages += 1
-        for t in content.tables:
-            _table_page(pdf, _caption("Table", t), t.header, t.rows, f"From {t.source}")
-            pages += 1
-        for f in content.figures:
-            fig = plt.figure(figsize=A4)
-            image = mpimg.imread(f.png)
-            ax = fig.add_axes((0.04, 0.2, 0.92, 0.75))
-            ax.imshow(image)
-            ax.axis("off")
-            fig.text(0.06, 0.16, _wrap(f"Figure {f.number}. {f.caption} (paper: {f.paper})",
-                                       100), fontsize=9, va="top")
-            fig.text(0.06, 0.05, _wrap(f"Drawn by {f.source}", 110), fontsize=6.5,
-                     color="#555")
-            pdf.savefig(fig)
-            plt.close(fig)
-            pages += 1
-    return pages
+    """Print the HTML report to PDF (atomically) with WeasyPrint: A4, text wrapped in its
+    cells, tables split across pages with their headers repeated, tables of more than
+    :data:`WIDE_COLUMNS` columns on landscape pages, figures as vector graphics. Returns the
+    number of pages."""
+    document = print_document(content)
+    with atomic_write(out, "wb") as handle:
+        document.write_pdf(handle)
+    return len(document.pages)
 
 
-def _caption(kind: str, t: TableItem) -> str:
-    return f"{kind} {t.number}. {t.caption} (paper: {t.paper})"
+def print_document(content: ReportContent) -> Any:
+    """The laid-out print document (:class:`weasyprint.Document`), for writing or checking."""
+    import logging
+    import warnings
+
+    from weasyprint import HTML
+
+    logging.getLogger("weasyprint").setLevel(logging.ERROR)
+    logging.getLogger("fontTools").setLevel(logging.ERROR)
+    with warnings.catch_warnings():  # its notice that a future version needs HarfBuzz-Subset
+        warnings.simplefilter("ignore", DeprecationWarning)
+        return HTML(string=html_text(content), base_url=str(Path.cwd())).render()

@@ -1,0 +1,132 @@
+"""Calibration to stated facts: known coefficients recovered from facts a known model gives,
+an inconsistent fact named in the conflict report, the paper's facts file, the command."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hp115id
+from hp115id.aircraft import Aircraft
+from hp115id.calibration import (
+    Fact,
+    FactsFile,
+    FreeCoefficient,
+    calibrate,
+    coefficient,
+    fact_value,
+    with_coefficients,
+)
+from hp115id.errors import ParameterError
+from hp115id.results import same_state
+from tests.conftest import ROOT
+from tests.test_cli import run
+
+FACTS = ROOT / "data" / "raw" / "hp115" / "facts.toml"
+FREE = ["n1[0]", "n3[0]", "l1[1]"]
+
+
+def _facts_of(aircraft: Aircraft) -> list[Fact]:
+    """Facts with the values the model gives and tight tolerances."""
+    shapes = [("neutral flight", "neutral_damping_alpha_deg", None, "flight", 0.05),
+              ("neutral simulator", "neutral_damping_alpha_deg", None, "simulator", 0.05),
+              ("bank 21", "bank_amplitude_deg", 21.0, "flight", 0.2),
+              ("bank 25", "bank_amplitude_deg", 25.0, "flight", 0.2),
+              ("frequency 21", "cycle_frequency_hz", 21.0, "flight", 0.002)]
+    facts = [Fact(name=n, quantity=q, alpha_deg=a, variant=v, value=0.0, tolerance=t)
+             for n, q, a, v, t in shapes]
+    return [f.model_copy(update={"value": fact_value(aircraft, f)}) for f in facts]
+
+
+def test_calibration_recovers_known_coefficients_from_the_facts_they_give() -> None:
+    truth_model = hp115id.load_aircraft()
+    truth = {n: coefficient(truth_model, n) for n in FREE}
+    facts = _facts_of(truth_model)
+    start = with_coefficients(truth_model, {"n1[0]": 1.05 * truth["n1[0]"],
+                                            "n3[0]": 0.8 * truth["n3[0]"],
+                                            "l1[1]": 1.05 * truth["l1[1]"]})
+    cal = calibrate(start, facts, [FreeCoefficient(name=n) for n in FREE])
+    for name in FREE:
+        assert cal.parameters[name]["value"] == pytest.approx(truth[name], rel=0.01), name
+        assert abs(cal.parameters[name]["start"] - truth[name]) > 0.04 * abs(truth[name])
+    assert cal.facts["met"].all() and not cal.conflicts
+    # the exact orbits agree with the averaging the fit used (first-harmonic amplitudes)
+    cycles = cal.facts.dropna(subset=["model_exact"])
+    np.testing.assert_allclose(cycles["model_exact"], cycles["model"], rtol=0.01)
+    assert set(cal.correlation.index) == set(FREE)
+    assert np.allclose(np.diag(cal.correlation), 1.0)
+
+
+def test_the_conflict_report_names_the_inconsistent_fact() -> None:
+    """Two facts about the same quantity that cannot both hold: neutral damping at 19 deg
+    and at 17 deg (flight), with only n1[0] free to move it; the others consistent."""
+    model = hp115id.load_aircraft()
+    facts = [*_facts_of(model)[:1],
+             Fact(name="neutral flight again, at 17 deg", quantity="neutral_damping_alpha_deg",
+                  value=17.0, tolerance=0.3)]
+    cal = calibrate(model, facts, [FreeCoefficient(name="n1[0]", low=0.02, high=0.3)],
+                    exact=False)
+    unmet = set(cal.facts.loc[~cal.facts["met"], "fact"])
+    assert unmet  # the best compromise meets neither exactly
+    for fact in unmet:
+        other = ({f.name for f in facts} - {fact}).pop()
+        assert cal.conflicts[fact] == [other]
+
+
+def test_the_papers_facts_are_all_met_by_the_calibrated_model() -> None:
+    facts = FactsFile.read(FACTS)
+    assert len(facts.fact) >= 9 and all(f.quote and f.where for f in facts.fact)
+    cal = hp115id.calibrate(FACTS)
+    table = cal.facts.set_index("fact")
+    assert table["met"].all(), table[["stated", "model", "residual"]]
+    # the bundled model misses the 30-deg bank amplitude and the simulator's 30 deg at 13 deg
+    before = (table["model_before"] - table["stated"]) / table["tolerance"]
+    assert before["bank +-40 deg at 30 deg (flight)"] < -1
+    assert before["simulated bank about 30 deg, 2 deg above divergence (13 deg)"] > 1
+    assert "Calibration(9 of 9 facts met" in repr(cal)
+
+
+def test_cli_writes_a_model_that_reads_back(tmp_path: Path,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    out, table = tmp_path / "calibrated.toml", tmp_path / "facts_table.md"
+    code, printed, err = run(["calibrate", str(FACTS), "--out", str(out), "--table",
+                              str(table), "--no-exact", "--json"], capsys)
+    assert code == 0, err
+    result = json.loads(printed)
+    model = Aircraft.from_toml(out)
+    for name, p in result["parameters"].items():
+        assert coefficient(model, name) == p["value"]
+    assert tomllib.loads(out.read_text())["name"] == "HP 115"
+    assert "| fact | paper |" in table.read_text()
+    assert same_state(Aircraft.from_toml(out), model)
+
+
+@pytest.mark.parametrize(("text", "needle"), [
+    ('[[fact]]\nname = "x"\nquantity = "bank_amplitude_deg"\nvalue = 30\ntolerance = 3\n'
+     '[[free]]\nname = "n3[0]"\n', "needs alpha_deg"),
+    ('[[fact]]\nname = "x"\nquantity = "colour"\nvalue = 1\ntolerance = 1\n'
+     '[[free]]\nname = "n3[0]"\n', "quantity"),
+    ('[[fact]]\nname = "x"\nquantity = "neutral_damping_alpha_deg"\nvalue = 19\n'
+     'tolerance = 0\n[[free]]\nname = "n3[0]"\n', "tolerance"),
+])
+def test_bad_facts_files_are_one_line_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                             text: str, needle: str) -> None:
+    path = tmp_path / "facts.toml"
+    path.write_text(text)
+    code, _, err = run(["calibrate", str(path), "--out", str(tmp_path / "m.toml")], capsys)
+    assert code == 2 and needle in err and "Traceback" not in err, err
+
+
+def test_unknown_coefficient_names_are_refused() -> None:
+    model = hp115id.load_aircraft()
+    with pytest.raises(ParameterError, match="DERIVATIVE"):
+        coefficient(model, "n2[0]")
+    with pytest.raises(ParameterError, match="no beta"):
+        coefficient(model, "l3[0]")
+    with pytest.raises(ParameterError, match=r"variants\.NAME\.FIELD"):
+        with_coefficients(model, {"variants.tunnel.side_force_scale": 1.0})
+    assert coefficient(with_coefficients(model, {"n3[4]": 2.0}), "n3[4]") == 2.0
