@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import tomllib
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -130,3 +131,81 @@ def test_unknown_coefficient_names_are_refused() -> None:
     with pytest.raises(ParameterError, match=r"variants\.NAME\.FIELD"):
         with_coefficients(model, {"variants.tunnel.side_force_scale": 1.0})
     assert coefficient(with_coefficients(model, {"n3[4]": 2.0}), "n3[4]") == 2.0
+
+
+def _steady_beta(cycle: Any, t: np.ndarray) -> np.ndarray:
+    """The exact orbit's sideslip over ``t``, by its Fourier series (a steady oscillation)."""
+    beta = cycle.orbit.samples[0]
+    c = np.fft.rfft(beta) / len(beta)
+    k = np.arange(len(c))
+    phase = np.exp(1j * np.outer(t + 0.37, k * 2 * np.pi / cycle.period_s))
+    return np.asarray((phase @ (c * np.where(k == 0, 1, 2))).real)
+
+
+def test_n3_from_observed_amplitudes_has_honest_standard_errors() -> None:
+    """Steady oscillations of the model at 20, 22 and 25 deg (flight), 40 s of sideslip with
+    0.1 deg of white noise, 50 seeds: the first-harmonic amplitude by harmonic regression with
+    its standard error, then the level of n3 fitted on exact orbits from 1.5 times the truth.
+    The 2-se interval covers the truth in 90-99 % of the seeds (measured: 45 of 50; over 200
+    seeds 95.5 %) and the scatter matches the standard errors."""
+    from hp115id.limitcycle.record import steady_amplitude
+
+    model = hp115id.load_aircraft()
+    t = np.arange(0, 40.0 + 1e-9, 0.05)
+    clean = {a: _steady_beta(hp115id.limit_cycles(model, a, "flight", "exact").stable, t)
+             for a in (20.0, 22.0, 25.0)}
+    z = []
+    for seed in range(50):
+        rng = np.random.default_rng(seed)
+        facts = []
+        for alpha, beta in clean.items():
+            est = steady_amplitude(t, beta + 0.0017 * rng.standard_normal(len(t)))
+            facts.append(Fact(name=f"beta at {alpha}", quantity="sideslip_amplitude_deg",
+                              alpha_deg=alpha, value=np.degrees(est.amplitude),
+                              tolerance=np.degrees(est.amplitude_sd)))
+        cal = calibrate(model, facts, [FreeCoefficient(name="scale:n3", low=0.2, high=5.0)],
+                        exact=False, find_conflicts=False, method="exact",
+                        start={"scale:n3": 1.5})
+        p = cal.parameters["scale:n3"]
+        z.append((p["value"] - 1.0) / p["sd"])
+    coverage = float(np.mean(np.abs(z) < 2))
+    assert 0.90 <= coverage <= 0.99, coverage
+    assert 0.7 < float(np.std(z)) < 1.4
+
+
+def test_steady_amplitude_standard_error_matches_its_scatter() -> None:
+    from hp115id.limitcycle.record import steady_amplitude
+
+    cycle = hp115id.limit_cycles(hp115id.load_aircraft(), 22.0, "flight", "exact").stable
+    t = np.arange(0, 40.0 + 1e-9, 0.05)
+    beta = _steady_beta(cycle, t)
+    assert steady_amplitude(t, beta).amplitude == pytest.approx(cycle.sigma_s_rad, rel=1e-7)
+    rng = np.random.default_rng(4)
+    fits = [steady_amplitude(t, beta + 0.0017 * rng.standard_normal(len(t)))
+            for _ in range(200)]
+    z = np.array([(f.amplitude - cycle.sigma_s_rad) / f.amplitude_sd for f in fits])
+    assert 0.85 < z.std() < 1.15 and abs(z.mean()) < 0.25
+    assert fits[0].frequency_hz == pytest.approx(cycle.frequency_hz, abs=5 * fits[0]
+                                                 .frequency_sd_hz)
+
+
+def test_cli_n3_from_the_bundled_growth_records(tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    extrapolations = []
+    for alpha in (20, 21, 23):
+        out = tmp_path / f"e{alpha}.json"
+        code, _, err = run(["extrapolate", f"data/raw/hp115/growth_flight_a{alpha}.csv",
+                            "--out", str(out)], capsys)
+        assert code == 0, err
+        extrapolations += ["--observed", str(out)]
+    code, printed, err = run(["calibrate", *extrapolations, "--free", "scale:n3=1.5:0.2:5",
+                              "--method", "exact", "--no-exact", "--out",
+                              str(tmp_path / "m.toml"), "--json"], capsys)
+    assert code == 0, err
+    p = json.loads(printed)["parameters"]["scale:n3"]
+    assert abs(p["value"] - 1.0) < 2 * p["sd"] and p["start"] == 1.5
+    code, _, err = run(["calibrate", "--out", str(tmp_path / "x.toml")], capsys)
+    assert code == 2 and "--observed" in err
+    code, _, err = run(["calibrate", *extrapolations, "--free", "n3[0]=a:0:1", "--out",
+                        str(tmp_path / "x.toml")], capsys)
+    assert code == 2 and "NAME[=START][:LOW:HIGH]" in err

@@ -22,7 +22,8 @@ A facts file (TOML)::
     where = "Flight tests, p. 2"
 
 Coefficient names: ``y1[k]``, ``l1[k]``, ``n1[k]``, ``n3[k]``, ... (the coefficient of
-``alpha^k``, alpha in rad, of that sideslip derivative's polynomial), and
+``alpha^k``, alpha in rad, of that sideslip derivative's polynomial), ``scale:n3`` (a factor
+on that derivative's whole polynomial: its level at every alpha, its shape kept) and
 ``variants.NAME.FIELD`` for a variant's factor (``side_force_scale``,
 ``rolling_moment_scale``, ``yawing_moment_scale``).
 
@@ -108,7 +109,11 @@ class FactsFile(StrictModel):
 
 # ------------------------------------------------------------------ the model's parameters
 def coefficient(aircraft: Aircraft, name: str) -> float:
-    """The current value of a free coefficient (see the module docstring)."""
+    """The current value of a free coefficient (see the module docstring); a ``scale:NAME``
+    factor is 1 on the model it scales."""
+    if name.startswith("scale:"):
+        _scaled_place(aircraft, name)
+        return 1.0
     if name.startswith("variants."):
         variant, attr = _variant_field(aircraft, name)
         return float(getattr(aircraft.variants[variant], attr))
@@ -122,6 +127,10 @@ def with_coefficients(aircraft: Aircraft, values: dict[str, float]) -> Aircraft:
     side = {k: [list(c) for c in getattr(aircraft.sideslip, k)] for k in ("y", "l", "n")}
     variants = {k: v.model_copy() for k, v in aircraft.variants.items()}
     for name, value in values.items():
+        if name.startswith("scale:"):
+            key, row = _scaled_place(aircraft, name)
+            side[key][row] = [float(value) * c for c in side[key][row]]
+            continue
         if name.startswith("variants."):
             variant, attr = _variant_field(aircraft, name)
             variants[variant] = variants[variant].model_copy(update={attr: float(value)})
@@ -145,6 +154,14 @@ def _coefficient_place(aircraft: Aircraft, name: str) -> tuple[str, int, int]:
         raise ParameterError(f"free coefficient {name!r}: the model's {key}(beta) has no "
                              f"beta^{2 * row + 1} term")
     return key, row, int(match.group(2))
+
+
+def _scaled_place(aircraft: Aircraft, name: str) -> tuple[str, int]:
+    entry = sideslip_entry(name.removeprefix("scale:"))
+    if entry is None or entry[1] >= len(getattr(aircraft.sideslip, entry[0])):
+        raise ParameterError(f"free coefficient {name!r}: write scale:DERIVATIVE with a "
+                             "sideslip derivative of the model (scale:n3)")
+    return entry
 
 
 def _variant_field(aircraft: Aircraft, name: str) -> tuple[str, str]:
@@ -270,7 +287,8 @@ class Calibration(Result):
 
 def calibrate(aircraft: Aircraft, facts: FactsFile | Sequence[Fact],
               free: Sequence[FreeCoefficient] | None = None, exact: bool = True,
-              find_conflicts: bool = True) -> Calibration:
+              find_conflicts: bool = True, method: str = "approx",
+              start: dict[str, float] | None = None) -> Calibration:
     """Fit the free coefficients to the facts through the averaging method.
 
     Parameters
@@ -285,6 +303,11 @@ def calibrate(aircraft: Aircraft, facts: FactsFile | Sequence[Fact],
         Also evaluate the calibrated model's cycle facts on exact orbits.
     find_conflicts : bool
         When facts are not met, refit without each fact in turn to find which conflict.
+    method : {"approx", "exact"}
+        The limit cycles the fit itself uses: averaging (the paper's) or exact orbits (for
+        observed amplitudes, which are the exact orbit's first harmonic).
+    start : dict, optional
+        Start values of free coefficients (default: the model's).
     """
     fact_list = list(facts.fact if isinstance(facts, FactsFile) else facts)
     free_list = list(free if free is not None else facts.free if isinstance(facts, FactsFile)
@@ -292,33 +315,36 @@ def calibrate(aircraft: Aircraft, facts: FactsFile | Sequence[Fact],
     if not free_list:
         raise ParameterError("calibrate: name at least one free coefficient")
     names = [f.name for f in free_list]
-    start = np.array([coefficient(aircraft, n) for n in names])
-    fit = _least_squares(aircraft, fact_list, free_list, start)
+    given = start or {}
+    start_values = np.array([given.get(n, coefficient(aircraft, n)) for n in names])
+    fit = _least_squares(aircraft, fact_list, free_list, start_values, method)
     calibrated = with_coefficients(aircraft, dict(zip(names, fit.x, strict=True)))
     residual = fit.fun
     cov = _covariance(fit.jac)
     sd = np.sqrt(np.diag(cov))
     parameters = {n: {"start": float(s), "value": float(v), "sd": float(d), "low": f.low,
                       "high": f.high}
-                  for n, s, v, d, f in zip(names, start, fit.x, sd, free_list, strict=True)}
+                  for n, s, v, d, f in zip(names, start_values, fit.x, sd, free_list,
+                                           strict=True)}
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(sd, sd)
-    table = _facts_table(aircraft, calibrated, fact_list, residual, exact)
+    begun = with_coefficients(aircraft, dict(zip(names, start_values, strict=True)))
+    table = _facts_table(begun, calibrated, fact_list, residual, exact)
     found: dict[str, list[str]] = {}
     if find_conflicts and not table["met"].all():
-        found = conflicts(aircraft, fact_list, free_list, fit.x)
+        found = conflicts(aircraft, fact_list, free_list, fit.x, method)
     return Calibration(calibrated, parameters, pd.DataFrame(corr, index=names, columns=names),
                        table, found, float(np.sum(residual**2)))
 
 
-def _residuals(aircraft: Aircraft, facts: Sequence[Fact], names: Sequence[str]
-               ) -> Callable[[np.ndarray], np.ndarray]:
+def _residuals(aircraft: Aircraft, facts: Sequence[Fact], names: Sequence[str],
+               method: str = "approx") -> Callable[[np.ndarray], np.ndarray]:
     def fun(x: np.ndarray) -> np.ndarray:
         model = with_coefficients(aircraft, dict(zip(names, x, strict=True)))
         out = []
         for f in facts:
             try:
-                value = fact_value(model, f)
+                value = fact_value(model, f, method)
             except ModelError:
                 value = math.nan
             out.append((value - f.value) / f.tolerance if math.isfinite(value) else 1e3)
@@ -327,7 +353,7 @@ def _residuals(aircraft: Aircraft, facts: Sequence[Fact], names: Sequence[str]
 
 
 def _least_squares(aircraft: Aircraft, facts: Sequence[Fact], free: Sequence[FreeCoefficient],
-                   start: np.ndarray) -> Any:
+                   start: np.ndarray, method: str = "approx") -> Any:
     from scipy.optimize import least_squares
 
     names = [f.name for f in free]
@@ -339,7 +365,7 @@ def _least_squares(aircraft: Aircraft, facts: Sequence[Fact], free: Sequence[Fre
                       x0)
     x0 = np.where((x0 <= lo) | (x0 >= hi), inside, x0)
     steps = np.maximum(np.abs(x0), 1e-3) * 1e-4
-    return least_squares(_residuals(aircraft, facts, names), x0, bounds=(lo, hi),
+    return least_squares(_residuals(aircraft, facts, names, method), x0, bounds=(lo, hi),
                          x_scale=np.maximum(np.abs(x0), 1e-3), diff_step=steps / np.maximum(
                              np.abs(x0), 1e-3), xtol=1e-10, ftol=1e-10, max_nfev=400)
 
@@ -367,18 +393,60 @@ def _facts_table(before: Aircraft, after: Aircraft, facts: Sequence[Fact],
 
 
 def conflicts(aircraft: Aircraft, facts: Sequence[Fact], free: Sequence[FreeCoefficient],
-              best: np.ndarray) -> dict[str, list[str]]:
+              best: np.ndarray, method: str = "approx") -> dict[str, list[str]]:
     """For each fact the full fit does not meet, the facts whose removal lets the fit
     (restarted from ``best``) meet it."""
     names = [f.name for f in free]
-    full = _residuals(aircraft, facts, names)(best)
+    full = _residuals(aircraft, facts, names, method)(best)
     unmet = [i for i, r in enumerate(full) if abs(r) > 1.0]
     found: dict[str, list[str]] = {facts[i].name: [] for i in unmet}
     for j, dropped in enumerate(facts):
         others = [f for k, f in enumerate(facts) if k != j]
-        refit = _least_squares(aircraft, others, free, best)
-        after = _residuals(aircraft, facts, names)(refit.x)
+        refit = _least_squares(aircraft, others, free, best, method)
+        after = _residuals(aircraft, facts, names, method)(refit.x)
         for i in unmet:
             if i != j and abs(after[i]) <= 1.0:
                 found[facts[i].name].append(dropped.name)
     return found
+
+
+# ------------------------------------------------------------------ observed amplitudes
+def observed_facts(extrapolations: Sequence[dict[str, Any]], variant: str | None = None
+                   ) -> list[Fact]:
+    """Facts from ``hp115id extrapolate`` results (their JSON): each record's refined
+    terminal sideslip amplitude (the first harmonic of the limit cycle it grows into) with its
+    standard deviation as the tolerance, at the record's alpha and variant."""
+    facts = []
+    for e in extrapolations:
+        if e.get("alpha_deg") is None or e.get("channel", "beta") != "beta":
+            raise ParameterError(f"{e.get('record', 'an extrapolation')}: needs a sideslip "
+                                 "record whose sidecar gives alpha_deg")
+        sd = float(e["sigma_s_refined_sd"])
+        record = Path(str(e.get("record", ""))).stem
+        facts.append(Fact(
+            name=f"observed sideslip amplitude at {e['alpha_deg']:g} deg ({record})",
+            quantity="sideslip_amplitude_deg", alpha_deg=float(e["alpha_deg"]),
+            variant=variant or e.get("variant") or "flight",
+            value=math.degrees(float(e["sigma_s_refined"])), tolerance=math.degrees(sd),
+            quote="terminal amplitude extrapolated from the growing record (refined growth law)",
+            where=str(e.get("record", ""))))
+    return facts
+
+
+def parse_free(item: str) -> tuple[FreeCoefficient, float | None]:
+    """``NAME[=START][:LOW:HIGH]`` (``n3[0]=1.2:0:10``, ``scale:n3=1.5:0.2:5``) -> the
+    coefficient and its start."""
+    parts = item.split(":")
+    head, bounds = item, ""
+    if len(parts) >= 3:
+        head, bounds = ":".join(parts[:-2]), ":".join(parts[-2:])
+    name, _, start = head.partition("=")
+    try:
+        lo, hi = (float(b) for b in bounds.split(":")) if bounds else (-math.inf, math.inf)
+        first = float(start) if start else None
+    except ValueError:
+        raise ParameterError(f"--free {item!r}: write NAME[=START][:LOW:HIGH], e.g. "
+                             "n3[0]=1.2:0:10") from None
+    if not lo < hi:
+        raise ParameterError(f"--free {item!r}: low {lo:g} must be below high {hi:g}")
+    return FreeCoefficient(name=name.strip(), low=lo, high=hi), first

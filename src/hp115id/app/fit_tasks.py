@@ -64,22 +64,42 @@ def predict_from_fits(fits: list[str | Path], aircraft: str | Path | None = None
     return Outcome(result, write_json(result, out), lines, json=result)
 
 
-def calibrate(facts: str | Path, out: str | Path, aircraft: str | Path | None = None,
-              table: str | Path | None = None, exact: bool = True) -> Outcome:
-    """Fit the facts file's free coefficients to its facts through the averaging method;
-    write the calibrated model (TOML) and, with ``table``, the facts table (CSV + Markdown):
-    per fact the stated value, the model's before and after (averaging, exact orbits) and the
-    residual in tolerances."""
-    from hp115id.calibration import FactsFile
+def calibrate(facts: str | Path | None = None,
+              out: str | Path = "data/processed/aircraft_calibrated.toml",
+              aircraft: str | Path | None = None, table: str | Path | None = None,
+              exact: bool = True,
+              observed: list[str | Path] | None = None, free: list[str] | None = None,
+              method: str = "approx") -> Outcome:
+    """Fit free coefficients to stated facts (a facts file) and/or observed limit-cycle
+    amplitudes (``observed``: ``hp115id extrapolate`` results), through the averaging method
+    (or exact orbits, ``method``); write the calibrated model (TOML) and, with ``table``, the
+    facts table (CSV + Markdown): per fact the stated or observed value, the model's before and
+    after (averaging, exact orbits), the residual in tolerances, then the free coefficients.
+    ``free`` (``NAME[=START][:LOW:HIGH]``) replaces the file's free coefficients."""
+    from hp115id.calibration import FactsFile, observed_facts, parse_free
     from hp115id.calibration import calibrate as fit
+    from hp115id.config_files import read_json
     from hp115id.io import write_text_atomic
 
-    target = output(out, (".toml",), inputs=(facts,))
+    if facts is None and not observed:
+        raise ParameterError("calibrate: give a FACTS file, --observed extrapolations, or both")
+    if method not in ("approx", "exact"):
+        raise ParameterError(f"--method must be approx or exact, got {method!r}")
+    inputs = tuple(p for p in (facts, *(observed or [])) if p is not None)
+    target = output(out, (".toml",), inputs=inputs)
     if table is not None:
         output(table, (".md", ".csv"), "--table")
-    cal = fit(aircraft_from(aircraft), FactsFile.read(facts), exact=exact)
-    header = (f"Calibrated by hp115id calibrate {facts} from "
-              f"{aircraft or 'the bundled HP 115 model'}:\n"
+    facts_file = FactsFile.read(facts) if facts is not None else None
+    fact_list = [*(facts_file.fact if facts_file else []),
+                 *observed_facts([read_json(p, "extrapolation") for p in observed or []])]
+    parsed = [parse_free(item) for item in free or []]
+    free_list = [f for f, _ in parsed] or (facts_file.free if facts_file else [])
+    starts = {f.name: v for f, v in parsed if v is not None}
+    cal = fit(aircraft_from(aircraft), fact_list, free_list, exact=exact, method=method,
+              start=starts)
+    header = (f"Calibrated by hp115id calibrate {facts or ''} "
+              + " ".join(f"--observed {p}" for p in observed or [])
+              + f" from {aircraft or 'the bundled HP 115 model'}:\n"
               + "\n".join(f"  {k} = {v['value']:.6g} +- {v['sd']:.2g} (was {v['start']:.6g})"
                           for k, v in cal.parameters.items())
               + f"\n{int(cal.facts['met'].sum())} of {len(cal.facts)} facts met within their "
@@ -88,6 +108,10 @@ def calibrate(facts: str | Path, out: str | Path, aircraft: str | Path | None = 
     written = [target]
     if table is not None:
         written += _facts_table(cal, Path(table))
+    return Outcome(cal, written, _calibration_lines(cal, written), json=cal.to_dict())
+
+
+def _calibration_lines(cal: Any, written: list[Path]) -> list[str]:
     lines = [f"{row.fact}: stated {row.stated:g}, model {row.model:.4g} "
              f"(was {row.model_before:.4g}), residual {row.residual:+.2f} tolerances"
              + ("" if row.met else "  NOT MET") for row in cal.facts.itertuples()]
@@ -97,10 +121,12 @@ def calibrate(facts: str | Path, out: str | Path, aircraft: str | Path | None = 
     lines += [f"{fact} conflicts with: {', '.join(others) or alone}"
               for fact, others in cal.conflicts.items()]
     lines.append(f"wrote {', '.join(str(w) for w in written)}")
-    return Outcome(cal, written, lines, json=cal.to_dict())
+    return lines
 
 
 def _facts_table(cal: Any, table: Path) -> list[Path]:
+    import pandas as pd
+
     from hp115id.app.figure_tasks import write_table
 
     frame = cal.facts.rename(columns={
@@ -108,4 +134,9 @@ def _facts_table(cal: Any, table: Path) -> list[Path]:
         "model_exact": "model (exact orbit)", "residual": "residual [tolerances]"})
     frame = frame[["fact", "paper", "tolerance", "model before", "model (averaging)",
                    "model (exact orbit)", "residual [tolerances]", "met", "where"]]
-    return write_table(frame, table.with_suffix(".md"))
+    coefficients = pd.DataFrame([
+        {"fact": f"free coefficient {name}", "tolerance": p["sd"], "model before": p["start"],
+         "model (averaging)": p["value"], "where": f"bounds [{p['low']:g}, {p['high']:g}]"}
+        for name, p in cal.parameters.items()])
+    both = pd.concat([frame, coefficients], ignore_index=True).astype(object)
+    return write_table(both.where(both.notna(), ""), table.with_suffix(".md"))

@@ -54,20 +54,32 @@ def derivatives(
 
 @app.command()
 def calibrate(
-    facts: Annotated[Path, typer.Argument(help="Facts TOML ([[fact]] and [[free]] tables, "
-                                          "e.g. data/raw/hp115/facts.toml).")],
-    out: Annotated[Path, typer.Option("--out", help="The calibrated model (TOML).")],
+    facts: Annotated[Path | None, typer.Argument(
+        help="Facts TOML ([[fact]] and [[free]] tables, e.g. data/raw/hp115/facts.toml).")]
+    = None,
+    out: Annotated[Path, typer.Option("--out", help="The calibrated model (TOML).")]
+    = Path("data/processed/aircraft_calibrated.toml"),
     aircraft: AircraftOpt = None,
     table: Annotated[Path | None, typer.Option(
         help="Also write the facts table here (Markdown and CSV).")] = None,
     exact: Annotated[bool, typer.Option(
         "--exact/--no-exact", help="Check the cycle facts on exact orbits.")] = True,
+    observed: Annotated[list[Path] | None, typer.Option(
+        "--observed", help="JSON of `hp115id extrapolate`: its terminal sideslip amplitude "
+        "(with its sd) is a fact at the record's alpha; repeatable.")] = None,
+    free: Annotated[list[str] | None, typer.Option(
+        "--free", help="NAME[=START][:LOW:HIGH], e.g. n3[0]=1.2:0:10: a free coefficient "
+        "(replaces the file's); repeatable.")] = None,
+    method: Annotated[Method, typer.Option(
+        help="Limit cycles of the fit: approx (averaging) or exact orbits.")] = Method.approx,
     as_json: JsonOpt = False,
 ) -> None:
-    """Fit the free sideslip coefficients of a model to stated facts (neutral damping, frequency,
-    bank and yaw amplitudes, ...) through the averaging method; per fact the value reached and
-    its residual in tolerances, the coefficients' uncertainty, and which facts conflict."""
-    emit(fit_tasks.calibrate(facts, out, aircraft, table, exact), as_json=as_json)
+    """Fit free sideslip coefficients of a model to stated facts (neutral damping, frequency,
+    bank and yaw amplitudes, ...) or to observed limit-cycle amplitudes (n3 from flight);
+    per fact the value reached and its residual in tolerances, the coefficients' standard
+    errors and correlation, and which facts conflict."""
+    emit(fit_tasks.calibrate(facts, out, aircraft, table, exact, list(observed or []), free,
+                             method.value), as_json=as_json)
 
 
 @app.command("fit-static")

@@ -118,3 +118,53 @@ def true_terminal_amplitude(meta: dict[str, Any]) -> float | None:
         return None
     stable = predict_exact(dyn).stable
     return stable.sigma_s_rad if stable else None
+
+
+@dataclasses.dataclass(frozen=True)
+class SteadyAmplitude:
+    """First-harmonic amplitude of a steady oscillation, by :func:`steady_amplitude`.
+
+    Attributes
+    ----------
+    amplitude, amplitude_sd : float
+        First-harmonic amplitude and its standard error (the channel's unit).
+    frequency_hz, frequency_sd_hz : float
+        Its frequency and standard error.
+    """
+
+    amplitude: float
+    amplitude_sd: float
+    frequency_hz: float
+    frequency_sd_hz: float
+
+
+def steady_amplitude(t: np.ndarray, x: np.ndarray, harmonics: int = 3) -> SteadyAmplitude:
+    """Fit ``c + sum_k (a_k cos k w t + b_k sin k w t)`` (odd ``k <= harmonics``) to a steady
+    periodic record by nonlinear least squares in ``w`` (started from the FFT peak); the first
+    harmonic's amplitude ``sqrt(a_1^2 + b_1^2)`` with its standard error (residuals white)."""
+    from scipy.optimize import least_squares
+
+    t = np.asarray(t, dtype=float) - float(t[0])
+    x = np.asarray(x, dtype=float)
+    ks = np.arange(1, harmonics + 1, 2)
+
+    def design(w: float) -> np.ndarray:
+        return np.column_stack([np.ones_like(t), *[f(k * w * t) for k in ks
+                                                   for f in (np.cos, np.sin)]])
+
+    def residual(p: np.ndarray) -> np.ndarray:
+        X = design(p[0])
+        return np.asarray(X @ p[1:] - x)
+
+    w0 = 2 * math.pi * dominant_frequency_hz(t, x)
+    linear = np.linalg.lstsq(design(w0), x, rcond=None)[0]
+    fit = least_squares(residual, np.concatenate([[w0], linear]), x_scale="jac")
+    J = fit.jac
+    dof = max(len(x) - J.shape[1], 1)
+    cov = np.linalg.pinv(J.T @ J) * float(fit.fun @ fit.fun) / dof
+    a, b = fit.x[2], fit.x[3]
+    amplitude = math.hypot(a, b)
+    grad = np.zeros(len(fit.x))
+    grad[2], grad[3] = a / amplitude, b / amplitude
+    return SteadyAmplitude(amplitude, math.sqrt(float(grad @ cov @ grad)),
+                           fit.x[0] / (2 * math.pi), math.sqrt(cov[0, 0]) / (2 * math.pi))
