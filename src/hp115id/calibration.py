@@ -198,7 +198,7 @@ def neutral_damping_alpha_deg(aircraft: Aircraft, variant: str) -> float:
 
 def fact_value(aircraft: Aircraft, fact: Fact, method: str = "approx") -> float:
     """The model's value of ``fact``'s quantity (limit cycles by ``method``)."""
-    from hp115id.api import limit_cycles
+    from hp115id.limitcycle.lateral import predict_approx, predict_exact
 
     if fact.quantity == "neutral_damping_alpha_deg":
         return neutral_damping_alpha_deg(aircraft, fact.variant)
@@ -209,7 +209,8 @@ def fact_value(aircraft: Aircraft, fact: Fact, method: str = "approx") -> float:
     if fact.quantity == "dutch_roll_frequency_hz":
         return aircraft.at(alpha_deg=fact.alpha_deg, variant=fact.variant).modes() \
             .dutch_roll.frequency_hz
-    cycle = limit_cycles(aircraft, fact.alpha_deg, fact.variant, method).stable
+    predict = predict_exact if method == "exact" else predict_approx
+    cycle = predict(aircraft.at(alpha_deg=fact.alpha_deg, variant=fact.variant).dynamics()).stable
     if cycle is None:
         return 0.0
     amps = cycle.amplitudes

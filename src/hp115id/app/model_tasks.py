@@ -55,25 +55,33 @@ def modes(out: str | Path, aircraft: str | Path | None = None, variant: str = "f
 
 
 def plot_modes(sweeps: list[str], out: str | Path, records: list[str] | None = None,
-               t_start: float = 0.0) -> Outcome:
+               t_start: float = 0.0, methods: list[str] | None = None,
+               aircraft: str | Path | None = None) -> Outcome:
     """Dutch-roll frequency and damping against alpha from ``modes`` CSVs (Fig. 12), with the
     root of each free-oscillation record (``LABEL=CSV``, from ``t_start`` s; its alpha and
-    variant from the record's JSON sidecar) by the time-vector method's phasor fit, with
-    error bars of two standard deviations."""
+    variant from the record's JSON sidecar) by each of ``methods``: ``timevector`` (the
+    phasor fit, the default) and ``oe`` (output error on the paper's linear model of
+    ``aircraft``), with error bars of two standard deviations."""
+    chosen = list(methods or ["timevector"])
+    unknown = [m for m in chosen if m not in ("timevector", "oe")]
+    if unknown:
+        raise ParameterError(f"--method must be timevector or oe, got {unknown}")
     from hp115id.modes_over_alpha import ModeSweep
     from hp115id.report.figures import mode_sweep_figure, save_figure
 
     writable(Path(out).with_suffix(".png"))
     results = {label: read_result(ModeSweep, path) for label, path in labelled(sweeps).items()}
-    points = [_record_root(label, Path(path), t_start)
-              for label, path in labelled(records or []).items()]
+    points = [_record_root(label, Path(path), t_start, method, aircraft)
+              for label, path in labelled(records or []).items() for method in chosen]
     written = save_figure(mode_sweep_figure(results, points), out)
     return Outcome(points, written, [f"wrote {w}" for w in written])
 
 
-def _record_root(label: str, path: Path, t_start: float) -> dict[str, Any]:
+def _record_root(label: str, path: Path, t_start: float, method: str = "timevector",
+                 aircraft: str | Path | None = None) -> dict[str, Any]:
     from hp115id.api import read_record
     from hp115id.config_files import read_json
+    from hp115id.estimation.record_roots import output_error_root
     from hp115id.estimation.time_vector import free_oscillation_root
 
     sidecar = path.with_suffix(".json")
@@ -81,6 +89,12 @@ def _record_root(label: str, path: Path, t_start: float) -> dict[str, Any]:
     if "alpha_deg" not in meta:
         raise ParameterError(f"{path}: plot-modes --records needs the record's trim alpha "
                              f"in its sidecar {sidecar} ('alpha_deg')")
-    root = free_oscillation_root(read_record(path).frame, t_start)
-    return {"label": label, "alpha_deg": float(meta["alpha_deg"]),
+    frame = read_record(path).frame
+    if method == "oe":
+        fc = aircraft_from(aircraft).at(alpha_deg=float(meta["alpha_deg"]),
+                                        variant=str(meta.get("variant", "flight")))
+        root = output_error_root(frame, fc)  # the whole record: input and free oscillation
+    else:
+        root = free_oscillation_root(frame, t_start)
+    return {"label": label, "alpha_deg": float(meta["alpha_deg"]), "method": method,
             "variant": str(meta.get("variant", "")), **root}

@@ -57,6 +57,10 @@ def plot_modes(
         "the time-vector method, at the alpha in its JSON sidecar.")] = None,
     t_start: Annotated[float, typer.Option(
         "--t-start", help="Analyse the records from this time (s), after the input.")] = 0.0,
+    methods: Annotated[list[str] | None, typer.Option(
+        "--method", help="timevector (default) or oe: how each record's root is found; "
+        "repeatable.")] = None,
+    aircraft: AircraftOpt = None,
 ) -> None:
     """Figure of Dutch-roll frequency and damping against alpha (paper Fig. 12)."""
-    emit(tasks.plot_modes(sweeps, out, records, t_start))
+    emit(tasks.plot_modes(sweeps, out, records, t_start, methods, aircraft))

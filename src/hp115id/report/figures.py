@@ -41,8 +41,9 @@ def mode_sweep_figure(sweeps: dict[str, ModeSweep],
     sweeps : dict
         Label -> the modes against alpha (``hp115id modes``).
     points : list of dict, optional
-        Roots of analysed records (``alpha_deg, variant, frequency_hz, frequency_hz_sd,
-        real_part, real_part_sd``), drawn with 2-sd error bars in their variant's colour.
+        Roots of analysed records (``alpha_deg, variant, method, frequency_hz,
+        frequency_hz_sd, real_part, real_part_sd``), drawn with 2-sd error bars in their
+        variant's colour, a marker per method (``timevector``, ``oe``), side by side.
     """
     fig, ax = plt.subplots(2, 1, sharex=True, figsize=(6.5, 5.5))
     # the variants' frequencies differ by well under 1 %: wide solid under narrow dashed lines
@@ -53,12 +54,16 @@ def mode_sweep_figure(sweeps: dict[str, ModeSweep],
         sweep.plot(ax=ax, label=label, **styles[i % len(styles)])
     colours = {label: f"C{i}" for i, label in enumerate(sweeps)}
     shown: set[str] = set()
+    kinds = {"timevector": ("time-vector fit", "o", -0.12), "oe": ("output error", "s", 0.12)}
     for point in points or []:
         variant = str(point.get("variant", ""))
-        tag = f"{variant} records, time-vector fit (±2 sd)"
+        name, marker, offset = kinds.get(str(point.get("method", "timevector")),
+                                         kinds["timevector"])
+        tag = f"{variant} records, {name} (±2 sd)"
         for axis, key in ((ax[0], "frequency_hz"), (ax[1], "real_part")):
-            axis.errorbar(point["alpha_deg"], point[key], yerr=2 * point[f"{key}_sd"], fmt="o",
-                          ms=4, capsize=3, color=colours.get(variant, "k"),
+            axis.errorbar(point["alpha_deg"] + offset, point[key], yerr=2 * point[f"{key}_sd"],
+                          fmt=marker, ms=4, capsize=3, color=colours.get(variant, "k"),
+                          mfc="none" if marker == "s" else None,
                           label=tag if tag not in shown else None)
         shown.add(tag)
     ax[0].set_ylabel("frequency [Hz]")
