@@ -10,7 +10,8 @@ Contents
 - ``dr_*``: small-amplitude Dutch-roll records excited by a rudder doublet, below, at and above
   the divergence angle, in both variants (estimation, Figs. 7 and 12).
 - ``growth_*``: records growing from a small disturbance into the limit cycle (Figs. 7b, 8,
-  11 and 13; the sqrt(3) extrapolation).
+  11 and 13; the sqrt(3) extrapolation); ``growth_simulator_a14p5`` stops at 120 s while
+  still growing, as the paper's Fig. 8 record does.
 - ``recovery_sim_a14p5``: the limit cycle at 14.5 deg, then alpha reduced to 8 deg (Fig. 9).
 - ``maneuver_flight_a12_3211``: aileron 3-2-1-1 and rudder doublet (output error, EKF).
 - ``turbulence_flight_a15``: rudder doublet in Dryden side gusts (filter error).
@@ -86,6 +87,9 @@ def record_specs() -> list[RecordSpec]:
              ("flight", 20, 1400.0), ("flight", 21, 600.0), ("flight", 23, 500.0)]
         )
     ]
+    # the paper's Fig. 8 at 14.5 deg: a record that ends still growing (tunnel-time limited)
+    specs.append(RecordSpec("growth_simulator_a14p5", "simulator", 14.5, 120.0, dt_s=0.1,
+                            beta0_deg=0.5, seed=206))
     specs += [
         RecordSpec("recovery_sim_a14p5", "simulator", 14.5, 300.0, dt_s=0.1, beta0_deg=14.0,
                    alpha1_deg=8.0, ramp_start_s=100.0, ramp_s=10.0, seed=300),

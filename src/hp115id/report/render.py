@@ -63,10 +63,10 @@ def print_document(content: ReportContent) -> Any:
     import logging
     import warnings
 
-    from weasyprint import HTML
-
-    logging.getLogger("weasyprint").setLevel(logging.ERROR)
-    logging.getLogger("fontTools").setLevel(logging.ERROR)
     with warnings.catch_warnings():  # its notice that a future version needs HarfBuzz-Subset
         warnings.simplefilter("ignore", DeprecationWarning)
+        from weasyprint import HTML
+
+        logging.getLogger("weasyprint").setLevel(logging.ERROR)
+        logging.getLogger("fontTools").setLevel(logging.ERROR)
         return HTML(string=html_text(content), base_url=str(Path.cwd())).render()
