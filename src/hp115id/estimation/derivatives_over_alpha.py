@@ -111,8 +111,8 @@ def _sidpac_fvsysid(method: str, frame: pd.DataFrame, fc: Any, start: dict[str, 
     if method == "ftr":
         return FourierRegression(hp115_spec(fc), hold="zoh").fit(frame).result()
     if method == "rftr":
-        return RecursiveFourierRegression(FourierRegression(hp115_spec(fc), hold="zoh")).fit(
-            frame).result()
+        return RecursiveFourierRegression(FourierRegression(hp115_spec(fc), hold="zoh"),
+                                          update_s=0.5).fit(frame).result()
     if method == "fdoe":
         return FrequencyOutputError(hp115_spec(fc, linear=True), list(LINEAR),
                                     start=start, hold="zoh").fit(frame).result()

@@ -7,9 +7,10 @@ The sigma points (:class:`~filterpy.kalman.MerweScaledSigmaPoints`, ``alpha = 1,
 kappa = 0``: points at ``+- sqrt(L)`` sd, no negative weights on the mean) are propagated
 through the model by RK4 over each sample, all at once (:meth:`AugmentedStateUKF.
 compute_process_sigmas` is the one method overridden; filterpy's ``predict`` and ``update``
-are used as they are, with the covariance kept symmetric positive definite after each
-update). No Jacobians: the UKF captures the product of parameters and states (the bilinear
-terms that the EKF linearises) to second order.
+are used as they are, with the sigma points' outputs computed together and the covariance
+kept symmetric positive definite after each update). No Jacobians: the UKF captures the
+product of parameters and states (the bilinear terms that the EKF linearises) to second
+order.
 """
 
 from __future__ import annotations
@@ -96,9 +97,12 @@ class AugmentedStateUKF(UnscentedKalmanFilter):
         return np.hstack([x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4), theta])
 
     def _hx(self, sigma: FloatArray, w: FloatArray) -> FloatArray:
-        theta = sigma[self.n:]
-        Cout = self._out_base + np.tensordot(theta, self._out_grad, 1)
-        return np.asarray(Cout @ self._signals(sigma[None, :self.n], w)[0])
+        return self.measure(sigma[None], w)[0]
+
+    def measure(self, sigmas: FloatArray, w: FloatArray) -> FloatArray:
+        """The outputs (S, n_out) of every sigma point (S, L) at once."""
+        Cout = self._out_base + np.tensordot(sigmas[:, self.n:], self._out_grad, 1)
+        return np.einsum("soj,sj->so", Cout, self._signals(sigmas[:, :self.n], w))
 
     def compute_process_sigmas(self, dt: float, fx: Any = None, **fx_args: Any) -> None:
         """filterpy's, with all sigma points propagated in one call."""
@@ -107,8 +111,11 @@ class AugmentedStateUKF(UnscentedKalmanFilter):
 
     def update(self, z: Any, R: Any = None, UT: Any = None, hx: Any = None,
                **hx_args: Any) -> None:
-        """filterpy's update, then the covariance made symmetric positive definite."""
-        super().update(z, R, UT, hx, **hx_args)
+        """filterpy's update with the sigma points' outputs computed together (filterpy asks
+        for them one by one, in order), then the covariance made symmetric positive
+        definite."""
+        rows = iter(self.measure(self.sigmas_f, hx_args["w"]))
+        super().update(z, R, UT, lambda sigma, **_: next(rows), **hx_args)
         self.P = spd(self.P)
 
 
