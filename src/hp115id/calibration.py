@@ -182,11 +182,11 @@ def neutral_damping_alpha_deg(aircraft: Aircraft, variant: str) -> float:
     def real_part(a: float) -> float:
         return aircraft.at(alpha_deg=a, variant=variant).modes().dutch_roll.eigenvalue.real
 
-    grid = np.linspace(lo, hi, 31)
+    grid = np.linspace(lo, hi, 16)
     values = [real_part(float(a)) for a in grid]
     for a0, a1, v0, v1 in zip(grid[:-1], grid[1:], values[:-1], values[1:], strict=True):
         if v0 < 0 <= v1:
-            for _ in range(40):
+            for _ in range(30):
                 mid = 0.5 * (a0 + a1)
                 if real_part(mid) < 0:
                     a0 = mid
