@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, cast
+from typing import Any, ClassVar, cast
 
 import numpy as np
 import pandas as pd
@@ -231,8 +231,9 @@ def spd(P: FloatArray, floor: float = 1e-30) -> FloatArray:
 
 
 @dataclass
-class ExtendedKalmanEstimator:
-    """Parameter estimation by the augmented-state EKF on one record.
+class AugmentedStateEstimator:
+    """What the EKF and the UKF estimators share: their settings, the fitted attributes, the
+    checks before a pass and the result after it.
 
     Parameters
     ----------
@@ -246,20 +247,15 @@ class ExtendedKalmanEstimator:
         Prior sd of each free parameter (default 50 % of |start|, at least 0.1).
     measurement_sd : mapping
         Output -> noise sd (default: from second differences of the record).
+    process_noise : mapping
+        State -> process-noise density q (turbulence; covariance ``q^2 dt``); default 0.
     state_sd : mapping
         Prior sd of the initial states that are not measured (default 1 in the state's
         unit); a measured state starts at its first sample with the measurement's sd.
-    process_noise : mapping
-        State -> process-noise density q (turbulence; covariance ``q^2 dt``); default 0.
     parameter_noise : float
         Random-walk density on the parameters (default 0).
-    smooth : bool
-        Run the RTS smoother after the filter.
     hold : {"linear", "zoh"}
         Inputs between samples (``"zoh"`` for steps that change exactly at a sample).
-    kernel : {"compiled", "reference"}
-        The filter pass as one numba-compiled loop (:mod:`hp115id.estimation.ekf_kernel`) or
-        filterpy's step by step (the reference the tests compare it with, to 1e-9).
     """
 
     spec: StateSpaceSpec
@@ -270,10 +266,8 @@ class ExtendedKalmanEstimator:
     process_noise: Mapping[str, float] = field(default_factory=dict)
     state_sd: Mapping[str, float] = field(default_factory=dict)
     parameter_noise: float = 0.0
-    smooth: bool = False
     hold: str = "linear"
     progress: bool = False
-    kernel: str = "compiled"
     params_: dict[str, float] = field(default_factory=dict, init=False)
     stderr_: dict[str, float] = field(default_factory=dict, init=False)
     cov_: pd.DataFrame = field(default_factory=pd.DataFrame, init=False)
@@ -281,18 +275,74 @@ class ExtendedKalmanEstimator:
     innovations_: FloatArray = field(default_factory=lambda: np.zeros(0), init=False)
     outputs_: tuple[str, ...] = field(default=(), init=False)
     z_: FloatArray = field(default_factory=lambda: np.zeros(0), init=False)
+    method: ClassVar[str] = ""
 
-    def fit(self, record: pd.DataFrame) -> ExtendedKalmanEstimator:
-        """Filter the record; the estimates are the final (or smoothed initial) values."""
+    def _prepare(self, record: pd.DataFrame) -> tuple[StateSpaceModel, list[str], FloatArray,
+                                                      FloatArray, FloatArray, FloatArray,
+                                                      list[int]]:
+        """The model, the free names, the record's data and the start parameters."""
         model = StateSpaceModel.build(self.spec, record, "model")
         names = list(self.free) if self.free else list(model.parameters)
         unknown = [n for n in names if n not in model.parameters]
         if unknown:
-            raise ParameterError(f"ekf: unknown parameter(s) {unknown} (the model has "
-                                 f"{list(model.parameters)})")
+            raise ParameterError(f"{self.method}: unknown parameter(s) {unknown} (the model "
+                                 f"has {list(model.parameters)})")
         t, w, z = model.data(record, "record")
         theta = np.array([self.start.get(p, model.start.get(p, 0.0)) for p in model.parameters])
-        free = [model.parameters.index(n) for n in names]
+        return model, names, t, w, z, theta, [model.parameters.index(n) for n in names]
+
+    def _store(self, model: StateSpaceModel, names: list[str], t: FloatArray,
+               X: FloatArray, sd: FloatArray, P: FloatArray, pick: int,
+               innovations: FloatArray, z: FloatArray) -> None:
+        """The fitted attributes from the parameter histories ``X``, ``sd`` (k, N), the
+        covariance ``P`` of the augmented state at the sample ``pick``."""
+        n = len(model.states)
+        self.params_ = dict(zip(names, X[:, pick].tolist(), strict=True))
+        self.stderr_ = dict(zip(names, sd[:, pick].tolist(), strict=True))
+        self.cov_ = pd.DataFrame(P[n:, n:], index=names, columns=names)
+        self.history_ = pd.DataFrame({"time": t, **{nm: X[i] for i, nm in enumerate(names)},
+                                      **{f"{nm}_sd": sd[i] for i, nm in enumerate(names)}})
+        self.innovations_, self.outputs_, self.z_ = innovations, model.outputs, z
+
+    def _extra(self) -> dict[str, Any]:
+        return {"fit_is": "innovations"}
+
+    def result(self) -> EstimationResult:
+        """As an :class:`EstimationResult` (se: the filter's parameter sd; a filter has no
+        coloured-residual correction, so se_corrected repeats it); ``fit`` is of the
+        innovations."""
+        params = {n: {"value": v, "se": self.stderr_[n], "se_corrected": self.stderr_[n]}
+                  for n, v in self.params_.items()}
+        fit = {}
+        for i, o in enumerate(self.outputs_):
+            v = self.innovations_[i]
+            zc = self.z_[i] - self.z_[i].mean()
+            fit[o] = {"rms": float(np.sqrt(np.mean(v**2))),
+                      "r2": float(1 - np.sum(v**2) / np.sum(zc**2))}
+        return EstimationResult(self.method, params, fit, self.cov_, True, 1, self._extra())
+
+
+@dataclass
+class ExtendedKalmanEstimator(AugmentedStateEstimator):
+    """Parameter estimation by the augmented-state EKF on one record (the settings of
+    :class:`AugmentedStateEstimator`, and):
+
+    Parameters
+    ----------
+    smooth : bool
+        Run the RTS smoother after the filter.
+    kernel : {"compiled", "reference"}
+        The filter pass as one numba-compiled loop (:mod:`hp115id.estimation.ekf_kernel`) or
+        filterpy's step by step (the reference the tests compare it with, to 1e-9).
+    """
+
+    smooth: bool = False
+    kernel: str = "compiled"
+    method: ClassVar[str] = "ekf"
+
+    def fit(self, record: pd.DataFrame) -> ExtendedKalmanEstimator:
+        """Filter the record; the estimates are the final (or smoothed initial) values."""
+        model, names, t, w, z, theta, free = self._prepare(record)
         ekf, xs, Ps, xp, Pp, Phis, innovations, *variance_rows = self._filter(
             model, names, theta, free, t, w, z)
         n = len(model.states)
@@ -312,12 +362,7 @@ class ExtendedKalmanEstimator:
         X = states[:, n:].T  # (k, N)
         sd = np.sqrt(variances[:, n:]).T
         pick = 0 if self.smooth else -1
-        self.params_ = dict(zip(names, X[:, pick].tolist(), strict=True))
-        self.stderr_ = dict(zip(names, sd[:, pick].tolist(), strict=True))
-        self.cov_ = pd.DataFrame(Ps[pick][n:, n:], index=names, columns=names)
-        self.history_ = pd.DataFrame({"time": t, **{nm: X[i] for i, nm in enumerate(names)},
-                                      **{f"{nm}_sd": sd[i] for i, nm in enumerate(names)}})
-        self.innovations_, self.outputs_, self.z_ = innovations, model.outputs, z
+        self._store(model, names, t, X, sd, Ps[pick], pick, innovations, z)
         return self
 
     def _filter(self, model: StateSpaceModel, names: list[str], theta: FloatArray,
@@ -379,19 +424,8 @@ class ExtendedKalmanEstimator:
         start = filter_start(model, names, theta, free, z, self)
         ekf.x, ekf.P, ekf.Q, ekf.R = start.x[:, None], start.P, start.Q, start.R
 
-    def result(self) -> EstimationResult:
-        """As an :class:`EstimationResult` (se: the filter's parameter sd; the filter has no
-        coloured-residual correction, so se_corrected repeats it)."""
-        params = {n: {"value": v, "se": self.stderr_[n], "se_corrected": self.stderr_[n]}
-                  for n, v in self.params_.items()}
-        fit = {}
-        for i, o in enumerate(self.outputs_):
-            v = self.innovations_[i]
-            zc = self.z_[i] - self.z_[i].mean()
-            fit[o] = {"rms": float(np.sqrt(np.mean(v**2))),
-                      "r2": float(1 - np.sum(v**2) / np.sum(zc**2))}
-        return EstimationResult("ekf", params, fit, self.cov_, True, 1,
-                                {"smoothed": self.smooth, "fit_is": "innovations"})
+    def _extra(self) -> dict[str, Any]:
+        return {"smoothed": self.smooth, "fit_is": "innovations"}
 
 
 @dataclass(frozen=True)

@@ -15,9 +15,9 @@ order.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import Any
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 import pandas as pd
@@ -26,9 +26,8 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from hp115id.errors import ParameterError
-from hp115id.estimation.ekf import filter_start, spd
-from hp115id.estimation.result import EstimationResult
-from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
+from hp115id.estimation.ekf import AugmentedStateEstimator, filter_start, spd
+from hp115id.estimation.state_space import StateSpaceModel
 
 FloatArray = NDArray[np.float64]
 
@@ -120,43 +119,15 @@ class AugmentedStateUKF(UnscentedKalmanFilter):
 
 
 @dataclass
-class UnscentedKalmanEstimator:
-    """Parameter estimation by the augmented-state UKF on one record.
+class UnscentedKalmanEstimator(AugmentedStateEstimator):
+    """Parameter estimation by the augmented-state UKF on one record, with the settings of
+    :class:`~hp115id.estimation.ekf.AugmentedStateEstimator` (those of the EKF)."""
 
-    Parameters are those of :class:`~hp115id.estimation.ekf.ExtendedKalmanEstimator`
-    (``free``, ``start``, ``start_sd``, ``measurement_sd``, ``process_noise``, ``state_sd``,
-    ``parameter_noise``, ``hold``).
-    """
-
-    spec: StateSpaceSpec
-    free: Sequence[str] | None = None
-    start: Mapping[str, float] = field(default_factory=dict)
-    start_sd: Mapping[str, float] = field(default_factory=dict)
-    measurement_sd: Mapping[str, float] = field(default_factory=dict)
-    process_noise: Mapping[str, float] = field(default_factory=dict)
-    state_sd: Mapping[str, float] = field(default_factory=dict)
-    parameter_noise: float = 0.0
-    hold: str = "linear"
-    progress: bool = False
-    params_: dict[str, float] = field(default_factory=dict, init=False)
-    stderr_: dict[str, float] = field(default_factory=dict, init=False)
-    cov_: pd.DataFrame = field(default_factory=pd.DataFrame, init=False)
-    history_: pd.DataFrame = field(default_factory=pd.DataFrame, init=False)
-    innovations_: FloatArray = field(default_factory=lambda: np.zeros(0), init=False)
-    outputs_: tuple[str, ...] = field(default=(), init=False)
-    z_: FloatArray = field(default_factory=lambda: np.zeros(0), init=False)
+    method: ClassVar[str] = "ukf"
 
     def fit(self, record: pd.DataFrame) -> UnscentedKalmanEstimator:
         """Filter the record; the estimates are the final values."""
-        model = StateSpaceModel.build(self.spec, record, "model")
-        names = list(self.free) if self.free else list(model.parameters)
-        unknown = [n for n in names if n not in model.parameters]
-        if unknown:
-            raise ParameterError(f"ukf: unknown parameter(s) {unknown} (the model has "
-                                 f"{list(model.parameters)})")
-        t, w, z = model.data(record, "record")
-        theta = np.array([self.start.get(p, model.start.get(p, 0.0)) for p in model.parameters])
-        free = [model.parameters.index(nm) for nm in names]
+        model, names, t, w, z, theta, free = self._prepare(record)
         ukf = AugmentedStateUKF(model, free, theta)
         begin = filter_start(model, names, theta, free, z, self)
         ukf.x, ukf.P, ukf.R = begin.x.copy(), begin.P.copy(), begin.R
@@ -176,25 +147,9 @@ class UnscentedKalmanEstimator:
                                      "smaller start_sd")
             innovations[:, k] = ukf.y
             states[k], variances[k] = ukf.x, np.diag(ukf.P)
-        X, sd = states[:, n:].T, np.sqrt(variances[:, n:]).T
-        self.params_ = dict(zip(names, X[:, -1].tolist(), strict=True))
-        self.stderr_ = dict(zip(names, sd[:, -1].tolist(), strict=True))
-        self.cov_ = pd.DataFrame(ukf.P[n:, n:], index=names, columns=names)
-        self.history_ = pd.DataFrame({"time": t, **{nm: X[i] for i, nm in enumerate(names)},
-                                      **{f"{nm}_sd": sd[i] for i, nm in enumerate(names)}})
-        self.innovations_, self.outputs_, self.z_ = innovations, model.outputs, z
+        self._store(model, names, t, states[:, n:].T, np.sqrt(variances[:, n:]).T, ukf.P, -1,
+                    innovations, z)
         return self
 
-    def result(self) -> EstimationResult:
-        """As an :class:`EstimationResult` (se: the filter's parameter sd, repeated as
-        se_corrected); ``fit`` is of the innovations."""
-        params = {nm: {"value": v, "se": self.stderr_[nm], "se_corrected": self.stderr_[nm]}
-                  for nm, v in self.params_.items()}
-        fit = {}
-        for i, o in enumerate(self.outputs_):
-            v = self.innovations_[i]
-            zc = self.z_[i] - self.z_[i].mean()
-            fit[o] = {"rms": float(np.sqrt(np.mean(v**2))),
-                      "r2": float(1 - np.sum(v**2) / np.sum(zc**2))}
-        return EstimationResult("ukf", params, fit, self.cov_, True, 1,
-                                {"fit_is": "innovations", "sigma_points": "Merwe, alpha 1"})
+    def _extra(self) -> dict[str, Any]:
+        return {"fit_is": "innovations", "sigma_points": "Merwe, alpha 1"}
