@@ -240,3 +240,13 @@ def test_several_pipeline_files_share_the_workers(in_tmp: Path,
     assert code == 0 and out.count("up to date") == 4
     code, _, err = run(["run", str(first), str(second), "--stage", "model"], capsys)
     assert code == 2 and "give one pipeline file" in err
+
+
+def test_a_stage_without_a_required_task_argument_is_a_one_line_error() -> None:
+    from hp115id.app.pipeline_tasks import run_stage_task
+    from hp115id.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="task extrapolate: needs argument record"):
+        run_stage_task("extrapolate", {"out_file": "x.json"}, quiet=True)
+    with pytest.raises(ParameterError, match="task extrapolate: no argument colour"):
+        run_stage_task("extrapolate", {"record": "x.csv", "colour": 1}, quiet=True)

@@ -13,13 +13,19 @@ from hp115id.errors import ParameterError
 
 def run_stage_task(name: str, args: dict[str, Any], quiet: bool) -> Outcome:
     """Call the task ``name`` with a stage's ``args`` (``quiet`` where the task takes it); a
-    failed computation or an argument the task does not take is a stage failure."""
+    failed computation, an argument the task does not take or one it needs and is not given
+    is a stage failure."""
     fn = task(name)
     params = inspect.signature(fn).parameters
     unknown = sorted(set(args) - set(params))
     if unknown:
         raise ParameterError(f"task {name}: no argument {', '.join(unknown)} (it takes "
                              f"{', '.join(p for p in params if p != 'quiet')})")
+    missing = [p for p, spec in params.items()
+               if spec.default is inspect.Parameter.empty and p not in args]
+    if missing:
+        raise ParameterError(f"task {name}: needs argument {', '.join(missing)} in the "
+                             "stage's args")
     call = {**args, "quiet": True} if quiet and "quiet" in params and "quiet" not in args \
         else dict(args)
     outcome = fn(**call)
