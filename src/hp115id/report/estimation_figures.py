@@ -79,8 +79,10 @@ def histories_figure(results: dict[str, EstimationResult],
         for k, (label, frame) in enumerate(frames.items()):
             if name not in frame:
                 continue
-            t = frame["time"] - start
-            value, sd = frame[name], frame[f"{name}_sd"]
+            every = max(1, len(frame) // 400)  # smooth curves: 400 points draw them
+            shown = frame.iloc[::every]
+            t = shown["time"] - start
+            value, sd = shown[name], shown[f"{name}_sd"]
             ax.plot(t, value, color=f"C{k}", lw=1.0, label=label)
             ax.fill_between(t, value - 2 * sd, value + 2 * sd, color=f"C{k}", alpha=0.15)
         if batch is not None and name in batch.estimates:

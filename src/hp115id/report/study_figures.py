@@ -58,7 +58,8 @@ def derivatives_figure(estimates: pd.DataFrame, model: ModeSweep) -> Figure:
                 continue
             offset = (k - (len(methods) - 1) / 2) * min(0.15, 1.2 / len(methods))
             ax.errorbar(sub.alpha_deg + offset, sub.value, yerr=2 * sub.se_corrected,
-                        fmt=MARKERS[method], ms=4, capsize=2, label=LABELS[method])
+                        fmt=MARKERS[method], ms=4, capsize=0, elinewidth=0.9,
+                        label=LABELS[method])
         ax.set_title(title, fontsize=9)
         ax.set_ylabel("derivative [per rad]")
         ax.grid(True, alpha=0.3)
