@@ -30,44 +30,24 @@ from hp115id.estimation.frequency_output_error import FrequencyOutputError
 from hp115id.estimation.hp115_model import hp115_spec
 from hp115id.estimation.run import load_record, run_estimate
 from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
+from hp115id.estimation.synthetic import multisine_record, with_noise
 from hp115id.pipeline_config import PipelineConfig
 from hp115id.records.ingest import ingest_time_history
 from tests.conftest import ROOT, needs_reference
 from tests.test_cli import run
 
-NOISE = {"beta": 0.002, "p": 0.005, "r": 0.003, "phi": 0.003, "psi": 0.003, "ay": 0.05}
 SEEDS = 50
 
 
 @cache
-def clean_record(alpha_deg: float = 15.0, duration_s: float = 30.0, dt_s: float = 0.05
-                 ) -> tuple[StateSpaceSpec, pd.DataFrame, dict[str, float]]:
-    """The paper's linear model at ``alpha_deg`` flown with orthogonal multisines on aileron
-    and rudder (0.1-1.5 Hz, 3 deg): every state and ay, noiseless, and the truth. Flown on a
-    finer time base than it is recorded, as an aircraft flies between its samples."""
-    fc = hp115id.load_aircraft().at(alpha_deg=alpha_deg)
-    spec = hp115_spec(fc, linear=True)
-    fine = 5  # flown at dt_s / 5 (inputs linear in between), recorded at dt_s
-    design = hp115id.design_input(("aileron", "rudder"), band_hz=(0.1, 1.5),
-                                  duration_s=duration_s, dt_s=dt_s / fine, amplitude_deg=3.0)
-    t = np.arange(0.0, duration_s + 1e-9, dt_s / fine)
-    u = np.vstack([np.interp(t, design.time_s, s, period=duration_s)
-                   for s in design.signals_rad])
-    outputs = {s: {s: 1.0} for s in spec.states} | {"ay": spec.outputs["ay"]}
-    model = StateSpaceModel.build(spec.model_copy(update={"outputs": outputs}))
-    theta = np.array([model.start.get(p, 0.0) for p in model.parameters])
-    y = model.simulate(theta, t, np.vstack([u, np.ones(len(t))]))[0][:, ::fine]
-    frame = pd.DataFrame({"time": t[::fine], **{o: y[i] for i, o in enumerate(model.outputs)},
-                          "da": u[0, ::fine], "dr": u[1, ::fine]})
-    return spec, frame, dict(zip(model.parameters, theta.tolist(), strict=True))
+def clean_record(alpha_deg: float = 15.0) -> tuple[StateSpaceSpec, pd.DataFrame,
+                                                   dict[str, float]]:
+    """:func:`~hp115id.estimation.synthetic.multisine_record` of the paper's linear model."""
+    made = multisine_record(hp115id.load_aircraft().at(alpha_deg=alpha_deg))
+    return made.spec, made.frame, made.truth
 
 
-def noisy(frame: pd.DataFrame, seed: int) -> pd.DataFrame:
-    rng = np.random.default_rng(seed)
-    out = frame.copy()
-    for channel, sd in NOISE.items():
-        out[channel] = out[channel] + sd * rng.standard_normal(len(out))
-    return out
+noisy = with_noise
 
 
 # ------------------------------------------------------------------ transforms

@@ -68,8 +68,6 @@ class AugmentedStateEKF(ExtendedKalmanFilter):
         self.n = n
         self.Phi = np.eye(n + k)
         ns = len(model.signals)
-        self._eq_flat = model.eq_grad.reshape(len(theta), -1)
-        self._out_flat = model.out_grad.reshape(len(theta), -1)
         self._eq_free = np.transpose(model.eq_grad[self.free], (1, 2, 0))  # (n, ns, k)
         self._out_free = np.transpose(model.out_grad[self.free], (1, 2, 0))
         self._shape_eq, self._shape_out = (n, ns), (len(model.outputs), ns)
@@ -78,11 +76,10 @@ class AugmentedStateEKF(ExtendedKalmanFilter):
         self._power_state = np.array([i for i, _ in model.powers], dtype=int)
         self._power_exp = np.array([p for _, p in model.powers], dtype=float)
         # C(theta) = (C0 + fixed parameters' part) + theta_free @ G_free, flattened.
-        fixed = np.setdiff1d(np.arange(len(theta)), self.free)
-        self._eq_base = model.eq0.ravel() + self.theta_full[fixed] @ self._eq_flat[fixed]
-        self._out_base = model.out0.ravel() + self.theta_full[fixed] @ self._out_flat[fixed]
-        self._eq_grad_free = self._eq_flat[self.free]
-        self._out_grad_free = self._out_flat[self.free]
+        eq_base, eq_grad, out_base, out_grad = model.with_fixed(self.theta_full, free)
+        self._eq_base, self._out_base = eq_base.ravel(), out_base.ravel()
+        self._eq_grad_free = eq_grad.reshape(k, -1)
+        self._out_grad_free = out_grad.reshape(k, -1)
         self._I_n = np.eye(n)
 
     # ---------------------------------------------------------------- model pieces

@@ -92,6 +92,7 @@ class EquationSet:
     rows: list[int]
     band: FrequencyBand
     held_rows: tuple[int, ...] = ()
+    fixed: dict[str, float] = field(default_factory=dict)
 
     def regression(self, S: ComplexArray, end: ComplexArray, Z: ComplexArray,
                    omega: FloatArray) -> Regression:
@@ -178,7 +179,7 @@ class FourierRegression:
     regression_: Regression | None = field(default=None, init=False)
     residual_cov_: FloatArray = field(default_factory=lambda: np.zeros((0, 0)), init=False)
     iterations_: int = field(default=0, init=False)
-    held_: dict[str, float] = field(default_factory=dict, init=False)
+    fixed_: dict[str, float] = field(default_factory=dict, init=False)
 
     def equations(self, record: pd.DataFrame) -> EquationSet:
         """The equations of ``record`` in the time domain, ready to transform."""
@@ -205,7 +206,6 @@ class FourierRegression:
         theta = np.array([self.start.get(p, model.start.get(p, 0.0))
                           for p in model.parameters])
         held = [k for k in range(len(theta)) if k not in free]
-        self.held_ = {model.parameters[k]: float(theta[k]) for k in held}
         grad = np.stack([g[free] for _, _, g in rows])  # (E, p, n_sig)
         keep = [e for e in range(len(rows)) if np.any(grad[e])]
         self.band.check(dt, t[-1] - t[0], len(free))
@@ -214,11 +214,14 @@ class FourierRegression:
                            z[picked], len(model.states),
                            np.stack([rows[e][1] + theta[held] @ rows[e][2][held]
                                      for e in keep]), grad[keep], keep, self.band,
-                           held_rows(model, self.hold))
+                           held_rows(model, self.hold),
+                           {model.parameters[k]: float(theta[k]) for k in held})
 
     def regression(self, record: pd.DataFrame) -> Regression:
         """The transformed equations of ``record`` (see the module docstring)."""
-        eqs = self.equations(record)
+        return self._transformed(self.equations(record))
+
+    def _transformed(self, eqs: EquationSet) -> Regression:
         f = self.band.frequencies_hz
         count = eqs.signals.shape[1]
         S = fourier_transform(eqs.signals, eqs.dt, f)
@@ -230,8 +233,9 @@ class FourierRegression:
 
     def fit(self, record: pd.DataFrame) -> FourierRegression:
         """Estimate on one record; returns ``self``."""
-        reg = self.regression(record)
-        self.regression_ = reg
+        eqs = self.equations(record)
+        reg = self._transformed(eqs)
+        self.regression_, self.fixed_ = reg, eqs.fixed
         fitted = weighted_fit(reg, self.max_iter)
         theta, S, iterations = fitted.theta, fitted.S, fitted.iterations
         cov = frequency_covariance(fitted.scaled(reg.regressors), S, reg.omega)
@@ -255,7 +259,7 @@ class FourierRegression:
                                reg.regressors @ theta)
         return frequency_result("ftr", spectral, self.params_, self.stderr_,
                                 self.stderr_corrected_, self.cov_, self.residual_cov_,
-                                self.iterations_, {"held": self.held_,
+                                self.iterations_, {"fixed": self.fixed_,
                                                    "band_hz": band_dict(self.band)},
                                 self.iterations_ < self.max_iter)
 

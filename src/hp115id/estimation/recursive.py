@@ -291,7 +291,7 @@ class RecursiveFourierRegression:
         t0 = float(record["time"].iloc[0])
         self.history_ = RecursiveHistory(t0 + np.array(times), np.array(values),
                                          np.array(sds), eqs.parameters)
-        batch = _final_result(self.regression, reg, fitted, cov)
+        batch = _final_result(self.regression, eqs, reg, fitted, cov)
         batch.extra["history"] = self.history_.to_frame().to_dict(orient="list")
         batch.extra["update_s"] = step * eqs.dt
         self.result_ = batch
@@ -359,8 +359,8 @@ def _one_step(reg: Regression, previous: WeightedFit | None) -> WeightedFit:
     return WeightedFit(theta, S, shape, 1)
 
 
-def _final_result(ftr: FourierRegression, reg: Regression, fitted: WeightedFit,
-                  cov: FrequencyCovariance) -> EstimationResult:
+def _final_result(ftr: FourierRegression, eqs: EquationSet, reg: Regression,
+                  fitted: WeightedFit, cov: FrequencyCovariance) -> EstimationResult:
     names = list(reg.parameters)
     spectral = SpectralFit(reg.equations, reg.frequencies_hz, reg.target,
                            reg.regressors @ fitted.theta)
@@ -369,4 +369,4 @@ def _final_result(ftr: FourierRegression, reg: Regression, fitted: WeightedFit,
         dict(zip(names, np.sqrt(np.diag(cov.conventional)).tolist(), strict=True)),
         dict(zip(names, np.sqrt(np.diag(cov.sandwich)).tolist(), strict=True)),
         pd.DataFrame(cov.sandwich, index=names, columns=names), fitted.S, 1,
-        {"held": ftr.held_, "band_hz": band_dict(ftr.band)})
+        {"fixed": eqs.fixed, "band_hz": band_dict(ftr.band)})

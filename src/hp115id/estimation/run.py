@@ -32,7 +32,8 @@ from hp115id.records.timehistory import TimeHistory
 
 
 def load_record(cfg: EstimationSetup, name: str) -> TimeHistory:
-    """Ingest a configured record; a clear error when reference data are absent."""
+    """Ingest a configured record once (kept on ``cfg``); a clear error when reference data
+    are absent."""
     if name not in cfg.records and cfg.record_in_memory(name) is None:
         raise ParameterError(f"record {name!r} is not in pipeline {cfg.name!r} "
                              f"(records: {sorted(cfg.records)})")
@@ -44,8 +45,8 @@ def load_record(cfg: EstimationSetup, name: str) -> TimeHistory:
     if rec.needs_reference_data and not path.is_file():
         raise InputFileError(f"{path}: reference data not found; set HP115ID_REFERENCE_DATA "
                              "to the folder that holds them (see README, Reference data)")
-    return ingest_time_history(path, IngestOptions(format=rec.format, mapping=rec.map,
-                                                   units=rec.units, preset=rec.preset))
+    return cfg.remember(name, ingest_time_history(path, IngestOptions(
+        format=rec.format, mapping=rec.map, units=rec.units, preset=rec.preset)))
 
 
 def window(th: TimeHistory, t_start: float | None, t_end: float | None) -> pd.DataFrame:

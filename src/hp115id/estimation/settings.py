@@ -83,6 +83,7 @@ class EstimationSetup(_Strict):
     estimate: EstimateConfig = Field(default_factory=EstimateConfig)  # type: ignore[valid-type]
     derivatives: DerivativesConfig | None = None
     _in_memory: dict[str, Any] = PrivateAttr(default_factory=dict)
+    _read: dict[str, Any] = PrivateAttr(default_factory=dict)
     _base: Path = PrivateAttr(default_factory=lambda: Path("."))
 
     def relative_to_file(self, path: str | Path) -> EstimationSetup:
@@ -108,8 +109,15 @@ class EstimationSetup(_Strict):
         return self
 
     def record_in_memory(self, name: str) -> Any:
-        """The record attached by :meth:`with_records`, or ``None``."""
-        return self._in_memory.get(name)
+        """The record attached by :meth:`with_records` or read before (:meth:`remember`), or
+        ``None``."""
+        return self._in_memory.get(name, self._read.get(name))
+
+    def remember(self, name: str, record: Any) -> Any:
+        """Keep a record read from its file, so the methods that run on it (one estimate
+        starting from another, the eigenvalues at the estimates) read it once; returns it."""
+        self._read[name] = record
+        return record
 
     def model_spec(self, model: StateSpaceSpec | str, where: str) -> StateSpaceSpec:
         """A model given inline or by its name under ``[models]``."""

@@ -144,6 +144,19 @@ class StateSpaceModel:
         return (self.eq0 + np.einsum("pk,kij->pij", theta, self.eq_grad),
                 self.out0 + np.einsum("pk,kij->pij", theta, self.out_grad))
 
+    def with_fixed(self, theta: FloatArray, free: Sequence[int]
+                   ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """The matrices with every parameter but ``free`` fixed at ``theta``:
+        ``Ceq = eq_base + theta_free @ eq_grad_free`` and likewise ``Cout`` (bases (n, ns),
+        (n_out, ns); gradients (k, n, ns), (k, n_out, ns)), as the Kalman filters use them."""
+        theta = np.asarray(theta, dtype=float)
+        free_idx = np.asarray(free, dtype=int)
+        fixed = np.setdiff1d(np.arange(len(theta)), free_idx)
+        return (self.eq0 + np.tensordot(theta[fixed], self.eq_grad[fixed], 1),
+                self.eq_grad[free_idx],
+                self.out0 + np.tensordot(theta[fixed], self.out_grad[fixed], 1),
+                self.out_grad[free_idx])
+
     def signal_values(self, x: FloatArray, w: FloatArray) -> FloatArray:
         """Signals from states ``x`` (..., n_states) and ``w = [inputs, 1]`` (..., m + 1)."""
         parts = [x, np.broadcast_to(w, x.shape[:-1] + w.shape[-1:])]

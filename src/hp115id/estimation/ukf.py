@@ -56,15 +56,8 @@ class AugmentedStateUKF(UnscentedKalmanFilter):
         super().__init__(dim_x=n + k, dim_z=len(model.outputs), dt=1.0, hx=self._hx,
                          fx=self._fx, points=points)
         self.model, self.n = model, n
-        free_idx = np.asarray(free, dtype=int)
-        fixed = np.setdiff1d(np.arange(len(theta)), free_idx)
-        theta = np.asarray(theta, dtype=float)
-        ns = len(model.signals)
-        self._eq_base = (model.eq0 + np.tensordot(theta[fixed], model.eq_grad[fixed], 1))
-        self._out_base = (model.out0 + np.tensordot(theta[fixed], model.out_grad[fixed], 1))
-        self._eq_grad = model.eq_grad[free_idx]    # (k, n, ns)
-        self._out_grad = model.out_grad[free_idx]  # (k, ny, ns)
-        self._ns = ns
+        self._eq_base, self._eq_grad, self._out_base, self._out_grad = model.with_fixed(
+            theta, free)
         self._powers = model.powers
 
     def _signals(self, x: FloatArray, w: FloatArray) -> FloatArray:
