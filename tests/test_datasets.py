@@ -6,6 +6,7 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -21,6 +22,7 @@ from hp115id.datasets import (
 from hp115id.errors import InputFileError
 from hp115id.io import sha256_of
 from tests.conftest import HP115_TOML, ROOT
+from tests.record_compare import assert_record_regenerates, record_differences
 
 RAW = ROOT / "data" / "raw" / "hp115"
 
@@ -42,9 +44,10 @@ def test_manifest_catches_a_modified_file(tmp_path: Path) -> None:
         verify_manifest(copy)
 
 
-def test_one_record_regenerates_byte_identical(hp115: Aircraft, tmp_path: Path,
-                                              monkeypatch: pytest.MonkeyPatch) -> None:
-    """The 3-2-1-1 maneuver, regenerated from its spec, has the committed bytes."""
+def test_one_record_regenerates(hp115: Aircraft, tmp_path: Path,
+                                monkeypatch: pytest.MonkeyPatch) -> None:
+    """The 3-2-1-1 maneuver, regenerated from its spec, is the committed record (to a few
+    units of its tenth digit: other processors round numpy's transcendentals differently)."""
     from hp115id.simulate import simulate
 
     monkeypatch.chdir(ROOT)  # `make data` records the model path relative to the repository
@@ -55,7 +58,7 @@ def test_one_record_regenerates_byte_identical(hp115: Aircraft, tmp_path: Path,
                       aircraft_path=Path("data/raw/hp115/aircraft.toml"))
     result.metadata["record"] = spec.name
     result.write(tmp_path / f"{spec.name}.csv")
-    assert sha256_of(tmp_path / f"{spec.name}.csv") == sha256_of(RAW / f"{spec.name}.csv")
+    assert_record_regenerates(tmp_path / f"{spec.name}.csv", RAW / f"{spec.name}.csv")
 
 
 def test_static_table_truth_and_scatter(hp115: Aircraft) -> None:
@@ -83,10 +86,11 @@ def test_aircraft_file_is_in_manifest() -> None:
     assert f"{sha256_of(HP115_TOML)}  aircraft.toml" in text
 
 
-def test_a_coupled_record_regenerates_byte_identical(hp115: Aircraft, tmp_path: Path,
-                                                    monkeypatch: pytest.MonkeyPatch) -> None:
-    """A record of the coupled equations, regenerated from its spec, has the committed bytes
-    (so a change to hp115id.coupled that moves a record shows here, not only in make data)."""
+def test_a_coupled_record_regenerates(hp115: Aircraft, tmp_path: Path,
+                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """A record of the coupled equations, regenerated from its spec, is the committed record
+    to the same tolerance (so a change to hp115id.coupled that moves a record shows here, not
+    only in make data)."""
     from hp115id.coupled import simulate_coupled
 
     monkeypatch.chdir(ROOT)
@@ -97,6 +101,30 @@ def test_a_coupled_record_regenerates_byte_identical(hp115: Aircraft, tmp_path: 
                               seed=spec.seed, aircraft_path="data/raw/hp115/aircraft.toml")
     result.metadata["record"] = spec.name
     result.write(tmp_path / f"{spec.name}.csv")
-    for suffix in (".csv", ".json"):
-        assert sha256_of(tmp_path / f"{spec.name}{suffix}") == sha256_of(
-            RAW / f"{spec.name}{suffix}"), suffix
+    assert_record_regenerates(tmp_path / f"{spec.name}.csv", RAW / f"{spec.name}.csv")
+
+
+def test_regeneration_tolerates_the_last_digit_and_nothing_more(tmp_path: Path) -> None:
+    """What another processor changes (a unit of the tenth digit) passes; a real change, or
+    a changed metadata entry, fails with the column or key named."""
+    committed = RAW / "maneuver_flight_a12_3211.csv"
+    frame = pd.read_csv(committed)
+    meta = json.loads(committed.with_suffix(".json").read_text())
+    column = frame.columns[1]
+
+    def written(values: pd.DataFrame, metadata: dict[str, object], name: str) -> Path:
+        path = tmp_path / f"{name}.csv"
+        values.to_csv(path, index=False, float_format="%.10g", lineterminator="\n")
+        path.with_suffix(".json").write_text(json.dumps(metadata))
+        return path
+
+    last_digit = frame.copy()
+    last_digit[column] = [float(f"{v:.10g}") + 10.0 ** (np.floor(np.log10(abs(v))) - 9)
+                          if v else v for v in frame[column]]
+    assert_record_regenerates(written(last_digit, meta, "last_digit"), committed)
+    moved = frame.copy()
+    moved.loc[100, column] *= 1 + 1e-7
+    assert record_differences(written(moved, meta, "moved"), committed)[0].startswith(column)
+    changed = dict(meta, seed=meta["seed"] + 1)
+    with pytest.raises(AssertionError, match="/seed"):
+        assert_record_regenerates(written(frame, changed, "changed"), committed)
