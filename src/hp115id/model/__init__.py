@@ -1,0 +1,19 @@
+"""Models of any aircraft: state and output equations written as expressions (or given as
+Python functions), compiled with their exact Jacobians, integrated with their sensitivities.
+
+- :mod:`~hp115id.model.expressions`: the expression language and its parser;
+- :mod:`~hp115id.model.spec`: the ``[models.NAME]`` section of a nonlinear model;
+- :mod:`~hp115id.model.graph`, :mod:`~hp115id.model.build`: the equations as one graph, their
+  derivatives, the tape;
+- :mod:`~hp115id.model.kernels`: the compiled tape interpreter and RK4 with sensitivities;
+  :mod:`~hp115id.model.integrate` its numpy reference;
+- :mod:`~hp115id.model.backend`, :mod:`~hp115id.model.functions`: evaluating a model written
+  as equations or given as functions;
+- :mod:`~hp115id.model.model`: :class:`Model`, what the rest of hp115id uses.
+"""
+
+from hp115id.model.model import BoundRecord, Linearization, Model
+from hp115id.model.spec import NonlinearModelSpec, is_nonlinear_section
+
+__all__ = ["BoundRecord", "Linearization", "Model", "NonlinearModelSpec",
+           "is_nonlinear_section"]

@@ -1,0 +1,155 @@
+"""How a model is evaluated: :class:`ExpressionBackend` for a model written as equations (the
+compiled tape, or its numpy reference), beside
+:class:`~hp115id.model.functions.FunctionBackend` for one given as Python functions. Both give
+:class:`~hp115id.model.integrate.Point` evaluations and whole-record simulations with
+sensitivities; :class:`hp115id.model.Model` and the estimators use only that.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hp115id.kernel_cache import check_kernel, kernel_array
+from hp115id.model.build import Equations, TapeFunction
+from hp115id.model.evaluate import evaluate_number
+from hp115id.model.graph import run_tape
+from hp115id.model.integrate import Point, Simulation, integrate
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+
+class Backend(Protocol):
+    """What a model's evaluation offers (see the module docstring)."""
+
+    name: str
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    parameters: tuple[str, ...]
+    start: dict[str, float]
+    exact_derivatives: bool
+
+    def constants_of(self, record: Mapping[str, FloatArray] | None) -> FloatArray: ...
+
+    def initial_of(self, record: Mapping[str, FloatArray] | None, konst: FloatArray
+                   ) -> dict[str, float]: ...
+
+    def point(self, x: FloatArray, u: FloatArray, t: float, theta: FloatArray,
+              konst: FloatArray, jacobians: bool = False) -> Point: ...
+
+    def simulate(self, theta: FloatArray, konst: FloatArray, t: FloatArray, u: FloatArray,
+                 x0: FloatArray, substeps: int, zoh: bool, gain: FloatArray, z: FloatArray,
+                 pcol: IntArray, xcol: IntArray, q: int, kernel: str = "compiled"
+                 ) -> Simulation: ...
+
+    def describe_failure(self, status: IntArray) -> str: ...
+
+
+class ExpressionBackend:
+    """A model written as equations (:class:`~hp115id.model.build.Equations`)."""
+
+    exact_derivatives = True
+
+    def __init__(self, equations: Equations, start: Mapping[str, float]) -> None:
+        self.equations = equations
+        self.name = equations.name
+        self.states, self.inputs = equations.states, equations.inputs
+        self.outputs, self.parameters = equations.outputs, equations.parameters
+        self.start = dict(start)
+        self._f_args = equations.f.kernel_args()
+        self._h_args = equations.h.kernel_args()
+
+    # ------------------------------------------------------------------ per record
+    def constants_of(self, record: Mapping[str, FloatArray] | None) -> FloatArray:
+        """The constants' values (predefined first) with ``first``/``mean`` of ``record``."""
+        from hp115id.model.build import PREDEFINED
+
+        values: dict[str, float] = dict(PREDEFINED)
+        for name, expr in self.equations.constant_expressions:
+            values[name] = evaluate_number(expr.node, values, expr.where, expr.text, record)
+        return np.array([values[c] for c in self.equations.constants])
+
+    def initial_of(self, record: Mapping[str, FloatArray] | None, konst: FloatArray
+                   ) -> dict[str, float]:
+        """The initial states the model's ``initial`` gives."""
+        values = dict(zip(self.equations.constants, konst.tolist(), strict=True))
+        return {s: evaluate_number(e.node, values, e.where, e.text, record)
+                for s, e in self.equations.initial.items()}
+
+    # ------------------------------------------------------------------ evaluation
+    def _registers(self, function: TapeFunction, args: tuple[object, ...], x: FloatArray,
+                   u: FloatArray, t: float, theta: FloatArray, konst: FloatArray,
+                   level: int, kernel: str) -> FloatArray:
+        tape = function.tape
+        stop = tape.stops[level]
+        if kernel == "reference":
+            leaves = np.concatenate([x, u, theta, konst, [t]])
+            return run_tape(tape, leaves, stop)
+        from hp115id.model.kernels import point_kernel, ready
+
+        ready()
+        reg = np.empty(tape.size)
+        c = kernel_array
+        point_kernel(args, len(self.states), len(self.inputs), c(x), c(u), float(t),
+                     c(theta), c(konst), stop, reg)
+        return reg
+
+    def point(self, x: FloatArray, u: FloatArray, t: float, theta: FloatArray,
+              konst: FloatArray, jacobians: bool = False, which: str = "fh",
+              kernel: str = "compiled") -> Point:
+        """``f`` and ``h`` at a point (``which`` limits it to one), with their Jacobians in
+        the states, inputs and parameters when ``jacobians``."""
+        n, m, ny, k = (len(self.states), len(self.inputs), len(self.outputs),
+                       len(self.parameters))
+        level = 2 if jacobians else 0
+        parts: dict[str, FloatArray | None] = {}
+        for name, function, args, rows in (("f", self.equations.f, self._f_args, n),
+                                            ("h", self.equations.h, self._h_args, ny)):
+            if name not in which:
+                parts[name] = np.zeros(rows)
+                continue
+            reg = self._registers(function, args, x, u, t, theta, konst, level, kernel)
+            parts[name] = reg[function.tape.roots[0]]
+            if jacobians:
+                parts[f"{name}x"] = function.jx.dense(reg, (rows, n))
+                parts[f"{name}u"] = function.ju.dense(reg, (rows, m))
+                parts[f"{name}p"] = function.jp.dense(reg, (rows, k))
+        return Point(**parts)  # type: ignore[arg-type]
+
+    def simulate(self, theta: FloatArray, konst: FloatArray, t: FloatArray, u: FloatArray,
+                 x0: FloatArray, substeps: int, zoh: bool, gain: FloatArray, z: FloatArray,
+                 pcol: IntArray, xcol: IntArray, q: int, kernel: str = "compiled"
+                 ) -> Simulation:
+        """A record integrated (see :func:`~hp115id.model.kernels.simulate_kernel`)."""
+        n, ny = len(self.states), len(self.outputs)
+        if check_kernel(kernel, "simulate") == "reference":
+            def at(x: FloatArray, uu: FloatArray, tt: float, which: str, jac: bool) -> Point:
+                return self.point(x, uu, tt, theta, konst, jac, which, "reference")
+
+            return integrate(at, n, t, u, x0, substeps, zoh, gain, z, pcol, xcol, q, ny)
+        from hp115id.model.kernels import ready, simulate_kernel
+
+        ready()
+        count = len(t)
+        Y, dY, X = np.empty((count, ny)), np.empty((count, ny, q)), np.empty((count, n))
+        status = np.zeros(3, dtype=np.int64)
+        c = kernel_array
+        simulate_kernel(self._f_args, self._h_args, n, len(self.inputs), c(theta), c(konst),
+                        c(t), c(u.reshape(count, -1)), c(x0), int(substeps), bool(zoh),
+                        c(gain.reshape(-1, ny)), c(z.reshape(count, ny)), c(pcol, np.int64),
+                        c(xcol, np.int64), int(q), Y, dY, X, status)
+        return Simulation(Y, dY, X, status)
+
+    def describe_failure(self, status: IntArray) -> str:
+        """What a failed simulation's ``status`` means, naming the equation."""
+        code, _, index = (int(v) for v in status)
+        if code == 1:
+            return (f"model {self.name}: equations.{self.states[index]} "
+                    f"({self.equations.equation_text[index]!r})")
+        return (f"model {self.name}: outputs.{self.outputs[index]} "
+                f"({self.equations.output_text[index]!r})")
