@@ -259,3 +259,45 @@ def test_exact_filter_error_refuses_bounds() -> None:
     with pytest.raises(ParameterError, match=r"bounds: not used with likelihood = \"exact\""):
         hp115id.estimate(pipeline=ROOT / "pipelines" / "hp115.toml", method="fem",
                          likelihood="exact", bounds={"n1": [0.0, 1.0]})
+
+
+def _rk4_linear_inputs(A: np.ndarray, B: np.ndarray, x: np.ndarray, u0: np.ndarray,
+                       u1: np.ndarray, h: float) -> np.ndarray:
+    """Classical RK4 over one step of x' = A x + B u, u linear from u0 to u1 (by hand)."""
+    um = 0.5 * (u0 + u1)
+    k1 = A @ x + B @ u0
+    k2 = A @ (x + 0.5 * h * k1) + B @ um
+    k3 = A @ (x + 0.5 * h * k2) + B @ um
+    k4 = A @ (x + h * k3) + B @ u1
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+@pytest.mark.parametrize("kernel", ["reference", "compiled"])
+def test_ekf_prediction_with_ramped_inputs_is_rk4(kernel: str) -> None:
+    """With the inputs linear between samples, the EKF's prediction of a linear model is
+    classical RK4 (its docstring's claim): the filter's predicted outputs, with a
+    measurement noise so large that the updates do nothing, are an RK4 simulation by hand.
+    (The ramp term was once multiplied by the series S a second time, an error of order
+    A dt in the inputs' effect: 1.7e-4 relative per step on ATTAS.)"""
+    from hp115id.estimation.model_spec import StateSpaceSpec
+
+    spec = StateSpaceSpec(states=["a", "b"], inputs=["u"], perturbation="none",
+                          equations={"a": {"a": "-2.0", "b": "5.0", "u": "k"},
+                                     "b": {"a": "-5.0", "b": "-1.0", "u": "4.0"}},
+                          outputs={"ya": {"a": 1}, "yb": {"b": 1}}, start={"k": 3.0})
+    t = np.arange(0.0, 2.0, 0.1)
+    u = np.sin(3 * t)
+    import pandas as pd
+
+    frame = pd.DataFrame({"time": t, "u": u, "ya": 0.0 * t, "yb": 0.0 * t})
+    est = ExtendedKalmanEstimator(spec, ["k"], start_sd={"k": 1e-9},
+                                  measurement_sd={"ya": 1e6, "yb": 1e6},
+                                  state_sd={"a": 1e-9, "b": 1e-9}, kernel=kernel).fit(frame)
+    A, B = np.array([[-2.0, 5.0], [-5.0, -1.0]]), np.array([[3.0], [4.0]])
+    x = np.zeros(2)
+    predicted = [x]
+    for k in range(len(t) - 1):
+        x = _rk4_linear_inputs(A, B, x, u[k:k + 1], u[k + 1:k + 2], 0.1)
+        predicted.append(x)
+    np.testing.assert_allclose(-est.innovations_.T, np.array(predicted), rtol=1e-9,
+                               atol=1e-12)

@@ -3,8 +3,9 @@
 filterpy's :class:`~filterpy.kalman.ExtendedKalmanFilter` propagates linearly in ``predict``;
 :class:`AugmentedStateEKF` overrides it with the nonlinear propagation of the augmented state
 ``(x, theta)`` of a :class:`StateSpaceModel` (RK4 over the sample, inputs linear between
-samples) and the covariance through the transition Jacobian (second-order series of the
-continuous Jacobian, exact for the model's affine parameter structure). filterpy's own
+samples) and the covariance through the transition matrix, the exact derivative of that RK4
+step to the augmented state (as the nonlinear models' EKF, :mod:`hp115id.model.kernels`,
+computes it). filterpy's own
 ``update`` (Joseph form) is used unchanged. The covariance is kept symmetric and positive
 definite after every step (eigenvalues floored). An optional Rauch-Tung-Striebel pass smooths
 the states and parameters.
@@ -30,7 +31,7 @@ from tqdm import tqdm
 
 from hp115id.errors import ParameterError
 from hp115id.estimation.result import EstimationResult
-from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
+from hp115id.estimation.state_space import StateSpaceModel
 from hp115id.kernel_cache import check_kernel, kernel_array
 
 FloatArray = NDArray[np.float64]
@@ -80,7 +81,6 @@ class AugmentedStateEKF(ExtendedKalmanFilter):
         self._eq_base, self._out_base = eq_base.ravel(), out_base.ravel()
         self._eq_grad_free = eq_grad.reshape(k, -1)
         self._out_grad_free = out_grad.reshape(k, -1)
-        self._I_n = np.eye(n)
 
     # ---------------------------------------------------------------- model pieces
     def _matrices_at(self, xa: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -105,60 +105,44 @@ class AugmentedStateEKF(ExtendedKalmanFilter):
 
     def predict(self, u: object = None) -> None:
         """Propagate from one sample to the next; ``u = (w0, w1, dt)`` (inputs with the
-        constant at both ends of the interval, and its length)."""
+        constant at both ends of the interval, and its length): classical RK4, the transition
+        the exact derivative of the step to ``(x, theta_free)`` (each stage's Jacobian carried
+        through the stages)."""
         w0, w1, dt = cast(tuple[FloatArray, FloatArray, float], u)
         Ceq, _ = self._matrices_at(self.x)
         A, B, Cp = self._split(Ceq)
         x = self.x[:self.n, 0]
-        if not len(self._power_state):
-            self._predict_linear(Ceq, A, B, x, w0, w1, dt)
-            return
         wm = 0.5 * (w0 + w1)
-        b0, bm, b1 = B @ w0, B @ wm, B @ w1
         ps, pe = self._power_state, self._power_exp
-        if len(ps):
-            def f(xx: FloatArray, b: FloatArray) -> FloatArray:
-                return np.asarray(A @ xx + b + Cp @ xx[ps] ** pe)
-        else:
-            def f(xx: FloatArray, b: FloatArray) -> FloatArray:
-                return np.asarray(A @ xx + b)
-        k1 = f(x, b0)
-        k2 = f(x + 0.5 * dt * k1, bm)
-        k3 = f(x + 0.5 * dt * k2, bm)
-        k4 = f(x + dt * k3, b1)
-        J = np.zeros((self.dim_x, self.dim_x))
-        J[:self.n] = self._jacobian(Ceq, self._eq_free, x, wm)
-        Jdt = J * dt
-        self.Phi = self._I + Jdt + 0.5 * Jdt @ Jdt
-        self.x = np.concatenate((x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4),
-                                 self.x[self.n:, 0]))[:, None]
-        P = self.Phi @ self.P @ self.Phi.T + self.Q * dt
-        self.P = 0.5 * (P + P.T)
-        self.x_prior, self.P_prior = self.x, self.P  # new arrays every step: no copies needed
+        n, na = self.n, self.dim_x
 
-    def _predict_linear(self, Ceq: FloatArray, A: FloatArray, B: FloatArray, x: FloatArray,
-                        w0: FloatArray, w1: FloatArray, dt: float) -> None:
-        """RK4 on a model linear in the state, in closed form: for x' = A x + b(t) with b
-        linear over the step, RK4 is the degree-4 Taylor polynomial of the exact solution,
-        ``x + h S (A x + b0) + h T (b1 - b0)`` with ``S = I + M/2 + M^2/6 + M^3/24``,
-        ``T = I/2 + M/6 + M^2/24``, ``M = A h``; the transition is ``I + M S`` (4th order)."""
-        M = A * dt
-        M2 = M @ M
-        S = self._I_n + 0.5 * M + M2 / 6.0 + (M2 @ M) / 24.0
-        g = A @ x + B @ w0
-        if w1 is not w0:
-            g = g + (0.5 * self._I_n + M / 6.0 + M2 / 24.0) @ (B @ (w1 - w0))
-        x_new = x + dt * (S @ g)
-        wm = 0.5 * (w0 + w1)
-        D = self._jacobian(Ceq, self._eq_free, x, wm)[:, self.n:]
+        def f(xx: FloatArray, w: FloatArray) -> FloatArray:
+            out = A @ xx + B @ w
+            return np.asarray(out + Cp @ xx[ps] ** pe) if len(ps) else np.asarray(out)
+
+        S = np.eye(n, na)
+        states: list[FloatArray] = []
+        slopes: list[FloatArray] = []
+        sens: list[FloatArray] = []
+        stage, S_stage = x, S
+        for c, w in ((0.0, w0), (0.5, wm), (0.5, wm), (1.0, w1)):
+            if states:
+                stage = x + c * dt * slopes[-1]
+                S_stage = S + c * dt * sens[-1]
+            J = self._jacobian(Ceq, self._eq_free, stage, w)
+            states.append(stage)
+            slopes.append(f(stage, w))
+            K = J[:, :n] @ S_stage
+            K[:, n:] += J[:, n:]
+            sens.append(K)
+        x_new = x + dt / 6 * (slopes[0] + 2 * slopes[1] + 2 * slopes[2] + slopes[3])
         Phi = self._I.copy()
-        Phi[:self.n, :self.n] += M @ S
-        Phi[:self.n, self.n:] = dt * (S @ D)
+        Phi[:n] = S + dt / 6 * (sens[0] + 2 * sens[1] + 2 * sens[2] + sens[3])
         self.Phi = Phi
-        self.x = np.concatenate((x_new, self.x[self.n:, 0]))[:, None]
+        self.x = np.concatenate((x_new, self.x[n:, 0]))[:, None]
         P = Phi @ self.P @ Phi.T + self.Q * dt
         self.P = 0.5 * (P + P.T)
-        self.x_prior, self.P_prior = self.x, self.P
+        self.x_prior, self.P_prior = self.x, self.P  # new arrays every step: no copies needed
 
     def update(self, z: FloatArray, HJacobian: Any, Hx: Any, R: Any = None,
                args: tuple[Any, ...] = (), hx_args: tuple[Any, ...] = (),
@@ -234,8 +218,8 @@ class AugmentedStateEstimator:
 
     Parameters
     ----------
-    spec : StateSpaceSpec
-        The model.
+    spec : StateSpaceSpec, NonlinearModelSpec or Model
+        The model (a nonlinear one through :mod:`hp115id.estimation.model_kalman`).
     free : sequence of str, optional
         Estimated parameters (default: every model parameter).
     start : mapping
@@ -255,7 +239,7 @@ class AugmentedStateEstimator:
         Inputs between samples (``"zoh"`` for steps that change exactly at a sample).
     """
 
-    spec: StateSpaceSpec
+    spec: Any
     free: Sequence[str] | None = None
     start: Mapping[str, float] = field(default_factory=dict)
     start_sd: Mapping[str, float] = field(default_factory=dict)
@@ -288,7 +272,7 @@ class AugmentedStateEstimator:
         theta = np.array([self.start.get(p, model.start.get(p, 0.0)) for p in model.parameters])
         return model, names, t, w, z, theta, [model.parameters.index(n) for n in names]
 
-    def _store(self, model: StateSpaceModel, names: list[str], t: FloatArray,
+    def _store(self, model: Any, names: list[str], t: FloatArray,
                X: FloatArray, sd: FloatArray, P: FloatArray, pick: int,
                innovations: FloatArray, z: FloatArray) -> None:
         """The fitted attributes from the parameter histories ``X``, ``sd`` (k, N), the
@@ -436,12 +420,16 @@ class FilterStart:
     R: FloatArray
 
 
-def filter_start(model: StateSpaceModel, names: list[str], theta: FloatArray,
-                 free: list[int], z: FloatArray, settings: Any) -> FilterStart:
-    """The start of the EKF and the UKF: a measured state at its first sample with the
-    measurement's variance, others at 0 with ``state_sd``; the parameters at ``theta`` with
-    ``start_sd`` (default 50 % of |start|, at least 0.1); ``R`` from ``measurement_sd`` or
-    the record's second differences. ``settings`` is the estimator (its noise fields)."""
+def filter_start(model: Any, names: list[str], theta: FloatArray,
+                 free: list[int], z: FloatArray, settings: Any,
+                 initial: Mapping[str, float] | None = None) -> FilterStart:
+    """The start of the EKF and the UKF: a state ``initial`` gives (a nonlinear model's
+    ``initial``) there, else a measured state at its first sample, both with the
+    measurement's variance when measured, others at 0; unmeasured ones with ``state_sd``; the
+    parameters at ``theta`` with ``start_sd`` (default 50 % of |start|, at least 0.1); ``R``
+    from ``measurement_sd`` or the record's second differences (``z`` (n_out, N)).
+    ``settings`` is the estimator (its noise fields)."""
+    initial = initial or {}
     n = len(model.states)
     sd_meas = white_noise_sd(z)
     for i, o in enumerate(model.outputs):
@@ -454,6 +442,8 @@ def filter_start(model: StateSpaceModel, names: list[str], theta: FloatArray,
         if s in model.outputs:
             j = model.outputs.index(s)
             x0[i], p0[i] = z[j, 0], sd_meas[j] ** 2
+        if s in initial:
+            x0[i] = initial[s]
     prior = [settings.start_sd.get(nm, max(0.5 * abs(theta[j]), 0.1))
              for nm, j in zip(names, free, strict=True)]
     q = [settings.process_noise.get(s, 0.0) for s in model.states]

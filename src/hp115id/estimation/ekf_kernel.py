@@ -5,9 +5,10 @@ The same equations as :class:`hp115id.estimation.ekf.AugmentedStateEKF` (filterp
 reference the tests compare with (estimates to 1e-9 relative). Per sample:
 
 - the model matrices at the parameters in the state, ``C(theta) = C0 + theta_free @ G``;
-- predict: RK4 over the sample for models with powers of states, the closed-form RK4 of a
-  model linear in the state otherwise; the transition ``I + J dt + (J dt)^2 / 2`` (or
-  ``I + M S`` in closed form); ``P = Phi P Phi' + Q dt``, symmetrised;
+- predict: RK4 over the sample, the inputs linear between samples (or held); the transition
+  the exact derivative of that step to the augmented state, every stage's Jacobian carried
+  through the stages (``K_s = J_x S_s + [0, J_theta]``, the sensitivity recursion of
+  :mod:`hp115id.model.kernels`); ``P = Phi P Phi' + Q dt``, symmetrised;
 - update: ``K = P H' (H P H' + R)^-1``, Joseph form ``(I - K H) P (I - K H)' + K R K'``,
   symmetrised; every 10th update (or when a variance is not positive) P is checked by a
   Cholesky factorisation and, if that fails, made positive definite (eigenvalues floored,
@@ -296,12 +297,10 @@ def ekf_pass_kernel(x: FloatArray, p: FloatArray, q: FloatArray, r: FloatArray,
     innovation = np.empty(ny)
     state = np.empty(n)
     stage = np.empty(n)
-    k1, k2, k3, k4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    k1 = np.empty(n)
     b0, bm, b1 = np.empty(n), np.empty(n), np.empty(n)
+    kk, ks, sens = np.empty((4, n)), np.empty((4, n, na)), np.empty((n, na))
     wm = np.empty(m)
-    mm, m2, m3 = np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
-    s_mat, t_mat, ms = np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
-    linear = power_state.shape[0] == 0
     updates = first
     for step in range(first, count):
         for i in range(na):
@@ -316,68 +315,43 @@ def ekf_pass_kernel(x: FloatArray, p: FloatArray, q: FloatArray, r: FloatArray,
             _matrix(eq_base, eq_index, eq_value, x, n, ceq)
             for i in range(n):
                 state[i] = x[i]
-            _signals(state, n, wm, power_state, power_exp, sig)
-            _jacobian(ceq, eq_index, eq_value, state, sig, power_state, power_exp, n, m,
-                      jac)
-            if linear:
-                for i in range(n):
-                    for j in range(n):
-                        mm[i, j] = ceq[i, j] * dt
-                _small_product(mm, mm, m2)
-                _small_product(m2, mm, m3)
-                for i in range(n):
-                    for j in range(n):
-                        e = 1.0 if i == j else 0.0
-                        s_mat[i, j] = e + 0.5 * mm[i, j] + m2[i, j] / 6.0 + m3[i, j] / 24.0
-                        t_mat[i, j] = 0.5 * e + mm[i, j] / 6.0 + m2[i, j] / 24.0
-                _input_terms(ceq, n, w0, b0)
-                _field(ceq, state, n, b0, power_state, power_exp, k1)  # g = A x + B w0
-                if not zoh:
-                    for i in range(m):
-                        wm[i] = w1[i] - w0[i]
-                    _input_terms(ceq, n, wm, b1)
+            _input_terms(ceq, n, w0, b0)
+            _input_terms(ceq, n, wm, bm)
+            _input_terms(ceq, n, w1, b1)
+            # RK4 with the exact sensitivity of the step to (x, theta): each stage's
+            # K_s = J_x(stage) S_s + [0, J_theta(stage)], S_1 = [I, 0]
+            for i in range(n):
+                for j in range(na):
+                    sens[i, j] = 1.0 if i == j else 0.0
+            for s_ in range(4):
+                if s_ == 0:
                     for i in range(n):
-                        acc = 0.0
-                        for j in range(n):
-                            acc += t_mat[i, j] * b1[j]
-                        k1[i] += acc
+                        stage[i] = state[i]
+                else:
+                    c_ = dt if s_ == 3 else 0.5 * dt
+                    for i in range(n):
+                        stage[i] = state[i] + c_ * kk[s_ - 1, i]
+                        for j in range(na):
+                            sens[i, j] = (1.0 if i == j else 0.0) + c_ * ks[s_ - 1, i, j]
+                ws = w0 if s_ == 0 else (w1 if s_ == 3 else wm)
+                bs = b0 if s_ == 0 else (b1 if s_ == 3 else bm)
+                _field(ceq, stage, n, bs, power_state, power_exp, k1)
+                _signals(stage, n, ws, power_state, power_exp, sig)
+                _jacobian(ceq, eq_index, eq_value, stage, sig, power_state, power_exp, n, m,
+                          jac)
                 for i in range(n):
-                    acc = 0.0
-                    for j in range(n):
-                        acc += s_mat[i, j] * k1[j]
-                    x[i] = state[i] + dt * acc
-                _small_product(mm, s_mat, ms)
-                for i in range(n):
-                    for j in range(n):
-                        phi[i, j] += ms[i, j]
-                    for j in range(n, na):
-                        acc = 0.0
-                        for q_ in range(n):
-                            acc += s_mat[i, q_] * jac[q_, j]
-                        phi[i, j] = dt * acc
-            else:
-                _input_terms(ceq, n, w0, b0)
-                _input_terms(ceq, n, wm, bm)
-                _input_terms(ceq, n, w1, b1)
-                _field(ceq, state, n, b0, power_state, power_exp, k1)
-                for i in range(n):
-                    stage[i] = state[i] + 0.5 * dt * k1[i]
-                _field(ceq, stage, n, bm, power_state, power_exp, k2)
-                for i in range(n):
-                    stage[i] = state[i] + 0.5 * dt * k2[i]
-                _field(ceq, stage, n, bm, power_state, power_exp, k3)
-                for i in range(n):
-                    stage[i] = state[i] + dt * k3[i]
-                _field(ceq, stage, n, b1, power_state, power_exp, k4)
-                # Phi = I + J dt + (J dt)^2 / 2; J's rows >= n are zero
-                for i in range(n):
+                    kk[s_, i] = k1[i]
                     for j in range(na):
-                        acc = 0.0
+                        acc = jac[i, j] if j >= n else 0.0
                         for q_ in range(n):
-                            acc += jac[i, q_] * jac[q_, j]
-                        phi[i, j] += jac[i, j] * dt + 0.5 * acc * dt * dt
-                for i in range(n):
-                    x[i] = state[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+                            acc += jac[i, q_] * sens[q_, j]
+                        ks[s_, i, j] = acc
+            for i in range(n):
+                x[i] = state[i] + dt / 6.0 * (kk[0, i] + 2.0 * kk[1, i] + 2.0 * kk[2, i]
+                                              + kk[3, i])
+                for j in range(na):
+                    phi[i, j] = (1.0 if i == j else 0.0) + dt / 6.0 * (
+                        ks[0, i, j] + 2.0 * ks[1, i, j] + 2.0 * ks[2, i, j] + ks[3, i, j])
             _propagate_covariance(phi, p, q, dt, n, work)
         if priors:  # for the smoother only
             xp[step] = x
