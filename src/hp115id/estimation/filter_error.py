@@ -6,7 +6,10 @@ steady-state Kalman filter of the model and fits the parameters *and* the proces
 intensities to the innovations by maximum likelihood (the prediction-error form of
 Jategaonkar's filter-error method, chapter 5).
 
-Here: linear state-space models on a uniform time base; process noise ``q_<state>``
+Linear state-space models or nonlinear ones (:class:`hp115id.Model`: the state predicted
+by the nonlinear equations over each sample and corrected with the steady-state gain of the
+model linearised, exactly, at the record's initial state and first input, FVSysID's
+``ml_fem``), on a uniform time base; process noise ``q_<state>``
 (standard deviation density, so the discrete covariance is ``q^2 dt``) on the states named in
 ``process_noise``; measurement-noise standard deviations fixed from the record by second
 differences (:func:`hp115id.estimation.ekf.white_noise_sd`) unless given. The gain comes
@@ -18,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 import pandas as pd
@@ -27,8 +31,10 @@ from scipy.linalg import LinAlgError, solve_discrete_are
 from hp115id.errors import ParameterError
 from hp115id.estimation.ekf import white_noise_sd
 from hp115id.estimation.ml import MLFit, Problem, maximum_likelihood
+from hp115id.estimation.record_models import as_model
 from hp115id.estimation.result import EstimationResult, fit_statistics
 from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec, discretised
+from hp115id.model import Model
 
 FloatArray = NDArray[np.float64]
 
@@ -144,6 +150,98 @@ def _predictions_stepped(Phi: FloatArray, C: FloatArray, K: FloatArray, drive: F
     return Y
 
 
+def _followed(KC: FloatArray, states: Sequence[str]) -> list[str]:
+    """A warning when the filter at the estimate follows some measured states."""
+    followed = following_states(KC, states)
+    if not followed:
+        return []
+    return [f"filter error: the filter follows the measured {', '.join(followed)} (diagonal "
+            "of K C at 1): their process-noise intensities are not determined, any "
+            "larger value fits as well, and their standard errors mean nothing"]
+
+
+class _Filtered(Protocol):
+    """One record as filter error predicts it, for either kind of model."""
+
+    states: tuple[str, ...]
+    outputs: tuple[str, ...]
+    parameters: tuple[str, ...]
+    start: dict[str, float]
+    z: FloatArray
+
+    def predictions(self, theta: FloatArray, q: FloatArray, r_sd: FloatArray
+                    ) -> FloatArray: ...
+
+    def gain_times_c(self, theta: FloatArray, q: FloatArray, r_sd: FloatArray
+                     ) -> FloatArray: ...
+
+
+class _LinearFilter:
+    """A linear model's steady-state filter (:func:`kalman_predictions`)."""
+
+    def __init__(self, spec: StateSpaceSpec, record: pd.DataFrame, hold: str,
+                 kernel: str) -> None:
+        self.model, self.w, self.z, self.dt = filter_record(spec, record)
+        self.states, self.outputs = self.model.states, self.model.outputs
+        self.parameters, self.start = self.model.parameters, self.model.start
+        self.hold, self.kernel = hold, kernel
+
+    def predictions(self, theta: FloatArray, q: FloatArray, r_sd: FloatArray) -> FloatArray:
+        return kalman_predictions(self.model, theta, q, r_sd, self.w, self.z, self.dt,
+                                  self.hold, self.kernel)
+
+    def gain_times_c(self, theta: FloatArray, q: FloatArray, r_sd: FloatArray) -> FloatArray:
+        Ceq, Cout = self.model.matrices(theta)
+        n = len(self.states)
+        Phi = discretised(Ceq, self.dt, n, len(self.model.inputs) + 1)[0]
+        K = steady_gains(Phi, Cout[:, :, :n], q, r_sd, self.dt)[0][0]
+        return np.asarray(K @ Cout[0, :, :n])
+
+
+class _NonlinearFilter:
+    """A nonlinear model's filter (FVSysID chapter 5): the state predicted by the nonlinear
+    model over each sample and corrected by a steady-state gain, the gain from the model
+    linearised (exactly) at the record's initial state and first input, recomputed for every
+    parameter set."""
+
+    def __init__(self, model: Model, record: pd.DataFrame, kernel: str) -> None:
+        self.model, self.kernel = model, kernel
+        self.bound = model.bind(record)
+        t = self.bound.t
+        dt = np.diff(t)
+        if np.ptp(dt) > 1e-6 * dt[0]:
+            raise ParameterError("filter error needs a uniform time base (resample first)")
+        self.dt = float(dt[0])
+        self.states, self.outputs = model.states, model.outputs
+        self.parameters, self.start = model.parameters, model.start
+        self.z = self.bound.z.T
+        self.x0 = model.initial_state(self.bound)
+
+    def _gains(self, theta: FloatArray, q: FloatArray, r_sd: FloatArray
+               ) -> tuple[FloatArray, FloatArray]:
+        """Gains (P, n, ny) and ``C`` (P, ny, n) of each parameter set."""
+        n = len(self.states)
+        A, C = [], []
+        for th in theta:
+            p = self.model.backend.point(self.x0, self.bound.u[0], float(self.bound.t[0]), th,
+                                         self.bound.constants, jacobians=True)
+            A.append(p.fx)
+            C.append(p.hx)
+        Ceq = np.asarray(A).reshape(len(theta), n, n)
+        Phi = discretised(Ceq, self.dt, n, 0)[0]
+        Cm = np.asarray(C).reshape(len(theta), -1, n)
+        return steady_gains(Phi, Cm, q, r_sd, self.dt)[0], Cm
+
+    def predictions(self, theta: FloatArray, q: FloatArray, r_sd: FloatArray) -> FloatArray:
+        K, _ = self._gains(theta, q, r_sd)
+        return np.stack([self.model.run(th, self.bound, self.x0, gain=k, kernel=self.kernel).Y.T
+                         for th, k in zip(theta, K, strict=True)])
+
+    def gain_times_c(self, theta: FloatArray, q: FloatArray, r_sd: FloatArray) -> FloatArray:
+        K, C = self._gains(theta, q, r_sd)
+        return np.asarray(K[0] @ C[0])
+
+
 @dataclass
 class FilterError:
     """Filter-error estimator (see the module docstring).
@@ -186,62 +284,53 @@ class FilterError:
 
     def fit(self, record: pd.DataFrame) -> FilterError:
         """Fit the parameters and process-noise densities; returns ``self``."""
-        model, w, z, step = filter_record(self.spec, record)
-        names = list(self.free) if self.free else list(model.parameters)
-        unknown = [n for n in names if n not in model.parameters]
-        bad_states = [s for s in self.process_noise if s not in model.states]
+        found = as_model(self.spec)
+        if isinstance(found, Model):
+            filtered: _Filtered = _NonlinearFilter(found, record, self.kernel)
+        else:
+            filtered = _LinearFilter(found, record, self.hold, self.kernel)
+        names = list(self.free) if self.free else list(filtered.parameters)
+        unknown = [n for n in names if n not in filtered.parameters]
+        bad_states = [s for s in self.process_noise if s not in filtered.states]
         if unknown or bad_states:
             raise ParameterError(f"filter error: unknown parameter(s) {unknown + bad_states} "
-                                 f"(parameters {list(model.parameters)}, states "
-                                 f"{list(model.states)})")
+                                 f"(parameters {list(filtered.parameters)}, states "
+                                 f"{list(filtered.states)})")
         q_names = [f"q_{s}" for s in self.process_noise]
         all_names = [*names, *q_names]
-        base = np.array([self.start.get(p, model.start.get(p, 0.0)) for p in model.parameters])
-        idx = [model.parameters.index(n) for n in names]
-        q_idx = [model.states.index(s) for s in self.process_noise]
+        base = np.array([self.start.get(p, filtered.start.get(p, 0.0))
+                         for p in filtered.parameters])
+        idx = [filtered.parameters.index(n) for n in names]
+        q_idx = [filtered.states.index(s) for s in self.process_noise]
+        z = filtered.z
         r_sd = white_noise_sd(z)
-        for i, o in enumerate(model.outputs):
+        for i, o in enumerate(filtered.outputs):
             r_sd[i] = self.measurement_sd.get(o, r_sd[i])
 
-        def predict(thetas: FloatArray) -> FloatArray:
+        def full(thetas: FloatArray) -> tuple[FloatArray, FloatArray]:
             theta = np.tile(base, (len(thetas), 1))
             theta[:, idx] = thetas[:, :len(names)]
-            q = np.zeros((len(thetas), len(model.states)))
+            q = np.zeros((len(thetas), len(filtered.states)))
             q[:, q_idx] = thetas[:, len(names):]
-            return kalman_predictions(model, theta, q, r_sd, w, z, step, self.hold,
-                                      self.kernel)
+            return theta, q
 
-        theta0 = np.array([self.start.get(n, model.start.get(n, 0.01 if n in q_names else 0.0))
-                           for n in all_names])
+        def predict(thetas: FloatArray) -> FloatArray:
+            return filtered.predictions(*full(thetas), r_sd)
+
+        theta0 = np.array([self.start.get(n, filtered.start.get(
+            n, 0.01 if n in q_names else 0.0)) for n in all_names])
         lo = np.array([self.bounds.get(n, (0.0 if n in q_names else -np.inf, np.inf))[0]
                        for n in all_names])
         hi = np.array([self.bounds.get(n, (-np.inf, np.inf))[1] for n in all_names])
         fit = maximum_likelihood([Problem("record", z, predict)], all_names, theta0, lo, hi,
                                  "full", self.max_iter, self.progress)
-        self.fit_, self.outputs_, self.z_ = fit, model.outputs, z
+        self.fit_, self.outputs_, self.z_ = fit, filtered.outputs, z
         self.params_ = dict(zip(all_names, fit.theta.tolist(), strict=True))
         self.stderr_ = dict(zip(all_names, np.sqrt(np.diag(fit.cov)).tolist(), strict=True))
-        self.warnings_ = self._followed(model, base, idx, q_idx, fit.theta, r_sd, step)
+        theta, q = full(fit.theta[None])
+        KC = filtered.gain_times_c(theta, q, r_sd)
+        self.warnings_ = _followed(KC, filtered.states)
         return self
-
-    def _followed(self, model: StateSpaceModel, base: FloatArray, idx: list[int],
-                  q_idx: list[int], estimate: FloatArray, r_sd: FloatArray, dt: float
-                  ) -> list[str]:
-        """A warning when the filter at the estimate follows some measured states."""
-        theta = base.copy()
-        theta[idx] = estimate[:len(idx)]
-        q = np.zeros((1, len(model.states)))
-        q[0, q_idx] = estimate[len(idx):]
-        Ceq, Cout = model.matrices(theta[None])
-        n = len(model.states)
-        Phi = discretised(Ceq, dt, n, len(model.inputs))[0]
-        K = steady_gains(Phi, Cout[:, :, :n], q, r_sd, dt)[0][0]
-        followed = following_states(K @ Cout[0, :, :n], model.states)
-        if not followed:
-            return []
-        return [f"filter error: the filter follows the measured {', '.join(followed)} (diagonal "
-                "of K C at 1): their process-noise intensities are not determined, any "
-                "larger value fits as well, and their standard errors mean nothing"]
 
     def result(self) -> EstimationResult:
         """As an :class:`EstimationResult` (``fit`` is of the innovations)."""

@@ -15,7 +15,7 @@ from typing import Annotated, Literal
 from pydantic import AfterValidator, BaseModel, Field
 
 from hp115id.config_files import StrictModel
-from hp115id.estimation.model_spec import StateSpaceSpec
+from hp115id.estimation.model_spec import ModelSection, StateSpaceSpec
 
 
 class _Strict(StrictModel):
@@ -76,7 +76,7 @@ class OutputErrorConfig(_Strict):
     max_iter: int = Field(50, ge=1)
     t_start: float | None = None
     t_end: float | None = None
-    model: StateSpaceSpec | str | None = None
+    model: ModelSection | str | None = None
     stabilization: Literal["decoupling", "artificial", "eigen"] | None = None
     stabilization_value: float | None = Field(None, gt=0)
 
@@ -91,7 +91,7 @@ class ExtendedKalmanConfig(_Strict):
     the residuals as on real flight data)."""
 
     record: str
-    model: StateSpaceSpec | str | None = None
+    model: ModelSection | str | None = None
     linear: bool = False
     gust_length_m: float | None = Field(None, gt=0)
     free: list[str] = Field(default_factory=list)
@@ -116,7 +116,7 @@ class FilterErrorConfig(_Strict):
     measurement sd in the filter's gain and re-estimating the innovation covariance."""
 
     record: str
-    model: StateSpaceSpec | str | None = None
+    model: ModelSection | str | None = None
     linear: bool = True
     gust_length_m: float | None = Field(None, gt=0)
     free: list[str] = Field(default_factory=list)
@@ -247,6 +247,11 @@ class Method:
         ``"module:function"`` of its runner, imported when the method runs.
     title : str
         What it is called in tables and figures.
+    models : tuple of str
+        The models it takes: ``"paper"`` (the HP 115's lateral model at a record's alpha),
+        ``"linear"`` (a ``[models.NAME]`` section of coefficient tables), ``"nonlinear"``
+        (one written as equations, or an :class:`hp115id.Model`), ``"regressors"``
+        (equation error's named regressions).
     more_sections : dict
         Further ``[estimate.*]`` sections it reads (the time vector's describing function).
     """
@@ -255,28 +260,31 @@ class Method:
     section: type[BaseModel]
     runner: str
     title: str
+    models: tuple[str, ...] = ()
     more_sections: dict[str, type[BaseModel]] = field(default_factory=dict)
 
 
 REGISTRY: dict[str, Method] = {m.name: m for m in (
     Method("ee", EquationErrorConfig, "hp115id.estimation.run:run_equation_error",
-           "equation error"),
+           "equation error", ("paper", "regressors")),
     Method("oe", OutputErrorConfig, "hp115id.estimation.run:run_output_error",
-           "output error"),
-    Method("ekf", ExtendedKalmanConfig, "hp115id.estimation.run:run_ekf", "EKF"),
+           "output error", ("paper", "linear", "nonlinear")),
+    Method("ekf", ExtendedKalmanConfig, "hp115id.estimation.run:run_ekf", "EKF",
+           ("paper", "linear", "nonlinear")),
     Method("fem", FilterErrorConfig, "hp115id.estimation.run:run_filter_error",
-           "filter error"),
+           "filter error", ("paper", "linear", "nonlinear")),
     Method("timevector", TimeVectorConfig, "hp115id.estimation.run:run_time_vector",
-           "time vector", {"describing_function": DescribingFunctionConfig}),
+           "time vector", ("paper",), {"describing_function": DescribingFunctionConfig}),
     Method("ftr", FourierRegressionConfig, "hp115id.estimation.run_frequency:run_ftr",
-           "Fourier-transform regression"),
+           "Fourier-transform regression", ("paper", "linear")),
     Method("fdoe", FrequencyOutputErrorConfig, "hp115id.estimation.run_frequency:run_fdoe",
-           "frequency-domain output error"),
+           "frequency-domain output error", ("paper", "linear")),
     Method("rls", RecursiveLeastSquaresConfig, "hp115id.estimation.run_recursive:run_rls",
-           "recursive least squares"),
+           "recursive least squares", ("regressors",)),
     Method("rftr", RecursiveFourierConfig, "hp115id.estimation.run_frequency:run_rftr",
-           "recursive Fourier-transform regression"),
-    Method("ukf", UnscentedKalmanConfig, "hp115id.estimation.run_recursive:run_ukf", "UKF"),
+           "recursive Fourier-transform regression", ("paper", "linear")),
+    Method("ukf", UnscentedKalmanConfig, "hp115id.estimation.run_recursive:run_ukf", "UKF",
+           ("paper", "linear", "nonlinear")),
 )}
 
 #: every estimation method, by name

@@ -39,11 +39,14 @@ NOISE_RULES = ("full", "sidpac")
 
 @dataclass
 class Problem:
-    """One record: measured outputs ``z`` (n_out, N) and a batched predictor."""
+    """One record: measured outputs ``z`` (n_out, N), a batched predictor and, where the
+    model gives them exactly, ``jacobian(theta) -> (y (n_out, N), sensitivities (n_theta,
+    n_out, N))`` (otherwise forward differences of ``predict``)."""
 
     name: str
     z: FloatArray
     predict: Predictor
+    jacobian: Callable[[FloatArray], tuple[FloatArray, FloatArray]] | None = None
 
 
 @dataclass
@@ -79,10 +82,16 @@ def _cost(problems: Sequence[Problem], ys: Sequence[FloatArray], Rinv: FloatArra
 
 def _sensitivities(problems: Sequence[Problem], theta: FloatArray, steps: FloatArray
                    ) -> tuple[list[FloatArray], list[FloatArray]]:
-    """Output sensitivities (forward differences) and residuals of every record."""
+    """Output sensitivities (exact where a problem gives them, else forward differences) and
+    residuals of every record."""
     batch = np.vstack([theta, theta + np.diag(steps)])
     sens, res = [], []
     for p in problems:
+        if p.jacobian is not None:
+            y, S = p.jacobian(theta)
+            sens.append(S)
+            res.append(p.z - y)
+            continue
         ys = p.predict(batch)
         sens.append((ys[1:] - ys[0][None]) / steps[:, None, None])  # (n, n_out, N)
         res.append(p.z - ys[0])

@@ -1,20 +1,24 @@
-"""The model section of a pipeline file (validated with pydantic; no numerical imports, so
-reading a pipeline file stays quick). :mod:`hp115id.estimation.state_space` compiles it."""
+"""The model sections of a pipeline file (validated with pydantic; no numerical imports, so
+reading a pipeline file stays quick): a linear model of coefficient tables
+(:class:`StateSpaceSpec`, compiled by :mod:`hp115id.estimation.state_space`) or a nonlinear
+one written as its equations (:class:`~hp115id.model.spec.NonlinearModelSpec`, compiled by
+:class:`hp115id.Model`). :data:`ModelSection` is either, told apart by what ``equations``
+holds (tables or expressions)."""
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import Field
+from pydantic import Discriminator, Field, Tag
 
 from hp115id.config_files import StrictModel
+from hp115id.model.spec import NonlinearModelSpec, is_nonlinear_section
 
 Combination = dict[str, float | str]
 
 
 class StateSpaceSpec(StrictModel):
-    """The model section of a pipeline file (see the module docstring)."""
-
+    """A linear model section of a pipeline file (see the module docstring)."""
 
     states: list[str]
     inputs: list[str] = Field(default_factory=list)
@@ -24,3 +28,13 @@ class StateSpaceSpec(StrictModel):
     outputs: dict[str, Combination]
     start: dict[str, float] = Field(default_factory=dict)
     perturbation: Literal["first", "none"] = "first"
+
+
+def _model_kind(value: Any) -> str:
+    return "nonlinear" if is_nonlinear_section(value) else "linear"
+
+
+#: A ``[models.NAME]`` section of either kind.
+ModelSection = Annotated[Annotated[StateSpaceSpec, Tag("linear")]
+                         | Annotated[NonlinearModelSpec, Tag("nonlinear")],
+                         Discriminator(_model_kind)]

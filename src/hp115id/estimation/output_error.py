@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import partial
 
 import numpy as np
 import pandas as pd
@@ -19,8 +18,15 @@ from numpy.typing import NDArray
 
 from hp115id.errors import ParameterError
 from hp115id.estimation.ml import MLFit, Problem, maximum_likelihood
+from hp115id.estimation.record_models import (
+    AnyModel,
+    NonlinearRecord,
+    RecordModel,
+    as_model,
+    record_model,
+)
 from hp115id.estimation.result import EstimationResult, fit_statistics
-from hp115id.estimation.state_space import StateSpaceModel, StateSpaceSpec
+from hp115id.model.expressions import nearest
 
 FloatArray = NDArray[np.float64]
 UNITS = {"beta": "rad", "p": "rad/s", "r": "rad/s", "phi": "rad", "psi": "rad", "ay": "m/s²",
@@ -29,18 +35,18 @@ UNITS = {"beta": "rad", "p": "rad/s", "r": "rad/s", "phi": "rad", "psi": "rad", 
 
 @dataclass
 class _Layout:
-    """Where each global parameter goes in one record's (model theta, x0)."""
+    """Where each global parameter goes in one record's (model theta, x0), and the record's
+    simulator (:mod:`hp115id.estimation.record_models`)."""
 
-    model: StateSpaceModel
+    record: RecordModel
     t: FloatArray
-    w: FloatArray
     z: FloatArray
     base_theta: FloatArray
     base_x0: FloatArray
     theta_slots: list[tuple[int, int]]  # (global index, model parameter index)
     x0_slots: list[tuple[int, int]]     # (global index, state index)
 
-    def predict(self, thetas: FloatArray, hold: str, kernel: str = "compiled") -> FloatArray:
+    def _full(self, thetas: FloatArray) -> tuple[FloatArray, FloatArray]:
         P = thetas.shape[0]
         theta = np.tile(self.base_theta, (P, 1))
         x0 = np.tile(self.base_x0, (P, 1))
@@ -48,16 +54,42 @@ class _Layout:
             theta[:, j] = thetas[:, g]
         for g, j in self.x0_slots:
             x0[:, j] = thetas[:, g]
-        return self.model.simulate(theta, self.t, self.w, x0, hold, kernel=kernel)
+        return theta, x0
+
+    def predict(self, thetas: FloatArray) -> FloatArray:
+        """Outputs (P, n_out, N) of global parameter sets (P, n_global)."""
+        theta, x0 = self._full(thetas)
+        return self.record.predict(theta, x0)
+
+    def jacobian(self, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Outputs (n_out, N) and their exact sensitivities (n_global, n_out, N)."""
+        full, x0 = self._full(theta[None])
+        pcol = np.full(full.shape[1], -1, dtype=np.int64)
+        xcol = np.full(x0.shape[1], -1, dtype=np.int64)
+        globals_: list[int] = []
+        for g, j in self.theta_slots:
+            pcol[j] = len(globals_)
+            globals_.append(g)
+        for g, j in self.x0_slots:
+            xcol[j] = len(globals_)
+            globals_.append(g)
+        y, S = self.record.sensitivities(full[0], x0[0], pcol, xcol, len(globals_))
+        out = np.zeros((len(theta), *y.shape))
+        out[globals_] = S
+        return y, out
 
 
 @dataclass
 class StateSpaceOutputError:
-    """Maximum-likelihood output error on a :class:`StateSpaceSpec` model.
+    """Maximum-likelihood output error on a linear state-space model
+    (:class:`~hp115id.estimation.model_spec.StateSpaceSpec`) or a nonlinear one
+    (:class:`hp115id.Model`, or its section :class:`~hp115id.model.NonlinearModelSpec`):
+    the nonlinear model integrated by RK4 with its exact sensitivities, the linear one
+    discretised exactly with forward-difference sensitivities.
 
     Parameters
     ----------
-    spec : StateSpaceSpec
+    spec : StateSpaceSpec, NonlinearModelSpec or Model
         The model.
     free : sequence of str, optional
         Estimated parameters (default: every model parameter).
@@ -79,7 +111,7 @@ class StateSpaceOutputError:
         The artificial stabilization's gain or the eigenvalue shift (1/s).
     """
 
-    spec: StateSpaceSpec
+    spec: AnyModel
     free: Sequence[str] | None = None
     per_record: Sequence[str] = ()
     start: Mapping[str, float] = field(default_factory=dict)
@@ -105,30 +137,33 @@ class StateSpaceOutputError:
     def fit(self, records: pd.DataFrame | Mapping[str, pd.DataFrame]) -> StateSpaceOutputError:
         """Fit one record (a frame) or several (name -> frame) at once; returns ``self``."""
         named = {"record": records} if isinstance(records, pd.DataFrame) else dict(records)
-        models = {n: StateSpaceModel.build(self.spec, f, f"model ({n})") for n, f in named.items()}
-        first = next(iter(models.values()))
+        model = as_model(self.spec)
+        bound = {n: record_model(model, f, n, self.hold, self.kernel, self.stabilization,
+                                 self.stabilization_value, self.start)
+                 for n, f in named.items()}
+        first = next(iter(bound.values()))
         known = [*first.parameters, *(f"{s}0" for s in first.states)]
         free = list(self.free) if self.free else list(first.parameters)
         unknown = [n for n in [*free, *self.per_record] if n not in known]
         if unknown:
             raise ParameterError(f"output error: unknown parameter(s) {unknown} "
-                                 f"(the model has {known})")
+                                 + nearest(unknown[0], known) + f" (the model has {known})")
         shared = [n for n in free if n not in self.per_record]
         names = list(shared)
         several = len(named) > 1
         for rec in named:
             names.extend(f"{n}@{rec}" if several else n for n in self.per_record)
-        layouts = [self._layout(models[rec], frame, rec, names, several)
-                   for rec, frame in named.items()]
+        layouts = [self._layout(bound[rec], rec, names) for rec in named]
         theta0 = np.array([self._initial(n, first, layouts, list(named)) for n in names])
         lo = np.array([self.bounds.get(n.split("@")[0], (-np.inf, np.inf))[0] for n in names])
         hi = np.array([self.bounds.get(n.split("@")[0], (-np.inf, np.inf))[1] for n in names])
-        problems = [Problem(rec, lay.z, partial(lay.predict, hold=self.hold,
-                                                kernel=self.kernel))
+        problems = [Problem(rec, lay.z, lay.predict,
+                            lay.jacobian if lay.record.exact else None)
                     for rec, lay in zip(named, layouts, strict=True)]
         fit = maximum_likelihood(problems, names, theta0, lo, hi, self.noise_rule,
                                  self.max_iter, self.progress)
         self.fit_, self.outputs_ = fit, first.outputs
+        self.stabilized_ = first.stabilized
         self.measured_ = [lay.z for lay in layouts]
         self.times_ = {rec: lay.t for rec, lay in zip(named, layouts, strict=True)}
         self.params_ = dict(zip(names, fit.theta.tolist(), strict=True))
@@ -136,66 +171,67 @@ class StateSpaceOutputError:
         self.stderr_corrected_ = dict(zip(names, np.sqrt(np.diag(fit.cov_corrected)).tolist(),
                                           strict=True))
         self.cov_ = pd.DataFrame(fit.cov, index=names, columns=names)
-        self.warnings_ = self._growth(models, layouts, named, fit.theta, theta0)
+        self.warnings_ = self._growth(layouts, list(named), fit.theta, theta0)
         return self
 
-    def _growth(self, models: dict[str, StateSpaceModel], layouts: list[_Layout],
-                named: Mapping[str, pd.DataFrame], theta: FloatArray, theta0: FloatArray
-                ) -> list[str]:
+    def _growth(self, layouts: list[_Layout], records: list[str], theta: FloatArray,
+                theta0: FloatArray) -> list[str]:
         """Plain output error on a model that grows over the record: a warning each for the
         start and the estimate (stabilized fits are not warned)."""
-        from hp115id.estimation.stabilization import growth_warning
-
         if self.stabilization is not None:
             return []
         found = []
         for label, vector in (("start", theta0), ("estimate", theta)):
-            for (rec, model), lay in zip(models.items(), layouts, strict=True):
+            for rec, lay in zip(records, layouts, strict=True):
                 full = lay.base_theta.copy()
                 for g, j in lay.theta_slots:
                     full[j] = vector[g]
-                warning = growth_warning(model, full, float(lay.t[-1] - lay.t[0]))
+                warning = lay.record.growth_warning(full)
                 if warning:
                     found.append(f"output error ({label}, {rec}): {warning}")
                     break
         return found
 
-    def _initial(self, full: str, model: StateSpaceModel, layouts: list[_Layout],
+    def _initial(self, full: str, model: RecordModel, layouts: list[_Layout],
                  records: list[str]) -> float:
-        """Start value; an initial state not given starts at its first measured sample."""
+        """Start value; an initial state not given starts where the model's ``initial``
+        puts it, else at its first measured sample."""
         name, _, owner = full.partition("@")
         state = name[:-1]
-        if name in self.start or name in model.parameters or state not in model.outputs:
+        if name in self.start or name in model.parameters or state not in model.states:
             return self._start_value(name, model)
         layout = layouts[records.index(owner)] if owner else layouts[0]
-        return float(layout.z[model.outputs.index(state), 0])
+        found = layout.record.initial(state)
+        return self._start_value(name, model) if found is None else found
 
-    def _start_value(self, name: str, model: StateSpaceModel) -> float:
+    def _start_value(self, name: str, model: RecordModel) -> float:
         if name in self.start:
             return float(self.start[name])
         return float(model.start.get(name, 0.0))
 
-    def _layout(self, model: StateSpaceModel, frame: pd.DataFrame, rec: str,
-                names: list[str], several: bool) -> _Layout:
-        t, w, z = model.data(frame, f"record {rec}")
-        base_theta = np.array([self._start_value(n, model) for n in model.parameters])
-        if self.stabilization is not None:
-            from hp115id.estimation.stabilization import stabilize
-
-            done = stabilize(model, frame, t, w, z, self.stabilization, base_theta,
-                             self.stabilization_value)
-            model, w, z, self.stabilized_ = done.model, done.w, done.z, done.detail
-        base_x0 = np.array([self._start_value(f"{s}0", model) for s in model.states])
+    def _layout(self, record: RecordModel, rec: str, names: list[str]) -> _Layout:
+        base_theta = np.array([self._start_value(n, record) for n in record.parameters])
+        base_x0 = np.array([self._base_initial(s, record) for s in record.states])
         theta_slots, x0_slots = [], []
         for g, full in enumerate(names):
             name, _, owner = full.partition("@")
             if owner and owner != rec:
                 continue
-            if name in model.parameters:
-                theta_slots.append((g, model.parameters.index(name)))
+            if name in record.parameters:
+                theta_slots.append((g, record.parameters.index(name)))
             else:
-                x0_slots.append((g, model.states.index(name[:-1])))
-        return _Layout(model, t, w, z, base_theta, base_x0, theta_slots, x0_slots)
+                x0_slots.append((g, record.states.index(name[:-1])))
+        return _Layout(record, record.t, record.z, base_theta, base_x0, theta_slots, x0_slots)
+
+    def _base_initial(self, state: str, record: RecordModel) -> float:
+        """A fixed initial state: ``<state>0`` of the start values, else (a nonlinear model)
+        its ``initial``, else 0."""
+        key = f"{state}0"
+        if key in self.start or key in record.start:
+            return self._start_value(key, record)
+        if isinstance(record, NonlinearRecord):
+            return float(record.bound.initial.get(state, 0.0))
+        return 0.0
 
     def predict(self, record: pd.DataFrame, name: str = "prediction") -> EstimationResult:
         """Prediction on another record: every shared parameter fixed at its estimate, only

@@ -99,17 +99,36 @@ def attach_eigenvalues(cfg: EstimationSetup, method: str, record: str | None,
     settings = getattr(cfg.estimate, method, None)
     named = getattr(settings, "state_space_model", None) or getattr(settings, "model", None)
     if settings is None or named is None or named == "paper" or (
-            isinstance(named, str) and named not in cfg.models):
+            isinstance(named, str) and not cfg.has_model(named)):
         return
     spec = cfg.model_spec(named, f"estimate.{method}.model")
     frame = load_record(cfg, record or settings.record).frame
-    model = StateSpaceModel.build(spec, frame, f"estimate.{method}.model")
-    theta = np.array([result.estimates.get(p, {}).get("value", model.start.get(p, 0.0))
-                      for p in model.parameters])
-    Ceq, _ = model.matrices(theta)
-    values = np.linalg.eigvals(Ceq[0][:, :len(model.states)])
+    if not isinstance(spec, StateSpaceSpec):
+        from hp115id.estimation.record_models import as_model
+
+        values = _start_point_eigenvalues(as_model(spec, str(named)), frame, result)
+    else:
+        model = StateSpaceModel.build(spec, frame, f"estimate.{method}.model")
+        theta = np.array([result.estimates.get(p, {}).get("value", model.start.get(p, 0.0))
+                          for p in model.parameters])
+        Ceq, _ = model.matrices(theta)
+        values = np.linalg.eigvals(Ceq[0][:, :len(model.states)])
     values = values[np.lexsort((values.imag, -values.real))]
     result.extra["eigenvalues"] = [[float(v.real), float(v.imag)] for v in values]
+
+
+def _start_point_eigenvalues(model: Any, frame: pd.DataFrame, result: EstimationResult
+                             ) -> Any:
+    """Eigenvalues of a nonlinear model linearised at the record's initial state and first
+    input, at the estimates (the other parameters at their start values)."""
+    bound = model.bind(frame)
+    theta = model.theta({p: result.estimates[p]["value"] for p in model.parameters
+                         if p in result.estimates})
+    x0 = model.initial_state(bound, {s: result.estimates[f"{s}0"]["value"]
+                                     for s in model.states if f"{s}0" in result.estimates})
+    point = model.backend.point(x0, bound.u[0], float(bound.t[0]), theta, bound.constants,
+                                jacobians=True)
+    return np.linalg.eigvals(point.fx) if len(model.states) else np.zeros(0, complex)
 
 
 def run_time_vector(cfg: EstimationSetup, record: str | None, progress: bool,
@@ -163,8 +182,18 @@ def run_ekf(cfg: EstimationSetup, record: str | None, progress: bool,
 
     start = start_values(cfg, ek.start_from, ek.free, ek.start, estimate)
     process, measurement = filter_noise(ek, estimate)
-    est = ExtendedKalmanEstimator(spec, ek.free or None, start, ek.start_sd, measurement,
-                                  process, smooth=ek.smooth, hold=ek.hold, progress=progress)
+    if is_model(spec):
+        if ek.smooth:
+            raise ParameterError("estimate.ekf.smooth: the smoother is for linear models; "
+                                 "on a nonlinear model the EKF filters only")
+        from hp115id.estimation.model_kalman import ModelExtendedKalman
+
+        est: Any = ModelExtendedKalman(spec, ek.free or None, start, ek.start_sd,
+                                       measurement, process, progress=progress)
+    else:
+        est = ExtendedKalmanEstimator(spec, ek.free or None, start, ek.start_sd, measurement,
+                                      process, smooth=ek.smooth, hold=ek.hold,
+                                      progress=progress)
     result = est.fit(frame).result()
     result.extra.update({"record": name, "process_noise": process,
                          "history": est.history_.to_dict(orient="list")})
@@ -196,11 +225,35 @@ def start_values(cfg: EstimationSetup, method: str | None, free: list[str],
     return {**start, **given}
 
 
-def model_for(cfg: EstimationSetup, section: Any, record: str, where: str) -> StateSpaceSpec:
-    """The section's model, or the paper's at the record's alpha."""
+def model_for(cfg: EstimationSetup, section: Any, record: str, where: str,
+              linear_only: str | None = None) -> Any:
+    """The section's model, or the paper's at the record's alpha: a linear spec, a nonlinear
+    section or an :class:`hp115id.Model`; with ``linear_only`` (the method's title) a
+    nonlinear model is an error naming the methods that take one."""
     if section.model is None:
         return hp115_spec(record_condition(cfg, record), section.linear, section.gust_length_m)
-    return cfg.model_spec(section.model, where)
+    if linear_only is not None:
+        return cfg.linear_model_spec(section.model, where, linear_only)
+    return integration_of(section, cfg.model_spec(section.model, where))
+
+
+def is_model(model: Any) -> bool:
+    """Whether a resolved model is a nonlinear :class:`hp115id.Model`."""
+    from hp115id.model import Model
+
+    return isinstance(model, Model)
+
+
+def integration_of(section: Any, model: Any) -> Any:
+    """A nonlinear model compiled (:class:`hp115id.Model`), its inputs between samples as the
+    section says when it sets ``hold``; a linear spec as it is."""
+    from hp115id.estimation.record_models import as_model
+    from hp115id.model import Model
+
+    found = as_model(model, str(getattr(section, "model", "model")))
+    if isinstance(found, Model) and "hold" in section.model_fields_set:
+        return found.with_integration(hold=section.hold)
+    return found
 
 
 def run_filter_error(cfg: EstimationSetup, record: str | None, progress: bool,
@@ -217,6 +270,10 @@ def run_filter_error(cfg: EstimationSetup, record: str | None, progress: bool,
     frame = load_record(cfg, name).frame
     if fe.likelihood == "exact":
         from hp115id.estimation.filter_likelihood import ExactFilterError
+
+        if is_model(spec):
+            raise ParameterError("estimate.fem.likelihood: \"exact\" is for linear models; a "
+                                 "nonlinear model takes the relaxed form (FVSysID's ml_fem)")
 
         if fe.bounds:
             raise ParameterError("estimate.fem.bounds: not used with likelihood = \"exact\" "
@@ -309,7 +366,7 @@ def run_output_error(cfg: EstimationSetup, record: str | None, progress: bool,
         result = oe.fit(frames[names[0]]).result()
         result.extra["record"] = names[0]
         return result
-    spec = cfg.model_spec(oe_cfg.model, "estimate.oe.model")
+    spec = integration_of(oe_cfg, cfg.model_spec(oe_cfg.model, "estimate.oe.model"))
     fitted = _state_space_oe(oe_cfg, spec, start, oe_cfg.noise_rule, progress).fit(frames)
     result = fitted.result()
     result.extra["records"] = names
@@ -331,7 +388,7 @@ def run_output_error(cfg: EstimationSetup, record: str | None, progress: bool,
     return result
 
 
-def _state_space_oe(oe_cfg: Any, spec: StateSpaceSpec, start: dict[str, float],
+def _state_space_oe(oe_cfg: Any, spec: Any, start: dict[str, float],
                     noise_rule: str, progress: bool) -> StateSpaceOutputError:
     return StateSpaceOutputError(spec, oe_cfg.free or None, oe_cfg.per_record, start,
                                  oe_cfg.bounds, noise_rule, oe_cfg.hold, oe_cfg.max_iter,

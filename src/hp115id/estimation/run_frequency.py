@@ -40,7 +40,8 @@ def prepared(settings: Any, frame: Any, spec: Any) -> Any:
 def _ftr(cfg: EstimationSetup, name: str, earlier: dict[str, EstimationResult]
          ) -> FourierRegression:
     ftr = section(cfg, "ftr")
-    spec = model_for(cfg, ftr, name, "estimate.ftr.model")
+    spec = model_for(cfg, ftr, name, "estimate.ftr.model",
+                     "Fourier-transform regression")
     start = start_values(cfg, ftr.start_from, [], ftr.start,
                          lambda m: earlier_result(cfg, m, earlier))
     return FourierRegression(spec, ftr.free or None, start, band_of(ftr), ftr.outputs, ftr.hold,
@@ -79,7 +80,8 @@ def run_fdoe(cfg: EstimationSetup, record: str | None, progress: bool,
     fd = section(cfg, "fdoe")
     name = record or fd.record
     frame = window(load_record(cfg, name), fd.t_start, fd.t_end)
-    spec = model_for(cfg, fd, name, "estimate.fdoe.model")
+    spec = model_for(cfg, fd, name, "estimate.fdoe.model",
+                     "frequency-domain output error")
     start = start_values(cfg, fd.start_from, fd.free, fd.start,
                          lambda m: earlier_result(cfg, m, earlier))
     est = FrequencyOutputError(spec, fd.free or None, start, band_of(fd), fd.max_iter,

@@ -3,12 +3,15 @@ equation-error regressors and the unscented Kalman filter."""
 
 from __future__ import annotations
 
+from typing import Any
+
 from hp115id.errors import ParameterError
 from hp115id.estimation.recursive import RecursiveLeastSquares
 from hp115id.estimation.result import EstimationResult
 from hp115id.estimation.run import (
     earlier_result,
     filter_noise,
+    is_model,
     load_record,
     model_for,
     section,
@@ -45,8 +48,14 @@ def run_ukf(cfg: EstimationSetup, record: str | None, progress: bool,
 
     start = start_values(cfg, uk.start_from, uk.free, uk.start, estimate)
     process, measurement = filter_noise(uk, estimate)
-    est = UnscentedKalmanEstimator(spec, uk.free or None, start, uk.start_sd, measurement,
-                                   process, hold=uk.hold, progress=progress)
+    if is_model(spec):
+        from hp115id.estimation.model_kalman import ModelUnscentedKalman
+
+        est: Any = ModelUnscentedKalman(spec, uk.free or None, start, uk.start_sd,
+                                        measurement, process, progress=progress)
+    else:
+        est = UnscentedKalmanEstimator(spec, uk.free or None, start, uk.start_sd,
+                                       measurement, process, hold=uk.hold, progress=progress)
     result = est.fit(load_record(cfg, name).frame).result()
     result.extra.update({"record": name, "process_noise": process,
                          "history": est.history_.to_dict(orient="list")})

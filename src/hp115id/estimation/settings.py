@@ -18,7 +18,8 @@ from pydantic import BaseModel, Field, PrivateAttr, create_model, model_validato
 from hp115id.config_files import StrictModel
 from hp115id.errors import ParameterError
 from hp115id.estimation.methods import REGISTRY
-from hp115id.estimation.model_spec import StateSpaceSpec
+from hp115id.estimation.model_spec import ModelSection, StateSpaceSpec
+from hp115id.model.spec import NonlinearModelSpec
 
 DEFAULT_REFERENCE = "../shared/reference-data"
 
@@ -91,11 +92,12 @@ class EstimationSetup(_Strict):
                       description="a plain identifier: it names data/processed/<name>")
     aircraft: str | None = None
     records: dict[str, RecordConfig] = Field(default_factory=dict)
-    models: dict[str, StateSpaceSpec] = Field(default_factory=dict)
+    models: dict[str, ModelSection] = Field(default_factory=dict)
     estimate: EstimateConfig = Field(default_factory=EstimateConfig)  # type: ignore[valid-type]
     derivatives: DerivativesConfig | None = None
     _in_memory: dict[str, Any] = PrivateAttr(default_factory=dict)
     _read: dict[str, Any] = PrivateAttr(default_factory=dict)
+    _models_in_memory: dict[str, Any] = PrivateAttr(default_factory=dict)
     _base: Path = PrivateAttr(default_factory=lambda: Path("."))
 
     def relative_to_file(self, path: str | Path) -> EstimationSetup:
@@ -131,14 +133,45 @@ class EstimationSetup(_Strict):
         self._read[name] = record
         return record
 
-    def model_spec(self, model: StateSpaceSpec | str, where: str) -> StateSpaceSpec:
-        """A model given inline or by its name under ``[models]``."""
-        if isinstance(model, StateSpaceSpec):
+    def with_model(self, name: str, model: Any) -> EstimationSetup:
+        """Attach a model built in Python (an :class:`hp115id.Model`) under ``name``;
+        returns ``self``."""
+        self._models_in_memory[name] = model
+        return self
+
+    def has_model(self, name: str) -> bool:
+        """Whether a model of that name is under ``[models]`` or attached."""
+        return name in self.models or name in self._models_in_memory
+
+    def model_spec(self, model: StateSpaceSpec | NonlinearModelSpec | str, where: str
+                   ) -> Any:
+        """A model given inline or by its name under ``[models]`` (or attached with
+        :meth:`with_model`): a linear :class:`StateSpaceSpec`, a nonlinear section or an
+        :class:`hp115id.Model`."""
+        if isinstance(model, StateSpaceSpec | NonlinearModelSpec):
             return model
+        if model in self._models_in_memory:
+            return self._models_in_memory[model]
         if model not in self.models:
-            raise ParameterError(f"{where}: no model {model!r} under [models] "
-                                 f"(models: {sorted(self.models)})")
+            from hp115id.model.expressions import nearest
+
+            raise ParameterError(f"{where}: no model {model!r} under [models]"
+                                 + nearest(model, self.models)
+                                 + f" (models: {sorted(self.models)})")
         return self.models[model]
+
+    def linear_model_spec(self, model: StateSpaceSpec | str, where: str, method: str
+                          ) -> StateSpaceSpec:
+        """:meth:`model_spec` for a method that takes linear models only: a nonlinear one is
+        an error naming the methods that take it."""
+        found = self.model_spec(model, where)
+        if not isinstance(found, StateSpaceSpec):
+            name = model if isinstance(model, str) else "the inline model"
+            raise ParameterError(f"{where}: {name} is a nonlinear model (its equations are "
+                                 f"expressions); {method} takes linear models (coefficient "
+                                 "tables). Output error (oe), filter error (fem), the EKF and "
+                                 "the UKF take nonlinear models")
+        return found
 
 
 def expand(path: str) -> Path:

@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 from hp115id.kernel_cache import check_kernel, kernel_array
 from hp115id.model.build import Equations, TapeFunction
 from hp115id.model.evaluate import evaluate_number
+from hp115id.model.filters import FilterPass, ReferenceFilters
 from hp115id.model.graph import run_tape
 from hp115id.model.integrate import Point, Simulation, integrate
 
@@ -50,7 +51,7 @@ class Backend(Protocol):
     def describe_failure(self, status: IntArray) -> str: ...
 
 
-class ExpressionBackend:
+class ExpressionBackend(ReferenceFilters):
     """A model written as equations (:class:`~hp115id.model.build.Equations`)."""
 
     exact_derivatives = True
@@ -144,6 +145,66 @@ class ExpressionBackend:
                         c(gain.reshape(-1, ny)), c(z.reshape(count, ny)), c(pcol, np.int64),
                         c(xcol, np.int64), int(q), Y, dY, X, status)
         return Simulation(Y, dY, X, status)
+
+    # ------------------------------------------------------------------ filters
+    def ekf(self, theta: FloatArray, konst: FloatArray, free: IntArray, t: FloatArray,
+            u: FloatArray, z: FloatArray, substeps: int, zoh: bool, xa0: FloatArray,
+            P0: FloatArray, Qd: FloatArray, R: FloatArray, kernel: str = "compiled"
+            ) -> FilterPass:
+        """The augmented-state EKF over a record (:func:`~hp115id.model.kernels.
+        ekf_kernel`, or its numpy reference)."""
+        if check_kernel(kernel, "ekf") == "reference":
+            return super().ekf(theta, konst, free, t, u, z, substeps, zoh, xa0, P0, Qd, R)
+        from hp115id.model.kernels import ekf_kernel, ready
+
+        ready()
+        count, na = len(t), len(xa0)
+        ny = z.shape[1]
+        xs, variances = np.empty((count, na)), np.empty((count, na))
+        innovations, P_last = np.empty((count, ny)), np.empty((na, na))
+        status = np.zeros(3, dtype=np.int64)
+        c = kernel_array
+        ekf_kernel(self._f_args, self._h_args, len(self.states), len(self.inputs), c(theta),
+                   c(konst), c(free, np.int64), c(t), c(u.reshape(count, -1)),
+                   c(z), int(substeps), bool(zoh), c(xa0), c(P0), c(Qd), c(R), xs,
+                   variances, innovations, P_last, status)
+        return FilterPass(xs, variances, innovations, P_last, status)
+
+    def propagate_points(self, theta: FloatArray, konst: FloatArray, free: IntArray,
+                         sigmas: FloatArray, u0: FloatArray, u1: FloatArray, t0: float,
+                         t1: float, substeps: int, zoh: bool, kernel: str = "compiled"
+                         ) -> tuple[FloatArray, IntArray]:
+        """Augmented points over one interval, compiled unless ``kernel="reference"``."""
+        if check_kernel(kernel, "ukf") == "reference":
+            return super().propagate_points(theta, konst, free, sigmas, u0, u1, t0, t1,
+                                            substeps, zoh)
+        from hp115id.model.kernels import propagate_points_kernel, ready
+
+        ready()
+        out = np.empty_like(sigmas, dtype=float)
+        status = np.zeros(3, dtype=np.int64)
+        c = kernel_array
+        propagate_points_kernel(self._f_args, len(self.states), len(self.inputs), c(theta),
+                                c(konst), c(free, np.int64), c(sigmas), c(u0), c(u1),
+                                float(t0), float(t1), int(substeps), bool(zoh), out, status)
+        return out, status
+
+    def measure_points(self, theta: FloatArray, konst: FloatArray, free: IntArray,
+                       sigmas: FloatArray, u: FloatArray, t: float, kernel: str = "compiled"
+                       ) -> tuple[FloatArray, IntArray]:
+        """The augmented points' outputs, compiled unless ``kernel="reference"``."""
+        if check_kernel(kernel, "ukf") == "reference":
+            return super().measure_points(theta, konst, free, sigmas, u, t)
+        from hp115id.model.kernels import measure_points_kernel, ready
+
+        ready()
+        out = np.empty((len(sigmas), len(self.outputs)))
+        status = np.zeros(3, dtype=np.int64)
+        c = kernel_array
+        measure_points_kernel(self._h_args, len(self.states), len(self.inputs), c(theta),
+                              c(konst), c(free, np.int64), c(sigmas), c(u), float(t), out,
+                              status)
+        return out, status
 
     def describe_failure(self, status: IntArray) -> str:
         """What a failed simulation's ``status`` means, naming the equation."""

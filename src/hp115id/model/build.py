@@ -290,7 +290,8 @@ def compile_equations(spec: NonlinearModelSpec, name: str = "model") -> Equation
     return Equations(
         name, tuple(spec.states), tuple(spec.inputs), tuple(spec.outputs),
         tuple(resolver.parameters), tuple(resolver.constants),
-        tuple(zip(spec.constants, parsed["constants"], strict=True)), dict(zip(spec.initial, parsed["initial"], strict=True)),
+        tuple(zip(spec.constants, parsed["constants"], strict=True)),
+        dict(zip(spec.initial, parsed["initial"], strict=True)),
         f, h, tuple(e.text for e in parsed["equations"]),
         tuple(e.text for e in parsed["outputs"]), len(graph))
 

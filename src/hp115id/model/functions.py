@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from hp115id.errors import ParameterError
 from hp115id.model.evaluate import evaluate_number
 from hp115id.model.expressions import parse
+from hp115id.model.filters import ReferenceFilters
 from hp115id.model.integrate import Point, Simulation, integrate
 
 FloatArray = NDArray[np.float64]
@@ -44,7 +45,7 @@ def _is_io_system(value: Any) -> bool:
                                            "input_labels", "output_labels"))
 
 
-class FunctionBackend:
+class FunctionBackend(ReferenceFilters):
     """A model of Python functions (see the module docstring)."""
 
     exact_derivatives = False
@@ -128,26 +129,26 @@ class FunctionBackend:
     def _jacobian(self, function: Callable[..., Any], which: str, t: float, x: FloatArray,
                   u: FloatArray, theta: FloatArray, size: int, slot: int) -> FloatArray:
         """The Jacobian in argument ``slot`` (0 states, 1 inputs, 2 parameters)."""
-        args = [x, u, theta]
+        args: list[Any] = [x, u, theta]
         base = args[slot]
         out = np.zeros((size, len(base)))
+
+        def at(moved: Any) -> Any:
+            trial = [moved if i == slot else a for i, a in enumerate(args)]
+            return self._call(function, which, t, trial[0], trial[1], trial[2], size)
+
         for j in range(len(base)):
             if self.differences == "complex-step":
                 step = 1e-30
                 moved = base.astype(complex)
                 moved[j] += 1j * step
-                trial = [a.astype(complex) if i == slot else a for i, a in enumerate(args)]
-                trial[slot] = moved
-                out[:, j] = np.imag(self._call(function, which, t, *trial, size)) / step
+                out[:, j] = np.imag(at(moved)) / step
                 continue
             step = 1e-6 * max(abs(float(base[j])), 1e-3)
             plus, minus = base.copy(), base.copy()
             plus[j] += step
             minus[j] -= step
-            upper = [plus if i == slot else a for i, a in enumerate(args)]
-            lower = [minus if i == slot else a for i, a in enumerate(args)]
-            out[:, j] = (self._call(function, which, t, *upper, size)
-                         - self._call(function, which, t, *lower, size)) / (2 * step)
+            out[:, j] = (at(plus) - at(minus)) / (2 * step)
         return out
 
     def point(self, x: FloatArray, u: FloatArray, t: float, theta: FloatArray,

@@ -149,6 +149,78 @@ def _evaluate(F: Any, reg: FloatArray, x: FloatArray, u: FloatArray, t: float, n
 
 
 @njit(cache=True, error_model="numpy")
+def _interval(F: Any, rf: FloatArray, n: int, m: int, t_reg: int, x: FloatArray,
+              S: FloatArray, pcol: Any, sens: bool, u0: FloatArray, u1: FloatArray,
+              t0: float, t1: float, substeps: int, zoh: bool,
+              work: Any) -> int:  # pragma: no cover - compiled
+    """RK4 from ``t0`` to ``t1`` in ``substeps`` steps, ``x`` and (with ``sens``) ``S``
+    updated in place; ``work`` the scratch arrays of :func:`_work`. Returns the index of
+    the first state equation that is not finite, or -1."""
+    xs, us, ua, ub, k1, k2, k3, k4, K1, K2, K3, K4, Ss = work
+    q = S.shape[1]
+    h = (t1 - t0) / substeps
+    for s in range(substeps):
+        fa, fb = s / substeps, (s + 1) / substeps
+        for i in range(m):
+            if zoh:
+                ua[i] = u0[i]
+                ub[i] = u0[i]
+            else:
+                ua[i] = u0[i] + (u1[i] - u0[i]) * fa
+                ub[i] = u0[i] + (u1[i] - u0[i]) * fb
+            us[i] = 0.5 * (ua[i] + ub[i])
+        ta = t0 + s * h
+        bad = _evaluate(F, rf, x, ua, ta, n, m, t_reg, S, pcol, sens, k1, K1)
+        if bad >= 0:
+            return bad
+        for i in range(n):
+            xs[i] = x[i] + 0.5 * h * k1[i]
+            for j in range(q):
+                Ss[i, j] = S[i, j] + 0.5 * h * K1[i, j]
+        bad = _evaluate(F, rf, xs, us, ta + 0.5 * h, n, m, t_reg, Ss, pcol, sens, k2, K2)
+        if bad >= 0:
+            return bad
+        for i in range(n):
+            xs[i] = x[i] + 0.5 * h * k2[i]
+            for j in range(q):
+                Ss[i, j] = S[i, j] + 0.5 * h * K2[i, j]
+        bad = _evaluate(F, rf, xs, us, ta + 0.5 * h, n, m, t_reg, Ss, pcol, sens, k3, K3)
+        if bad >= 0:
+            return bad
+        for i in range(n):
+            xs[i] = x[i] + h * k3[i]
+            for j in range(q):
+                Ss[i, j] = S[i, j] + h * K3[i, j]
+        bad = _evaluate(F, rf, xs, ub, ta + h, n, m, t_reg, Ss, pcol, sens, k4, K4)
+        if bad >= 0:
+            return bad
+        for i in range(n):
+            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            for j in range(q):
+                S[i, j] += h / 6.0 * (K1[i, j] + 2.0 * K2[i, j] + 2.0 * K3[i, j] + K4[i, j])
+    return -1
+
+
+@njit(cache=True)
+def _work(n: int, m: int, q: int) -> Any:  # pragma: no cover - compiled
+    """Scratch arrays for :func:`_interval`."""
+    return (np.empty(n), np.empty(m), np.empty(m), np.empty(m), np.empty(n), np.empty(n),
+            np.empty(n), np.empty(n), np.empty((n, q)), np.empty((n, q)), np.empty((n, q)),
+            np.empty((n, q)), np.empty((n, q)))
+
+
+@njit(cache=True, error_model="numpy")
+def _set_parameters(rf: FloatArray, rh: FloatArray, base_p: int, base_k: int,
+                    theta: FloatArray, konst: FloatArray) -> None:  # pragma: no cover
+    for i in range(theta.shape[0]):
+        rf[base_p + i] = theta[i]
+        rh[base_p + i] = theta[i]
+    for i in range(konst.shape[0]):
+        rf[base_k + i] = konst[i]
+        rh[base_k + i] = konst[i]
+
+
+@njit(cache=True, error_model="numpy")
 def simulate_kernel(F: Any, H: Any, n: int, m: int, theta: FloatArray, konst: FloatArray,
                     t: FloatArray, u: FloatArray, x0: FloatArray, substeps: int, zoh: bool,
                     gain: FloatArray, z: FloatArray, pcol: Any, xcol: Any, q: int,
@@ -165,9 +237,7 @@ def simulate_kernel(F: Any, H: Any, n: int, m: int, theta: FloatArray, konst: Fl
     base_p, base_k = n + m, n + m + npar
     t_reg = base_k + nk
     rf, rh = F[4].copy(), H[4].copy()
-    for reg in (rf, rh):
-        reg[base_p:base_k] = theta
-        reg[base_k:t_reg] = konst
+    _set_parameters(rf, rh, base_p, base_k, theta, konst)
     sens = q > 0
     stabilize = gain.shape[0] > 0
     x = x0.copy()
@@ -175,10 +245,7 @@ def simulate_kernel(F: Any, H: Any, n: int, m: int, theta: FloatArray, konst: Fl
     for i in range(n):
         if xcol[i] >= 0:
             S[i, xcol[i]] = 1.0
-    xs, us, ua, ub = np.empty(n), np.empty(m), np.empty(m), np.empty(m)
-    k1, k2, k3, k4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    K1, K2, K3, K4 = np.empty((n, q)), np.empty((n, q)), np.empty((n, q)), np.empty((n, q))
-    Ss = np.empty((n, q))
+    work = _work(n, m, q)
     y, dy = np.empty(ny), np.empty((ny, q))
     status[0] = 0
     for k in range(count):
@@ -206,46 +273,179 @@ def simulate_kernel(F: Any, H: Any, n: int, m: int, theta: FloatArray, konst: Fl
                         S[i, j] -= acc
         if k == count - 1:
             break
-        h = (t[k + 1] - t[k]) / substeps
-        for s in range(substeps):
-            fa, fb = s / substeps, (s + 1) / substeps
-            for i in range(m):
-                if zoh:
-                    ua[i] = u[k, i]
-                    ub[i] = u[k, i]
-                else:
-                    ua[i] = u[k, i] + (u[k + 1, i] - u[k, i]) * fa
-                    ub[i] = u[k, i] + (u[k + 1, i] - u[k, i]) * fb
-                us[i] = 0.5 * (ua[i] + ub[i])
-            ta = t[k] + s * h
-            bad = _evaluate(F, rf, x, ua, ta, n, m, t_reg, S, pcol, sens, k1, K1)
-            if bad < 0:
-                xs[:] = x + 0.5 * h * k1
-                if sens:
-                    Ss[:, :] = S + 0.5 * h * K1
-                bad = _evaluate(F, rf, xs, us, ta + 0.5 * h, n, m, t_reg, Ss, pcol, sens,
-                                k2, K2)
-            if bad < 0:
-                xs[:] = x + 0.5 * h * k2
-                if sens:
-                    Ss[:, :] = S + 0.5 * h * K2
-                bad = _evaluate(F, rf, xs, us, ta + 0.5 * h, n, m, t_reg, Ss, pcol, sens,
-                                k3, K3)
-            if bad < 0:
-                xs[:] = x + h * k3
-                if sens:
-                    Ss[:, :] = S + h * K3
-                bad = _evaluate(F, rf, xs, ub, ta + h, n, m, t_reg, Ss, pcol, sens, k4, K4)
+        bad = _interval(F, rf, n, m, t_reg, x, S, pcol, sens, u[k], u[k + 1], t[k],
+                        t[k + 1], substeps, zoh, work)
+        if bad >= 0:
+            status[0], status[1], status[2] = 1, k, bad
+            return
+
+
+@njit(cache=True, error_model="numpy")
+def _gain(P: FloatArray, Hm: FloatArray, R: FloatArray, K: FloatArray,
+          Sm: FloatArray) -> bool:  # pragma: no cover - compiled
+    """``K = P H' (H P H' + R)^-1`` by Cholesky of the innovation covariance ``Sm``
+    (filled); False when it is not positive definite."""
+    na, ny = P.shape[0], Hm.shape[0]
+    PH = P @ Hm.T
+    Sm[:, :] = Hm @ PH + R
+    L = np.zeros((ny, ny))
+    for i in range(ny):
+        for j in range(i + 1):
+            acc = Sm[i, j]
+            for k in range(j):
+                acc -= L[i, k] * L[j, k]
+            if i == j:
+                if not acc > 0.0:
+                    return False
+                L[i, i] = math.sqrt(acc)
+            else:
+                L[i, j] = acc / L[j, j]
+    # K Sm = PH: solve row by row, Sm = L L'
+    for r in range(na):
+        w = np.empty(ny)
+        for i in range(ny):
+            acc = PH[r, i]
+            for k in range(i):
+                acc -= L[i, k] * w[k]
+            w[i] = acc / L[i, i]
+        for i in range(ny - 1, -1, -1):
+            acc = w[i]
+            for k in range(i + 1, ny):
+                acc -= L[k, i] * K[r, k]
+            K[r, i] = acc / L[i, i]
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def ekf_kernel(F: Any, H: Any, n: int, m: int, theta: FloatArray, konst: FloatArray,
+               free: Any, t: FloatArray, u: FloatArray, z: FloatArray, substeps: int,
+               zoh: bool, xa0: FloatArray, P0: FloatArray, Qd: FloatArray, R: FloatArray,
+               xs: FloatArray, variances: FloatArray, innovations: FloatArray,
+               P_last: FloatArray, status: Any) -> None:  # pragma: no cover - compiled
+    """The augmented-state EKF over a record: the state ``(x, theta[free])`` predicted by
+    RK4 with its transition matrix from the exact sensitivities of the step
+    (:func:`_interval`), ``P <- Phi P Phi' + diag(Qd) dt``; updated with the measurement
+    Jacobian ``[h_x, h_theta]`` (Joseph form). ``xs``, ``variances`` (N, na), the innovations
+    (N, ny) and the last covariance are written; ``status`` as :func:`simulate_kernel`'s
+    (code 3: the innovation covariance is not positive definite)."""
+    count, ny = t.shape[0], z.shape[1]
+    nfree = free.shape[0]
+    na = n + nfree
+    npar, nk = theta.shape[0], konst.shape[0]
+    base_p, base_k = n + m, n + m + npar
+    t_reg = base_k + nk
+    rf, rh = F[4].copy(), H[4].copy()
+    th = theta.copy()
+    _set_parameters(rf, rh, base_p, base_k, th, konst)
+    pcol = np.full(npar, -1, dtype=np.int64)
+    for j in range(nfree):
+        pcol[free[j]] = n + j
+    xa, P = xa0.copy(), P0.copy()
+    x = np.empty(n)
+    S = np.zeros((n, na))
+    Phi = np.eye(na)
+    Ix = np.zeros((n, na))
+    for i in range(n):
+        Ix[i, i] = 1.0
+    work = _work(n, m, na)
+    y, Hm = np.empty(ny), np.empty((ny, na))
+    K, Sm = np.empty((na, ny)), np.empty((ny, ny))
+    eye = np.eye(na)
+    status[0] = 0
+    for k in range(count):
+        for j in range(nfree):
+            rf[base_p + free[j]] = xa[n + j]
+            rh[base_p + free[j]] = xa[n + j]
+        x[:] = xa[:n]
+        if k > 0:
+            S[:, :] = Ix
+            bad = _interval(F, rf, n, m, t_reg, x, S, pcol, True, u[k - 1], u[k], t[k - 1],
+                            t[k], substeps, zoh, work)
             if bad >= 0:
                 status[0], status[1], status[2] = 1, k, bad
                 return
-            for i in range(n):
-                x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            if sens:
-                for i in range(n):
-                    for j in range(q):
-                        S[i, j] += h / 6.0 * (K1[i, j] + 2.0 * K2[i, j] + 2.0 * K3[i, j]
-                                              + K4[i, j])
+            Phi[:n, :] = S
+            dt = t[k] - t[k - 1]
+            P = Phi @ P @ Phi.T
+            for i in range(na):
+                P[i, i] += Qd[i] * dt
+            xa[:n] = x
+        bad = _evaluate(H, rh, x, u[k], t[k], n, m, t_reg, Ix, pcol, True, y, Hm)
+        if bad >= 0:
+            status[0], status[1], status[2] = 2, k, bad
+            return
+        if not _gain(P, Hm, R, K, Sm):
+            status[0], status[1], status[2] = 3, k, 0
+            return
+        for o in range(ny):
+            innovations[k, o] = z[k, o] - y[o]
+        xa += K @ innovations[k]
+        IKH = eye - K @ Hm
+        P = IKH @ P @ IKH.T + K @ R @ K.T
+        P = 0.5 * (P + P.T)
+        for i in range(na):
+            if P[i, i] < 1e-300:
+                P[i, i] = 1e-300
+        xs[k] = xa
+        for i in range(na):
+            variances[k, i] = P[i, i]
+    P_last[:, :] = P
+
+
+@njit(cache=True, error_model="numpy")
+def propagate_points_kernel(F: Any, n: int, m: int, theta: FloatArray, konst: FloatArray,
+                            free: Any, sigmas: FloatArray, u0: FloatArray, u1: FloatArray,
+                            t0: float, t1: float, substeps: int, zoh: bool, out: FloatArray,
+                            status: Any) -> None:  # pragma: no cover - compiled
+    """Each augmented point ``(x, theta[free])`` of ``sigmas`` (S, na) carried over one
+    sample interval by RK4 into ``out``; ``status`` code 1 names a state equation that was
+    not finite."""
+    npar, nk = theta.shape[0], konst.shape[0]
+    base_p, base_k = n + m, n + m + npar
+    t_reg = base_k + nk
+    rf = F[4].copy()
+    _set_parameters(rf, rf, base_p, base_k, theta, konst)
+    pcol = np.full(npar, -1, dtype=np.int64)
+    work = _work(n, m, 0)
+    S = np.zeros((n, 0))
+    x = np.empty(n)
+    status[0] = 0
+    for p in range(sigmas.shape[0]):
+        for j in range(free.shape[0]):
+            rf[base_p + free[j]] = sigmas[p, n + j]
+        x[:] = sigmas[p, :n]
+        bad = _interval(F, rf, n, m, t_reg, x, S, pcol, False, u0, u1, t0, t1, substeps,
+                        zoh, work)
+        if bad >= 0:
+            status[0], status[1], status[2] = 1, p, bad
+            return
+        out[p, :n] = x
+        out[p, n:] = sigmas[p, n:]
+
+
+@njit(cache=True, error_model="numpy")
+def measure_points_kernel(H: Any, n: int, m: int, theta: FloatArray, konst: FloatArray,
+                          free: Any, sigmas: FloatArray, u: FloatArray, t: float,
+                          out: FloatArray, status: Any) -> None:  # pragma: no cover
+    """The outputs (S, ny) of each augmented point of ``sigmas`` (S, na)."""
+    npar, nk = theta.shape[0], konst.shape[0]
+    base_p, base_k = n + m, n + m + npar
+    t_reg = base_k + nk
+    rh = H[4].copy()
+    _set_parameters(rh, rh, base_p, base_k, theta, konst)
+    pcol = np.full(npar, -1, dtype=np.int64)
+    S = np.zeros((n, 0))
+    dy = np.zeros((out.shape[1], 0))
+    x = np.empty(n)
+    status[0] = 0
+    for p in range(sigmas.shape[0]):
+        for j in range(free.shape[0]):
+            rh[base_p + free[j]] = sigmas[p, n + j]
+        x[:] = sigmas[p, :n]
+        bad = _evaluate(H, rh, x, u, t, n, m, t_reg, S, pcol, False, out[p], dy)
+        if bad >= 0:
+            status[0], status[1], status[2] = 2, p, bad
+            return
 
 
 @njit(cache=True, error_model="numpy")
@@ -267,8 +467,9 @@ def _warm_up() -> None:
     from hp115id.model.build import compile_equations
     from hp115id.model.spec import NonlinearModelSpec
 
-    spec = NonlinearModelSpec(states=["x"], inputs=["u"], equations={"x": "a*x + u"},
-                              outputs={"y": "x"})
+    spec = NonlinearModelSpec.model_validate({"states": ["x"], "inputs": ["u"],
+                                              "equations": {"x": "a*x + u"},
+                                              "outputs": {"y": "x"}})
     eq = compile_equations(spec, "warm-up")
     F, H = eq.f.kernel_args(), eq.h.kernel_args()
     t = np.array([0.0, 0.1])
@@ -282,6 +483,17 @@ def _warm_up() -> None:
                         np.empty((2, 1, q)), np.empty((2, 1)), status)
     point_kernel(F, 1, 1, np.zeros(1), np.zeros(1), 0.0, np.zeros(1),
                  np.zeros(len(eq.constants)), 1, np.empty(eq.f.tape.size))
+    sig = np.zeros((3, 2))
+    propagate_points_kernel(F, 1, 1, np.zeros(1), np.zeros(len(eq.constants)), pcol, sig,
+                            np.zeros(1), np.zeros(1), 0.0, 0.1, 1, False, np.empty((3, 2)),
+                            status)
+    measure_points_kernel(H, 1, 1, np.zeros(1), np.zeros(len(eq.constants)), pcol, sig,
+                          np.zeros(1), 0.0, np.empty((3, 1)), status)
+    na = 2
+    ekf_kernel(F, H, 1, 1, np.zeros(1), np.zeros(len(eq.constants)), pcol, t, u,
+               np.zeros((2, 1)), 1, False, np.zeros(na), np.eye(na), np.zeros(na),
+               np.eye(1), np.empty((2, na)), np.empty((2, na)), np.empty((2, 1)),
+               np.empty((na, na)), status)
 
 
 def ready() -> None:

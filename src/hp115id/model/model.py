@@ -193,6 +193,21 @@ class Model:
         model._setup(backend, None, hold, substeps, perturbation)
         return model
 
+    def with_integration(self, hold: str | None = None, substeps: int | None = None
+                         ) -> Model:
+        """The same model integrated otherwise: inputs between samples (``hold``) or RK4
+        steps per sample (``substeps``)."""
+        if hold not in (None, "linear", "zoh"):
+            raise ParameterError(f"model {self.name}: hold must be 'linear' or 'zoh', not "
+                                 f"{hold!r}")
+        if substeps is not None and not (isinstance(substeps, int) and 1 <= substeps <= 1000):
+            raise ParameterError(f"model {self.name}: substeps must be an integer from 1 to "
+                                 f"1000, not {substeps!r}")
+        other = Model.__new__(Model)
+        other._setup(self.backend, self.spec, hold or self.hold,
+                     substeps or self.substeps, self.perturbation)
+        return other
+
     # ------------------------------------------------------------------ names
     @property
     def states(self) -> tuple[str, ...]:
