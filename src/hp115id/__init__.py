@@ -32,6 +32,7 @@ _EXPORTS = {
     "coupling_study": "hp115id.api", "CouplingStudy": "hp115id.coupling_effects",
     "simulate_coupled": "hp115id.coupled",
     "validate": "hp115id.api", "Validation": "hp115id.estimation.validation",
+    "Model": "hp115id.model.model",
     "Aircraft": "hp115id.aircraft", "FlightCondition": "hp115id.aircraft",
     "LimitCycles": "hp115id.limitcycle.lateral", "LateralCycle": "hp115id.limitcycle.lateral",
     "AlphaSweep": "hp115id.limitcycle.over_alpha", "Branch": "hp115id.limitcycle.continuation",
@@ -58,6 +59,7 @@ __all__ = [
     "InputFileError",
     "LateralCycle",
     "LimitCycles",
+    "Model",
     "ModeSet",
     "ModeSweep",
     "ModelError",
@@ -115,6 +117,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from hp115id.limitcycle.envelope import Extrapolation
     from hp115id.limitcycle.lateral import LateralCycle, LimitCycles
     from hp115id.limitcycle.over_alpha import AlphaSweep
+    from hp115id.model.model import Model
     from hp115id.modes import ModeSet
     from hp115id.modes_over_alpha import ModeSweep
     from hp115id.nonlinear.table_fits import StaticFits

@@ -27,7 +27,7 @@ import numpy as np
 
 from hp115id.aircraft import Aircraft, FlightCondition
 from hp115id.errors import ParameterError
-from hp115id.estimation.methods import METHODS
+from hp115id.estimation.methods import METHODS, REGISTRY
 from hp115id.estimation.result import EstimationResult
 from hp115id.limitcycle.envelope import Extrapolation
 from hp115id.limitcycle.lateral import LimitCycles
@@ -183,21 +183,27 @@ def read_table(path: str | Path) -> StaticTable:
     return ingest_static_table(path, IngestOptions(format="static"))
 
 
-def estimate(model: Mapping[str, Any] | str | None = None,
+def estimate(model: Mapping[str, Any] | str | Any | None = None,
              records: TimeHistory | str | Path | Mapping[str, TimeHistory | str | Path]
              | None = None, method: str = "ee", *, aircraft: str | Path | None = None,
              alpha_deg: float | None = None, variant: str = "flight",
              pipeline: str | Path | None = None, progress: bool = False,
+             predict: TimeHistory | str | Path | Sequence[TimeHistory | str | Path]
+             | Mapping[str, TimeHistory | str | Path] | None = None,
              **options: Any) -> EstimationResult:
     """Estimate aerodynamic derivatives from records.
 
     Parameters
     ----------
-    model : dict, str or None
-        A state-space model section (the keys of ``[models.NAME]`` in a pipeline file), the
-        name of one in ``pipeline``, or None for the paper's lateral model at ``alpha_deg``.
-    records : TimeHistory, path, or dict of them
-        The record(s); the first is the one the method fits (``record`` in the section).
+    model : dict, str, Model or None
+        A model section (the keys of ``[models.NAME]`` in a pipeline file: coefficient tables
+        for a linear model, expressions for a nonlinear one), the name of one in
+        ``pipeline``, an :class:`hp115id.Model`, or None for the paper's lateral model at
+        ``alpha_deg``. Output error, filter error, the EKF and the UKF take nonlinear models.
+    records : TimeHistory, path, list or tuple of them, or dict naming them
+        The record(s): one, or several that output error fits together (the first as the
+        section's ``record``, the others as its ``records``); named by their files' stems
+        (``record_1..n`` where a stem is not a plain name or repeats) or by the dict's keys.
     method : {"ee", "oe", "ekf", "fem", "timevector", "ftr", "fdoe", "rls", "rftr", "ukf"}
         Equation error, output error, extended Kalman filter, filter error, time vector,
         Fourier-transform regression, frequency-domain output error, recursive least
@@ -213,6 +219,9 @@ def estimate(model: Mapping[str, Any] | str | None = None,
         defaults, ``options`` override them.
     progress : bool
         Show a progress bar of the iterations.
+    predict : TimeHistory, path, list or dict, optional
+        Records output error predicts with only its ``per_record`` parameters re-estimated
+        (the section's ``predict``).
     **options
         The method's settings, named as in ``[estimate.METHOD]`` (``free``, ``start``,
         ``bounds``, ``models``, ``t_start``, ...).
@@ -235,11 +244,12 @@ def estimate(model: Mapping[str, Any] | str | None = None,
         base = cfg.model_dump(include={"name", "aircraft", "records", "models", "estimate",
                                        "derivatives"}, exclude_none=True)
     named = _named_records(records)
+    predicted = _named_records(predict, "predict")
     # the pipeline's own paths are relative to its file (below); the caller's to the cwd
     base["aircraft"] = str(Path(aircraft).resolve()) if aircraft else \
         str(base.get("aircraft") or bundled_aircraft_path())
     loaded = {}
-    for name, rec in named.items():
+    for name, rec in {**named, **predicted}.items():
         if isinstance(rec, TimeHistory):
             loaded[name] = rec
             base.setdefault("records", {})[name] = {"src": f"<{name}: in memory>",
@@ -250,19 +260,42 @@ def estimate(model: Mapping[str, Any] | str | None = None,
             ).model_dump()
     section = dict(base.get("estimate", {}).get(method, {}))
     section.update(options)
+    several = REGISTRY[method].section.model_fields
     if named:
         section["record"] = next(iter(named))
+        if len(named) > 1:
+            if "records" not in several:
+                raise ParameterError(f"{method} fits one record at a time, got {len(named)} "
+                                     "(output error, oe, fits several together)")
+            section["records"] = list(named)[1:]
+    if predicted:
+        if "predict" not in several:
+            raise ParameterError(f"predict: {method} does not predict records (output "
+                                 "error, oe, does)")
+        section["predict"] = list(predicted)
+    in_python = None
     if isinstance(model, Mapping):
         base.setdefault("models", {})["api"] = dict(model)
         section["model"] = "api"
     elif isinstance(model, str):
         section["model"] = model
+    elif model is not None:
+        from hp115id.model import Model
+
+        if not isinstance(model, Model):
+            raise ParameterError("model must be a model section (dict), the name of one in "
+                                 "the pipeline, an hp115id.Model or None, not "
+                                 f"{type(model).__name__}")
+        in_python = model
+        section["model"] = "api_model"
     if method == "ee" and model is None and not section.get("models"):
         section.setdefault("model", "paper")  # no regressors named: the paper's model
     base.setdefault("estimate", {})[method] = section
     from hp115id.config_files import validate
 
     setup = validate(EstimationSetup, base, "hp115id.estimate").with_records(loaded)
+    if in_python is not None:
+        setup.with_model("api_model", in_python)
     if pipeline is not None:
         setup.relative_to_file(pipeline)
     return run_estimate(setup, method, progress=progress)
@@ -322,14 +355,39 @@ def validate(estimates: Mapping[str, EstimationResult | Mapping[str, float] | st
     return validate_record(spec, values, th.frame, per_record, name=name, hold=hold)
 
 
-def _named_records(records: Any) -> dict[str, Any]:
+def _record_name(record: Any) -> str:
+    source = record.provenance.get("source", "") if isinstance(record, TimeHistory) \
+        else str(record)
+    stem = Path(str(source)).stem
+    return stem if stem.isidentifier() else ""
+
+
+def _named_records(records: Any, what: str = "records") -> dict[str, Any]:
+    """Name -> record: one record or path (named by its file's stem), a list or tuple of
+    them (each by its stem, else ``record_1..n``), or a dict that names them."""
+    single = TimeHistory | str | Path
     if records is None:
         return {}
-    if isinstance(records, TimeHistory | str | Path):
-        name = Path(str(records.provenance.get("source", "record"))).stem \
-            if isinstance(records, TimeHistory) else Path(str(records)).stem
-        return {name or "record": records}
-    return dict(records)
+    if isinstance(records, single):
+        return {_record_name(records) or "record": records}
+    if isinstance(records, Mapping):
+        named = dict(records)
+    elif isinstance(records, list | tuple):
+        named = {}
+        for i, rec in enumerate(records, 1):
+            if not isinstance(rec, single):
+                raise ParameterError(f"{what}[{i - 1}]: a TimeHistory or a path, not "
+                                     f"{type(rec).__name__}")
+            name = _record_name(rec)
+            named[name if name and name not in named else f"record_{i}"] = rec
+    else:
+        raise ParameterError(f"{what}: a TimeHistory, a path, a list or tuple of them, or a "
+                             f"dict naming them, not {type(records).__name__}")
+    for name, rec in named.items():
+        if not isinstance(rec, single):
+            raise ParameterError(f"{what}[{name!r}]: a TimeHistory or a path, not "
+                                 f"{type(rec).__name__}")
+    return named
 
 
 def fit_static(table: StaticTable | str | Path, coefficient: str = "Cn",

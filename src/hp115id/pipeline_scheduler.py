@@ -56,6 +56,9 @@ def compile_kernels() -> None:
 
     for module in (ekf_kernel, kernels, simulation_kernels):
         compiled(module.__file__ or "", module._warm_up)
+    from hp115id.model import kernels as model_kernels
+
+    model_kernels.ready("simulate")  # nonlinear models' records (the other groups on demand)
 
 
 def producers(pipe: Pipeline) -> dict[str, set[str]]:

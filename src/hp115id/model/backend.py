@@ -93,7 +93,7 @@ class ExpressionBackend(ReferenceFilters):
             return run_tape(tape, leaves, stop)
         from hp115id.model.kernels import point_kernel, ready
 
-        ready()
+        ready("point")
         reg = np.empty(tape.size)
         c = kernel_array
         point_kernel(args, len(self.states), len(self.inputs), c(x), c(u), float(t),
@@ -157,7 +157,7 @@ class ExpressionBackend(ReferenceFilters):
             return super().ekf(theta, konst, free, t, u, z, substeps, zoh, xa0, P0, Qd, R)
         from hp115id.model.kernels import ekf_kernel, ready
 
-        ready()
+        ready("ekf")
         count, na = len(t), len(xa0)
         ny = z.shape[1]
         xs, variances = np.empty((count, na)), np.empty((count, na))
@@ -180,7 +180,7 @@ class ExpressionBackend(ReferenceFilters):
                                             substeps, zoh)
         from hp115id.model.kernels import propagate_points_kernel, ready
 
-        ready()
+        ready("points")
         out = np.empty_like(sigmas, dtype=float)
         status = np.zeros(3, dtype=np.int64)
         c = kernel_array
@@ -197,7 +197,7 @@ class ExpressionBackend(ReferenceFilters):
             return super().measure_points(theta, konst, free, sigmas, u, t)
         from hp115id.model.kernels import measure_points_kernel, ready
 
-        ready()
+        ready("points")
         out = np.empty((len(sigmas), len(self.outputs)))
         status = np.zeros(3, dtype=np.int64)
         c = kernel_array

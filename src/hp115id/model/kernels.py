@@ -462,8 +462,8 @@ def point_kernel(F: Any, n: int, m: int, x: FloatArray, u: FloatArray, t: float,
     run_tape(F[0], F[1], F[2], F[3], F[5], stop, reg)
 
 
-def _warm_up() -> None:
-    """Compile (or load) the kernels for the argument types the wrappers pass."""
+def _example() -> tuple[Any, Any, int, FloatArray, FloatArray, FloatArray, Any]:
+    """A one-state model's tapes and arrays of the types the wrappers pass."""
     from hp115id.model.build import compile_equations
     from hp115id.model.spec import NonlinearModelSpec
 
@@ -471,32 +471,52 @@ def _warm_up() -> None:
                                               "equations": {"x": "a*x + u"},
                                               "outputs": {"y": "x"}})
     eq = compile_equations(spec, "warm-up")
-    F, H = eq.f.kernel_args(), eq.h.kernel_args()
-    t = np.array([0.0, 0.1])
-    u = np.zeros((2, 1))
+    konst = np.zeros(len(eq.constants))
+    return (eq.f.kernel_args(), eq.h.kernel_args(), eq.f.tape.size, konst,
+            np.array([0.0, 0.1]), np.zeros((2, 1)), np.zeros(1, dtype=np.int64))
+
+
+def _warm_simulate() -> None:
+    F, H, _, konst, t, u, pcol = _example()
     status = np.zeros(3, dtype=np.int64)
-    pcol = np.zeros(1, dtype=np.int64)
     for q in (0, 2):
-        simulate_kernel(F, H, 1, 1, np.zeros(1), np.zeros(len(eq.constants)), t, u,
-                        np.zeros(1), 1, False, np.zeros((0, 1)), np.zeros((2, 1)), pcol,
-                        np.zeros(1, dtype=np.int64), q, np.empty((2, 1)),
-                        np.empty((2, 1, q)), np.empty((2, 1)), status)
-    point_kernel(F, 1, 1, np.zeros(1), np.zeros(1), 0.0, np.zeros(1),
-                 np.zeros(len(eq.constants)), 1, np.empty(eq.f.tape.size))
+        simulate_kernel(F, H, 1, 1, np.zeros(1), konst, t, u, np.zeros(1), 1, False,
+                        np.zeros((0, 1)), np.zeros((2, 1)), pcol, np.zeros(1, dtype=np.int64),
+                        q, np.empty((2, 1)), np.empty((2, 1, q)), np.empty((2, 1)), status)
+
+
+def _warm_point() -> None:
+    F, _, size, konst, *_ = _example()
+    point_kernel(F, 1, 1, np.zeros(1), np.zeros(1), 0.0, np.zeros(1), konst, 1,
+                 np.empty(size))
+
+
+def _warm_points() -> None:
+    F, H, _, konst, _, _, pcol = _example()
+    status = np.zeros(3, dtype=np.int64)
     sig = np.zeros((3, 2))
-    propagate_points_kernel(F, 1, 1, np.zeros(1), np.zeros(len(eq.constants)), pcol, sig,
-                            np.zeros(1), np.zeros(1), 0.0, 0.1, 1, False, np.empty((3, 2)),
-                            status)
-    measure_points_kernel(H, 1, 1, np.zeros(1), np.zeros(len(eq.constants)), pcol, sig,
-                          np.zeros(1), 0.0, np.empty((3, 1)), status)
+    propagate_points_kernel(F, 1, 1, np.zeros(1), konst, pcol, sig, np.zeros(1), np.zeros(1),
+                            0.0, 0.1, 1, False, np.empty((3, 2)), status)
+    measure_points_kernel(H, 1, 1, np.zeros(1), konst, pcol, sig, np.zeros(1), 0.0,
+                          np.empty((3, 1)), status)
+
+
+def _warm_ekf() -> None:
+    F, H, _, konst, t, u, pcol = _example()
+    status = np.zeros(3, dtype=np.int64)
     na = 2
-    ekf_kernel(F, H, 1, 1, np.zeros(1), np.zeros(len(eq.constants)), pcol, t, u,
-               np.zeros((2, 1)), 1, False, np.zeros(na), np.eye(na), np.zeros(na),
-               np.eye(1), np.empty((2, na)), np.empty((2, na)), np.empty((2, 1)),
-               np.empty((na, na)), status)
+    ekf_kernel(F, H, 1, 1, np.zeros(1), konst, pcol, t, u, np.zeros((2, 1)), 1, False,
+               np.zeros(na), np.eye(na), np.zeros(na), np.eye(1), np.empty((2, na)),
+               np.empty((2, na)), np.empty((2, 1)), np.empty((na, na)), status)
 
 
-def ready() -> None:
-    """Compile or load this module's kernels once per machine and process
-    (:mod:`hp115id.kernel_cache`)."""
-    compiled(__file__, _warm_up)
+#: kernel group -> its warm-up (each compiled on first use: a record's simulation needs
+#: only the first, about 7 s of the first compilation on this machine; all four about 19 s)
+WARM_UPS = {"simulate": _warm_simulate, "point": _warm_point, "points": _warm_points,
+            "ekf": _warm_ekf}
+
+
+def ready(group: str = "simulate") -> None:
+    """Compile or load one group of this module's kernels (:data:`WARM_UPS`) once per
+    machine and process (:mod:`hp115id.kernel_cache`)."""
+    compiled(__file__, WARM_UPS[group])
