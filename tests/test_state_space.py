@@ -56,11 +56,16 @@ def toy_record(seed: int, n: int = 600, dt: float = 0.05, truth: dict[str, float
 def test_expressions_are_safe_and_say_what_is_wrong() -> None:
     assert Expression.parse("qbar*S/(m*V) - cos(a)", "x").names == {"qbar", "S", "m", "V", "a"}
     assert Expression.parse(2.5, "x").evaluate({}) == 2.5
-    with pytest.raises(ParameterError, match="only numbers, names"):
+    with pytest.raises(ParameterError, match="model.terms.CY.beta: \"'\" is not allowed at "
+                       "column 12"):
         Expression.parse("__import__('os').system('true')", "model.terms.CY.beta")
-    with pytest.raises(ParameterError, match=r"model.x: 'a \+' is not an expression"):
+    with pytest.raises(ParameterError, match="unknown function '__import__' at column 1"):
+        Expression.parse("__import__(os)", "model.terms.CY.beta")
+    with pytest.raises(ParameterError, match=r"model.x: expected a number, a name or '\(', "
+                       r"found the end at column 4 of 'a \+'"):
         Expression.parse("a +", "model.x")
-    with pytest.raises(ParameterError, match=r"constants.D: 'Ixx\*Izz' uses \['Izz'\]"):
+    with pytest.raises(ParameterError, match=r"constants.D: 'Izz' is not a constant defined "
+                       r"above it at column 5 of 'Ixx\*Izz'"):
         evaluate_constants({"Ixx": 1.0, "D": "Ixx*Izz"}, None, "constants")
     consts = evaluate_constants({"V": "mean(V)", "V0": "first(V)"}, {"V": np.array([2.0, 4.0])},
                                 "c")

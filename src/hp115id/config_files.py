@@ -6,9 +6,16 @@ import json
 import tomllib
 import typing
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Annotated, Any, TypeVar
 
-from pydantic import BaseModel, ConfigDict, ValidationError, ValidationInfo, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Strict,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+)
 
 from hp115id.errors import InputFileError
 
@@ -76,6 +83,10 @@ def read_json(path: str | Path, what: str) -> Any:
         raise InputFileError(f"{source}, line {exc.lineno}: not a valid {what} JSON file "
                              f"({exc.msg})") from None
 
+
+#: A number as a file writes it: an integer or a float, never a boolean or a string
+#: (``"0.1"`` is text, not 0.1).
+Number = Annotated[float, Strict()]
 
 M = TypeVar("M", bound=BaseModel)
 

@@ -11,7 +11,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Discriminator, Field, Tag
 
-from hp115id.config_files import StrictModel
+from hp115id.config_files import Number, StrictModel
 from hp115id.model.spec import NonlinearModelSpec, is_nonlinear_section
 
 Combination = dict[str, float | str]
@@ -26,7 +26,7 @@ class StateSpaceSpec(StrictModel):
     terms: dict[str, Combination] = Field(default_factory=dict)
     equations: dict[str, Combination]
     outputs: dict[str, Combination]
-    start: dict[str, float] = Field(default_factory=dict)
+    start: dict[str, Number] = Field(default_factory=dict)
     perturbation: Literal["first", "none"] = "first"
 
 

@@ -92,7 +92,7 @@ def evaluate(root: Node, values: Mapping[str, Any], where: str, text: str,
     with np.errstate(all="ignore"):
         out = walk(root, leaf, combine)
     if np.ndim(out) == 0:
-        return float(out)
+        return np.asarray(out).item()  # a Python float (or complex, for complex steps)
     return out
 
 

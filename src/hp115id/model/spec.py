@@ -14,7 +14,7 @@ from typing import Any, Literal
 
 from pydantic import Field
 
-from hp115id.config_files import StrictModel
+from hp115id.config_files import Number, StrictModel
 
 Value = float | str
 
@@ -63,7 +63,7 @@ class NonlinearModelSpec(StrictModel):
     equations: dict[str, Value] = Field(default_factory=dict)
     outputs: dict[str, Value] = Field(min_length=1)
     initial: dict[str, Value] = Field(default_factory=dict)
-    start: dict[str, float] = Field(default_factory=dict)
+    start: dict[str, Number] = Field(default_factory=dict)
     perturbation: Literal["none", "first"] = "none"
     hold: Literal["linear", "zoh"] = "linear"
     substeps: int = Field(1, ge=1, le=1000)
