@@ -56,8 +56,8 @@ def toy_record(seed: int, n: int = 600, dt: float = 0.05, truth: dict[str, float
 def test_expressions_are_safe_and_say_what_is_wrong() -> None:
     assert Expression.parse("qbar*S/(m*V) - cos(a)", "x").names == {"qbar", "S", "m", "V", "a"}
     assert Expression.parse(2.5, "x").evaluate({}) == 2.5
-    with pytest.raises(ParameterError, match="model.terms.CY.beta: \"'\" is not allowed at "
-                       "column 12"):
+    with pytest.raises(ParameterError, match=r"model\.terms\.CY\.beta: \"'\" is not allowed at "
+                       r"column 12"):
         Expression.parse("__import__('os').system('true')", "model.terms.CY.beta")
     with pytest.raises(ParameterError, match="unknown function '__import__' at column 1"):
         Expression.parse("__import__(os)", "model.terms.CY.beta")
