@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from hp115id.aircraft import FlightCondition, sideslip_name
 from hp115id.estimation.state_space import StateSpaceSpec
+from hp115id.model.spec import NonlinearModelSpec
 
 
 def hp115_spec(fc: FlightCondition, linear: bool = False,
@@ -67,3 +68,43 @@ def hp115_spec(fc: FlightCondition, linear: bool = False,
                  "r": {"r": 1.0, "1": "bias_r"}, "phi": {"phi": 1.0, "1": "bias_phi"},
                  "ay": {"Y": "K*V", "1": "bias_ay"}},
         start=start, perturbation="none")
+
+
+def hp115_equations(fc: FlightCondition, linear: bool = False) -> NonlinearModelSpec:
+    """The same model as :func:`hp115_spec` written as its equations (a nonlinear model
+    section for :class:`hp115id.Model`): the side force, rolling and yawing moments as odd
+    polynomials in sideslip, the inertia decoupling, the gravity terms; the same parameter
+    names, constants and start values. Written separately from the coefficient tables, so that
+    the two paths check each other (``tests/test_nonlinear_parity.py``)."""
+    f = fc.factors()
+    constants: dict[str, float | str] = {
+        "K": f.side, "V": fc.V, "rate": f.rate, "alpha": fc.alpha_rad, "roll": f.roll,
+        "yaw": f.yaw, "ex": f.ex, "ez": f.ez, "det": f.det, "Gphi": fc.g1 / fc.V,
+        "Gpsi": -fc.g2 / fc.V}
+    start: dict[str, float] = {
+        "yp": fc.yp, "yr": fc.yr, "lp": fc.lp, "lr": fc.lr, "np": fc.np, "nr": fc.nr}
+    sums: dict[str, list[str]] = {}
+    for key, coeffs in (("y", fc.y), ("l", fc.l), ("n", fc.n)):
+        terms = []
+        for k, value in enumerate(coeffs[:1] if linear else coeffs):
+            name = sideslip_name(key, k)
+            terms.append(f"{name}*beta" if k == 0 else f"{name}*beta**{2 * k + 1}")
+            start[name] = float(value)
+        sums[key] = terms
+    for name in ("y_da", "y_dr", "l_da", "l_dr", "n_da", "n_dr"):
+        start[name] = float(fc.controls.get(name, 0.0))
+    define = {
+        "Y": " + ".join([*sums["y"], "yp*rate*p", "yr*rate*r", "y_da*da", "y_dr*dr"]),
+        "Lraw": "roll*(" + " + ".join([*sums["l"], "lp*rate*p", "lr*rate*r", "l_da*da",
+                                       "l_dr*dr"]) + ")",
+        "Nraw": "yaw*(" + " + ".join([*sums["n"], "np*rate*p", "nr*rate*r", "n_da*da",
+                                      "n_dr*dr"]) + ")"}
+    return NonlinearModelSpec.model_validate({
+        "states": ["beta", "p", "r", "phi", "psi"], "inputs": ["da", "dr"],
+        "constants": constants, "define": define,
+        "equations": {"beta": "K*Y + alpha*p - r + Gphi*phi + Gpsi*psi",
+                      "p": "(Lraw - ex*Nraw)/det", "r": "(Nraw - ez*Lraw)/det",
+                      "phi": "p", "psi": "r"},
+        "outputs": {"beta": "beta + bias_beta", "p": "p + bias_p", "r": "r + bias_r",
+                    "phi": "phi + bias_phi", "ay": "K*V*Y + bias_ay"},
+        "start": start})
