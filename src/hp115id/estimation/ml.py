@@ -76,8 +76,11 @@ def _noise(residuals: Sequence[FloatArray]) -> FloatArray:
 
 
 def _cost(problems: Sequence[Problem], ys: Sequence[FloatArray], Rinv: FloatArray) -> float:
-    return float(sum(np.sum((p.z - y) ** 2 * Rinv[:, None]) for p, y in zip(problems, ys,
-                                                                          strict=True)))
+    """The weighted sum of squares (inf for a trial step whose outputs overflow)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        cost = float(sum(np.sum((p.z - y) ** 2 * Rinv[:, None])
+                         for p, y in zip(problems, ys, strict=True)))
+    return cost if np.isfinite(cost) else np.inf
 
 
 def _sensitivities(problems: Sequence[Problem], theta: FloatArray, steps: FloatArray

@@ -186,14 +186,23 @@ class NonlinearRecord:
         return float(np.max(np.linalg.eigvals(p.fx).real))
 
     def growth_warning(self, theta: FloatArray) -> str | None:
-        sigma = self.largest_real_part(theta)
-        duration = float(self.t[-1] - self.t[0])
-        if sigma <= 0 or sigma * duration < math.log(10.0):
+        """A nonlinear model may be unstable about its start and bounded (a limit cycle):
+        warn only when its simulation leaves the measurements' range tenfold."""
+        x0 = self.model.initial_state(self.bound)
+        try:
+            y = self.model.run(theta, self.bound, x0, gain=self.gain, kernel=self.kernel).Y
+        except ParameterError as exc:
+            return f"the model's simulation fails ({exc})"
+        z = np.asarray(self.bound.z)
+        reach = np.max(np.abs(y - z[:1]), axis=0)
+        measured = np.max(np.abs(z - z[:1]), axis=0) + 1e-12
+        worst = int(np.argmax(reach / measured))
+        if reach[worst] <= 10 * measured[worst]:
             return None
-        return (f"the model linearised at the record's start is unstable (largest eigenvalue "
-                f"real part {sigma:.3g} 1/s): a simulation grows by up to "
-                f"{math.exp(min(sigma * duration, 700)):.3g} over the {duration:g}-s record; "
-                "use stabilization = \"artificial\", filter error or a Kalman filter")
+        return (f"the model's {self.model.outputs[worst]} departs from its start "
+                f"{reach[worst] / measured[worst]:.3g} times as far as the measured one (an "
+                "unstable model): use stabilization = \"artificial\", filter error or a "
+                "Kalman filter")
 
 
 def as_model(model: AnyModel, name: str = "model") -> StateSpaceSpec | Model:
