@@ -122,7 +122,7 @@ def longitudinal_record(example: Example, seed: int | None = 0, duration_s: floa
     """An elevator 3-2-1-1 and a thrust step from near trim at 100 m/s (600 samples)."""
     t = np.arange(0.0, duration_s, dt_s)
     de = multistep(t, 1.0, (1.5, 1.0, 0.5, 0.5), 0.03)
-    thrust = 9000.0 + 3000.0 * (t >= 6.0)
+    thrust = np.where(t >= 6.0, 12000.0, 9000.0)
     return example.record({"de": de, "thrust": thrust}, t, seed,
                           {"V": 100.0, "alpha": 0.045, "theta": 0.045, "q": 0.0})
 
