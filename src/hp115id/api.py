@@ -200,7 +200,7 @@ def estimate(model: Mapping[str, Any] | str | Any | None = None,
         for a linear model, expressions for a nonlinear one), the name of one in
         ``pipeline``, an :class:`hp115id.Model`, or None for the paper's lateral model at
         ``alpha_deg``. Output error, filter error, the EKF and the UKF take nonlinear models.
-    records : TimeHistory, path, list or tuple of them, or dict naming them
+    records : TimeHistory, DataFrame, path, list or tuple of them, or dict naming them
         The record(s): one, or several that output error fits together (the first as the
         section's ``record``, the others as its ``records``); named by their files' stems
         (``record_1..n`` where a stem is not a plain name or repeats) or by the dict's keys.
@@ -362,12 +362,31 @@ def _record_name(record: Any) -> str:
     return stem if stem.isidentifier() else ""
 
 
+def _as_record(record: Any) -> Any:
+    """A frame with ``time`` as a TimeHistory in memory; anything else as it is."""
+    import pandas as pd
+
+    if isinstance(record, pd.DataFrame):
+        if "time" not in record:
+            raise ParameterError("a record given as a DataFrame needs a 'time' column (s)")
+        return TimeHistory(record.reset_index(drop=True), {str(c): "" for c in record.columns},
+                           {"source": "<DataFrame>"})
+    return record
+
+
 def _named_records(records: Any, what: str = "records") -> dict[str, Any]:
     """Name -> record: one record or path (named by its file's stem), a list or tuple of
-    them (each by its stem, else ``record_1..n``), or a dict that names them."""
+    them (each by its stem, else ``record_1..n``), or a dict that names them. A DataFrame
+    with ``time`` is a record too."""
     single = TimeHistory | str | Path
     if records is None:
         return {}
+    if isinstance(records, list | tuple):
+        records = [_as_record(r) for r in records]
+    elif isinstance(records, Mapping):
+        records = {k: _as_record(r) for k, r in records.items()}
+    else:
+        records = _as_record(records)
     if isinstance(records, single):
         return {_record_name(records) or "record": records}
     if isinstance(records, Mapping):
@@ -381,8 +400,8 @@ def _named_records(records: Any, what: str = "records") -> dict[str, Any]:
             name = _record_name(rec)
             named[name if name and name not in named else f"record_{i}"] = rec
     else:
-        raise ParameterError(f"{what}: a TimeHistory, a path, a list or tuple of them, or a "
-                             f"dict naming them, not {type(records).__name__}")
+        raise ParameterError(f"{what}: a TimeHistory, a DataFrame, a path, a list or tuple of "
+                             f"them, or a dict naming them, not {type(records).__name__}")
     for name, rec in named.items():
         if not isinstance(rec, single):
             raise ParameterError(f"{what}[{name!r}]: a TimeHistory or a path, not "

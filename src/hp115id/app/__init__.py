@@ -77,6 +77,7 @@ TASKS: dict[str, str] = {
     "estimate": "hp115id.app.estimate_tasks:estimate",
     "derivatives": "hp115id.app.estimate_tasks:derivatives",
     "validate": "hp115id.app.estimate_tasks:validate",
+    "model_support": "hp115id.app.estimate_tasks:model_support",
     "fit_static": "hp115id.app.fit_tasks:fit_static",
     "calibrate": "hp115id.app.fit_tasks:calibrate",
     "predict_from_fits": "hp115id.app.fit_tasks:predict_from_fits",

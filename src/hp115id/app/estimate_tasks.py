@@ -136,3 +136,42 @@ def validate(config: str | Path, record: str, estimate_files: list[str], out: st
     outcome.lines.append(result.to_frame().to_string(index=False, float_format="%.5g"))
     outcome.lines.extend(f"wrote {w}" for w in written)
     return outcome
+
+
+def model_support(records: list[str], model_file: str | Path, model: str = "hp115_coupled",
+                  aircraft: str | Path | None = None, t_end: float = 300.0,
+                  out_file: str | Path | None = None, table: str | Path | None = None,
+                  plot: str | Path | None = None, quiet: bool = False) -> Outcome:
+    """Which model do the coupled records support: each identified with the model file's
+    nonlinear model and with the paper's equations, n1, n3, l1 against the truth."""
+    from hp115id.app import aircraft_from, finite, write_json, writable
+    from hp115id.model_support import model_support as study
+    from hp115id.report.figures import save_figure
+
+    if not records:
+        raise ParameterError("--record: give at least one record of the coupled equations")
+    if not finite(t_end, "--t-end") > 0:
+        raise ParameterError(f"--t-end must be > 0 s, got {t_end!r}")
+    for path in (*records, model_file):
+        if not Path(path).is_file():
+            raise ParameterError(f"{path}: not found")
+    if out_file is not None:
+        output(out_file, (".json",))
+    if table is not None:
+        output(table, (".md", ".csv"), "--table")
+    if plot is not None:
+        writable(Path(plot).with_suffix(".png"))
+    result = study(aircraft_from(aircraft), records, model_file, model, t_end,
+                   progress=not quiet)
+    written = write_json(result, out_file)
+    if table is not None:
+        from hp115id.app.figure_tasks import write_table
+
+        written += write_table(result.to_frame(), Path(table).with_suffix(""), "%.5g")
+    if plot is not None:
+        written += save_figure(result.plot(), Path(plot))
+    lines = [f"{r.record} {r.parameter}: truth {r.truth:.4g}; coupled model {r.coupled_value:.4g}"
+             f" ({r.coupled_z:+.1f} se), paper's model {r.paper_value:.4g} ({r.paper_z:+.1f} se)"
+             for r in result.to_frame().itertuples()]
+    lines.append(f"wrote {', '.join(str(w) for w in written)}" if written else "")
+    return Outcome(result, written, [line for line in lines if line], json=result.to_dict())

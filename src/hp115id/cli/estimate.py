@@ -1,5 +1,5 @@
 """Commands of estimation and fitting: ``estimate``, ``validate``, ``derivatives``,
-``calibrate``, ``fit-static``, ``predict-from-fits``."""
+``model-support``, ``calibrate``, ``fit-static``, ``predict-from-fits``."""
 
 from __future__ import annotations
 
@@ -39,6 +39,33 @@ def estimate(
     """Estimate aerodynamic derivatives from a pipeline's records."""
     emit(estimate_tasks.estimate(config, method.value, record, out, use, quiet, settings),
          quiet, as_json)
+
+
+@app.command("model-support")
+def model_support(
+    records: Annotated[list[Path], typer.Option(
+        "--record", help="A record of the coupled equations (CSV with its JSON sidecar); "
+        "repeatable.")],
+    model_file: Annotated[Path, typer.Option(
+        help="TOML with the coupled equations as a [models.NAME] section.")]
+    = Path("pipelines/hp115_coupled_model.toml"),
+    model: Annotated[str, typer.Option(help="The section's name.")] = "hp115_coupled",
+    aircraft: AircraftOpt = None,
+    t_end: Annotated[float, typer.Option(help="Window of every record from 0 (s).")] = 300.0,
+    table: Annotated[Path | None, typer.Option(
+        help="Also write the table here (Markdown and CSV).")] = None,
+    plot: Annotated[Path | None, typer.Option(
+        help="Also draw the figure here (path without extension: PNG + SVG).")] = None,
+    as_json: JsonOpt = False,
+    out_file: JsonOutOpt = None,
+    quiet: QuietOpt = False,
+) -> None:
+    """Which model do the records support (paper Fig. 13 the other way round): records of
+    the coupled equations identified with the coupled model file and with the paper's
+    equations (the EKF, then output error), n1, n3 and l1 against the truth."""
+    emit(estimate_tasks.model_support([str(r) for r in records], model_file, model, aircraft,
+                                      t_end, out_file, table, plot, quiet), quiet,
+         as_json=as_json, wrote_json=out_file is not None)
 
 
 @app.command()

@@ -55,12 +55,14 @@ class EquationErrorConfig(_Strict):
 
 
 class OutputErrorConfig(_Strict):
-    """Output error: on the paper's model (no ``model``) or on a state-space ``model``
-    (:class:`StateSpaceSpec`); free parameters, start values and bounds by name; further
-    ``records`` fitted at once; ``predict`` records with only ``per_record`` parameters
-    re-estimated; ``start_from = "ee"`` starts from the equation-error estimates. For an
-    unstable model, ``stabilization`` (:mod:`hp115id.estimation.stabilization`) with its gain
-    or shift ``stabilization_value`` (1/s)."""
+    """Output error: on the paper's model (no ``model``) or on a ``model``, linear
+    (:class:`StateSpaceSpec`) or nonlinear (:class:`~hp115id.model.NonlinearModelSpec`);
+    free parameters, start values and bounds by name; further ``records`` fitted at once;
+    ``predict`` records with only ``per_record`` parameters re-estimated; ``start_from``
+    starts from another method's estimates (``"ee"``, or a filter's: ``"ekf"``, ``"ukf"``,
+    ``"fem"``, which need no close start on a long oscillation). For an unstable model,
+    ``stabilization`` (:mod:`hp115id.estimation.stabilization`) with its gain or shift
+    ``stabilization_value`` (1/s)."""
 
     record: str
     records: list[str] = Field(default_factory=list)
@@ -68,7 +70,7 @@ class OutputErrorConfig(_Strict):
     free: list[str] = Field(default_factory=list)
     per_record: list[str] = Field(default_factory=list)
     start: dict[str, float] = Field(default_factory=dict)
-    start_from: Literal["ee"] | None = None
+    start_from: Literal["ee", "ekf", "ukf", "fem"] | None = None
     bounds: Annotated[Bounds, AfterValidator(check_bounds)] = Field(default_factory=dict)
     hold: Literal["linear", "zoh"] = "linear"
     noise_rule: Literal["full", "sidpac"] = "full"

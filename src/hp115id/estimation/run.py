@@ -164,9 +164,21 @@ def section(cfg: EstimationSetup, method: str) -> Any:
 
 def earlier_result(cfg: EstimationSetup, method: str, earlier: dict[str, EstimationResult]
                    ) -> EstimationResult:
-    """Another method's result: from ``earlier``, else run now (and kept there)."""
-    if method not in earlier:
-        earlier[method] = run_estimate(cfg, method, earlier=earlier)
+    """Another method's result: from ``earlier``, else run now (and kept there). A method
+    that needs itself (output error started from the EKF, whose measurement sd is output
+    error's) is a clear error, not a recursion."""
+    found = earlier.get(method)
+    if found is None:
+        if method in earlier:
+            raise ParameterError(f"estimate.{method}: the methods' start_from, measurement_sd "
+                                 f"and process_noise settings need {method} to start from "
+                                 "itself; break the circle in one of them")
+        earlier[method] = None  # type: ignore[assignment]  # running: a circle shows here
+        try:
+            earlier[method] = run_estimate(cfg, method, earlier=earlier)
+        except BaseException:
+            earlier.pop(method, None)
+            raise
     return earlier[method]
 
 
