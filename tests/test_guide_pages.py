@@ -23,5 +23,5 @@ def test_every_snippet_of_the_page_runs(page: str, monkeypatch: pytest.MonkeyPat
     monkeypatch.chdir(ROOT)
     namespace: dict[str, object] = {"__name__": "guide"}
     for k, code in enumerate(snippets, 1):
-        exec(compile(code, f"{page}, snippet {k}", "exec"), namespace)  # noqa: S102
+        exec(compile(code, f"{page}, snippet {k}", "exec"), namespace)
     assert Path(ROOT / "docs" / "guide" / page).is_file()
