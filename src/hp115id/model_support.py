@@ -74,7 +74,7 @@ class ModelSupport(Result):
         wide = self.estimates.pivot_table(index=["record", "alpha_deg", "variant", "parameter",
                                                  "truth"], columns="model",
                                           values=["value", "se", "z"], sort=False)
-        wide.columns = [f"{model}_{what}" for what, model in wide.columns]
+        wide.columns = [f"{column[1]}_{column[0]}" for column in wide.columns]
         wide = wide.reset_index()
         ll = self.fits.pivot(index="record", columns="model", values="log_likelihood")
         wide["log_likelihood_ratio"] = wide["record"].map(ll["coupled"] - ll["paper"])
