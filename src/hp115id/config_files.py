@@ -84,6 +84,9 @@ def read_json(path: str | Path, what: str) -> Any:
                              f"({exc.msg})") from None
 
 
+#: The tags of the model sections' union (never shown in an error's location).
+LINEAR_TAG, NONLINEAR_TAG = "linear model", "nonlinear model"
+
 #: A number as a file writes it: an integer or a float, never a boolean or a string
 #: (``"0.1"`` is text, not 0.1).
 Number = Annotated[float, Strict()]
@@ -97,7 +100,8 @@ def validate(model: type[M], raw: Any, source: str | Path) -> M:
         return model.model_validate(raw)
     except ValidationError as exc:
         first = exc.errors()[0]
-        where = ".".join(str(p) for p in first["loc"]) or "(top level)"
+        where = ".".join(str(p) for p in first["loc"] if p not in (LINEAR_TAG, NONLINEAR_TAG)) \
+            or "(top level)"
         more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
         raise InputFileError(f"{source}: {where}: {first['msg']}{more}") from None
 

@@ -11,7 +11,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Discriminator, Field, Tag
 
-from hp115id.config_files import Number, StrictModel
+from hp115id.config_files import LINEAR_TAG, NONLINEAR_TAG, Number, StrictModel
 from hp115id.model.spec import NonlinearModelSpec, is_nonlinear_section
 
 Combination = dict[str, float | str]
@@ -31,10 +31,11 @@ class StateSpaceSpec(StrictModel):
 
 
 def _model_kind(value: Any) -> str:
-    return "nonlinear" if is_nonlinear_section(value) else "linear"
+    return NONLINEAR_TAG if is_nonlinear_section(value) else LINEAR_TAG
 
 
-#: A ``[models.NAME]`` section of either kind.
-ModelSection = Annotated[Annotated[StateSpaceSpec, Tag("linear")]
-                         | Annotated[NonlinearModelSpec, Tag("nonlinear")],
+#: A ``[models.NAME]`` section of either kind (the tags are left out of error locations by
+#: :func:`hp115id.config_files.validate`).
+ModelSection = Annotated[Annotated[StateSpaceSpec, Tag(LINEAR_TAG)]
+                         | Annotated[NonlinearModelSpec, Tag(NONLINEAR_TAG)],
                          Discriminator(_model_kind)]

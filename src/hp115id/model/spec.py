@@ -10,9 +10,9 @@ them apart before validation, so that each kind's own errors are reported.
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import Field
+from pydantic import Field, Strict
 
 from hp115id.config_files import Number, StrictModel
 
@@ -66,7 +66,7 @@ class NonlinearModelSpec(StrictModel):
     start: dict[str, Number] = Field(default_factory=dict)
     perturbation: Literal["none", "first"] = "none"
     hold: Literal["linear", "zoh"] = "linear"
-    substeps: int = Field(1, ge=1, le=1000)
+    substeps: Annotated[int, Strict()] = Field(1, ge=1, le=1000)
 
 
 def is_nonlinear_section(raw: Any) -> bool:
