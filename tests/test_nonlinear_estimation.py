@@ -61,9 +61,10 @@ def test_estimate_says_which_records_it_takes() -> None:
 @pytest.mark.parametrize("method", ["ftr", "fdoe"])
 def test_linear_only_methods_refuse_a_nonlinear_model(method: str) -> None:
     example = ex.wing_rock()
-    with pytest.raises(ParameterError, match=f"is a nonlinear model .* {'Fourier' if method == 'ftr' else 'frequency'}"
-                       ".* takes linear models .* Output error \\(oe\\), filter error \\(fem\\), "
-                       "the EKF and the UKF take nonlinear models"):
+    title = "Fourier" if method == "ftr" else "frequency"
+    with pytest.raises(ParameterError, match=f"is a nonlinear model .* {title}.* takes linear "
+                       "models .* Output error \\(oe\\), filter error \\(fem\\), the EKF and "
+                       "the UKF take nonlinear models"):
         hp115id.estimate(example.model, ex.wing_rock_record(example), method=method)
 
 
@@ -126,8 +127,8 @@ def _pipeline(tmp_path: Path, text: str = PIPELINE) -> Path:
 def test_a_pipeline_file_with_a_nonlinear_model(tmp_path: Path,
                                                 capsys: pytest.CaptureFixture[str]) -> None:
     path = _pipeline(tmp_path)
-    code, out, err = run(["estimate", str(path), "--method", "oe", "--quiet", "--out",
-                          str(tmp_path / "oe.json")], capsys)
+    code, _, err = run(["estimate", str(path), "--method", "oe", "--quiet", "--out",
+                        str(tmp_path / "oe.json")], capsys)
     assert code == 0, err
     result = hp115id.EstimationResult.read(tmp_path / "oe.json")
     assert result.estimates["a1"]["value"] == pytest.approx(28.0, rel=0.02)
