@@ -16,6 +16,7 @@ EXAMPLES = {
     "estimate_derivatives.py": ["doublet_a15.png", "estimates_oe.png"],
     "fit_tunnel_table.py": ["tunnel_Cn.png", "fits_Cn.png"],
     "uncertainty_to_cycle.py": ["uncertainty_band.png"],
+    "own_aircraft.py": ["own_aircraft_fit.png"],
 }
 
 

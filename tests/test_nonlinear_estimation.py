@@ -198,3 +198,20 @@ def test_artificial_stabilization_on_an_unstable_nonlinear_model() -> None:
         / fit.parameters.loc[names, "se"]
     print(textwrap.shorten(str(z.round(2).to_dict()), 200))
     assert z.abs().max() < 4.0
+
+
+def test_colored_information_is_the_dense_toeplitz_sandwich() -> None:
+    """The batched FFT of the Morelli-Klein middle factor against the dense Toeplitz matrix
+    of each output's residual autocorrelation."""
+    from scipy.linalg import toeplitz
+
+    from hp115id.estimation.colored import residual_autocorrelation
+    from hp115id.estimation.ml import colored_information
+
+    rng = np.random.default_rng(0)
+    S = rng.standard_normal((3, 2, 57))
+    v = np.cumsum(rng.standard_normal((2, 57)), axis=1)  # coloured
+    Rinv = np.array([2.0, 0.5])
+    dense = sum(Rinv[o] ** 2 * S[:, o, :] @ toeplitz(residual_autocorrelation(v[o]))
+                @ S[:, o, :].T for o in range(2))
+    np.testing.assert_allclose(colored_information([S], [v], Rinv), dense, rtol=1e-10)

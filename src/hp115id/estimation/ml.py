@@ -26,7 +26,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import matmul_toeplitz
 from tqdm import tqdm
 
 from hp115id.errors import ParameterError
@@ -70,6 +69,14 @@ def _evaluate(problems: Sequence[Problem], thetas: FloatArray
     return [p.predict(thetas) for p in problems], len(thetas) * len(problems)
 
 
+def _trial(problems: Sequence[Problem], theta: FloatArray) -> tuple[list[FloatArray], int]:
+    """Outputs at a trial point: where a problem gives exact sensitivities, computed with
+    them (the model keeps the last, so an accepted step's next iteration reuses it)."""
+    ys = [p.jacobian(theta)[0][None] if p.jacobian is not None else p.predict(theta[None])
+          for p in problems]
+    return ys, len(problems)
+
+
 def _noise(residuals: Sequence[FloatArray]) -> FloatArray:
     v = np.concatenate(residuals, axis=1)
     return np.maximum(np.mean(v**2, axis=1), 1e-300)
@@ -103,24 +110,34 @@ def _sensitivities(problems: Sequence[Problem], theta: FloatArray, steps: FloatA
 
 def _normal_equations(sens: Sequence[FloatArray], res: Sequence[FloatArray],
                       Rinv: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Information matrix and gradient for output weights ``Rinv``."""
-    M = np.sum([np.einsum("iok,o,jok->ij", S, Rinv, S) for S in sens], axis=0)
-    g = np.sum([np.einsum("iok,o,ok->i", S, Rinv, v) for S, v in zip(sens, res, strict=True)],
-               axis=0)
+    """Information matrix and gradient for output weights ``Rinv`` (one matrix product per
+    record)."""
+    n = sens[0].shape[0]
+    M, g = np.zeros((n, n)), np.zeros(n)
+    for S, v in zip(sens, res, strict=True):
+        weighted = (S * Rinv[None, :, None]).reshape(n, -1)
+        M += weighted @ S.reshape(n, -1).T
+        g += weighted @ v.ravel()
     return M, g
 
 
 def colored_information(sensitivities: Sequence[FloatArray], residuals: Sequence[FloatArray],
                         Rinv: FloatArray) -> FloatArray:
-    """``sum_o S_o^T T(r_o) S_o / R_o^2`` over records (Morelli-Klein middle factor)."""
+    """``sum_o S_o^T T(r_o) S_o / R_o^2`` over records (Morelli-Klein middle factor); the
+    symmetric Toeplitz products by one batched FFT of every output's circulant embedding."""
     n = sensitivities[0].shape[0]
     middle = np.zeros((n, n))
     for S, v in zip(sensitivities, residuals, strict=True):
-        for o in range(v.shape[0]):
-            r = residual_autocorrelation(v[o])
-            So = S[:, o, :].T  # (N, n)
-            TS = matmul_toeplitz((r, r), So)
-            middle += Rinv[o] ** 2 * (So.T @ TS)
+        count = v.shape[1]
+        size = 1 << (2 * count - 1).bit_length()
+        r = np.stack([residual_autocorrelation(row) for row in v])  # (n_out, N)
+        circulant = np.zeros((v.shape[0], size))
+        circulant[:, :count] = r
+        circulant[:, size - count + 1:] = r[:, :0:-1]
+        spectrum = np.fft.rfft(circulant, axis=-1)                  # (n_out, F)
+        TS = np.fft.irfft(np.fft.rfft(S, size, axis=-1) * spectrum[None], size,
+                          axis=-1)[:, :, :count]                    # (n, n_out, N)
+        middle += np.einsum("iok,o,jok->ij", S, Rinv**2, TS, optimize=True)
     return middle
 
 
@@ -138,7 +155,7 @@ def _step(problems: Sequence[Problem], theta: FloatArray, M: FloatArray, g: Floa
             continue
         trial = np.clip(theta + step, lo, hi)
         try:
-            ys, used = _evaluate(problems, trial[None])
+            ys, used = _trial(problems, trial)
         except ParameterError:
             lam *= 10
             sims += len(problems)
@@ -176,7 +193,7 @@ def maximum_likelihood(problems: Sequence[Problem], names: Sequence[str], theta0
         raise ParameterError(f"noise_rule must be one of {NOISE_RULES}, not {noise_rule!r}")
     theta = np.clip(np.asarray(theta0, dtype=float), lo, hi)
     steps = 1e-6 * np.maximum(np.abs(theta), 1e-3)
-    ys, sims = _evaluate(problems, theta[None])
+    ys, sims = _trial(problems, theta)
     R = _noise([p.z - y[0] for p, y in zip(problems, ys, strict=True)]) \
         if noise_cov is None else np.asarray(noise_cov, dtype=float)
     lam, history, converged, iteration, updates = 1e-3, [], False, 0, 0

@@ -45,6 +45,7 @@ class _Layout:
     base_x0: FloatArray
     theta_slots: list[tuple[int, int]]  # (global index, model parameter index)
     x0_slots: list[tuple[int, int]]     # (global index, state index)
+    _last: tuple[bytes, FloatArray, FloatArray] | None = None
 
     def _full(self, thetas: FloatArray) -> tuple[FloatArray, FloatArray]:
         P = thetas.shape[0]
@@ -62,7 +63,17 @@ class _Layout:
         return self.record.predict(theta, x0)
 
     def jacobian(self, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Outputs (n_out, N) and their exact sensitivities (n_global, n_out, N)."""
+        """Outputs (n_out, N) and their exact sensitivities (n_global, n_out, N); the last
+        one is kept, so that asking again at the same point (the Gauss-Newton step after an
+        accepted trial) costs nothing."""
+        key = np.asarray(theta, dtype=float).tobytes()
+        if self._last is not None and self._last[0] == key:
+            return self._last[1], self._last[2]
+        found = self._jacobian(theta)
+        self._last = (key, *found)
+        return found
+
+    def _jacobian(self, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
         full, x0 = self._full(theta[None])
         pcol = np.full(full.shape[1], -1, dtype=np.int64)
         xcol = np.full(x0.shape[1], -1, dtype=np.int64)

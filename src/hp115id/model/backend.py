@@ -8,7 +8,7 @@ sensitivities; :class:`hp115id.model.Model` and the estimators use only that.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -83,7 +83,7 @@ class ExpressionBackend(ReferenceFilters):
                 for s, e in self.equations.initial.items()}
 
     # ------------------------------------------------------------------ evaluation
-    def _registers(self, function: TapeFunction, args: tuple[object, ...], x: FloatArray,
+    def _registers(self, function: TapeFunction, args: tuple[Any, Any], x: FloatArray,
                    u: FloatArray, t: float, theta: FloatArray, konst: FloatArray,
                    level: int, kernel: str) -> FloatArray:
         tape = function.tape
@@ -96,7 +96,7 @@ class ExpressionBackend(ReferenceFilters):
         ready("point")
         reg = np.empty(tape.size)
         c = kernel_array
-        point_kernel(args, len(self.states), len(self.inputs), c(x), c(u), float(t),
+        point_kernel(args[0], args[1], len(self.states), len(self.inputs), c(x), c(u), float(t),
                      c(theta), c(konst), stop, reg)
         return reg
 
@@ -140,7 +140,8 @@ class ExpressionBackend(ReferenceFilters):
         Y, dY, X = np.empty((count, ny)), np.empty((count, ny, q)), np.empty((count, n))
         status = np.zeros(3, dtype=np.int64)
         c = kernel_array
-        simulate_kernel(self._f_args, self._h_args, n, len(self.inputs), c(theta), c(konst),
+        (pf, tf), (ph, th) = self._f_args, self._h_args
+        simulate_kernel(pf, tf, ph, th, n, len(self.inputs), c(theta), c(konst),
                         c(t), c(u.reshape(count, -1)), c(x0), int(substeps), bool(zoh),
                         c(gain.reshape(-1, ny)), c(z.reshape(count, ny)), c(pcol, np.int64),
                         c(xcol, np.int64), int(q), Y, dY, X, status)
@@ -164,7 +165,8 @@ class ExpressionBackend(ReferenceFilters):
         innovations, P_last = np.empty((count, ny)), np.empty((na, na))
         status = np.zeros(3, dtype=np.int64)
         c = kernel_array
-        ekf_kernel(self._f_args, self._h_args, len(self.states), len(self.inputs), c(theta),
+        (pf, tf), (ph, th) = self._f_args, self._h_args
+        ekf_kernel(pf, tf, ph, th, len(self.states), len(self.inputs), c(theta),
                    c(konst), c(free, np.int64), c(t), c(u.reshape(count, -1)),
                    c(z), int(substeps), bool(zoh), c(xa0), c(P0), c(Qd), c(R), xs,
                    variances, innovations, P_last, status)
@@ -184,7 +186,8 @@ class ExpressionBackend(ReferenceFilters):
         out = np.empty_like(sigmas, dtype=float)
         status = np.zeros(3, dtype=np.int64)
         c = kernel_array
-        propagate_points_kernel(self._f_args, len(self.states), len(self.inputs), c(theta),
+        pf, tf = self._f_args
+        propagate_points_kernel(pf, tf, len(self.states), len(self.inputs), c(theta),
                                 c(konst), c(free, np.int64), c(sigmas), c(u0), c(u1),
                                 float(t0), float(t1), int(substeps), bool(zoh), out, status)
         return out, status
@@ -201,7 +204,8 @@ class ExpressionBackend(ReferenceFilters):
         out = np.empty((len(sigmas), len(self.outputs)))
         status = np.zeros(3, dtype=np.int64)
         c = kernel_array
-        measure_points_kernel(self._h_args, len(self.states), len(self.inputs), c(theta),
+        ph, th = self._h_args
+        measure_points_kernel(ph, th, len(self.states), len(self.inputs), c(theta),
                               c(konst), c(free, np.int64), c(sigmas), c(u), float(t), out,
                               status)
         return out, status

@@ -32,6 +32,8 @@ IntArray = NDArray[np.int64]
 PREDEFINED: dict[str, float] = {"pi": math.pi, "g0": 9.80665}
 #: Largest graph a model may make (nodes, derivatives included).
 MAX_NODES = 2_000_000
+#: Length of a program's header (:meth:`TapeFunction.program`).
+HEADER = 12
 
 
 @dataclass(frozen=True)
@@ -56,7 +58,8 @@ class Jacobian:
 class TapeFunction:
     """One vector function (the state equations or the outputs) on a tape: its values are
     the registers ``roots`` after ``tape.stops[0]`` instructions, its Jacobians in the states
-    and parameters after ``stops[1]``, in the inputs after ``stops[2]``."""
+    and parameters after ``stops[1]``, in the inputs after ``stops[2]``; the first
+    ``tape.prologue`` of them depend on the parameters and constants only."""
 
     tape: Tape
     jx: Jacobian
@@ -69,12 +72,27 @@ class TapeFunction:
         reg[self.tape.n_leaves:self.tape.first] = self.tape.numbers
         return reg
 
-    def kernel_args(self) -> tuple[object, ...]:
-        """The tuple the compiled kernels take (:mod:`hp115id.model.kernels`)."""
+    def program(self) -> IntArray:
+        """The function as one integer array, what the compiled kernels take
+        (:mod:`hp115id.model.kernels`, which names its layout): a header of counts and
+        offsets, then the op codes, the three operand registers, the roots' registers and
+        the Jacobians' entries. One array, not sixteen: numba counts references to every
+        array a call passes, and that, not the arithmetic, was most of a call's cost."""
         t = self.tape
-        return (t.op, t.a, t.b, t.c, self.template(), t.first, t.stops[0], t.stops[1],
-                t.roots[0], self.jx.rows, self.jx.cols, self.jx.regs, self.jp.rows,
-                self.jp.cols, self.jp.regs)
+        count, roots = len(t.op), t.roots[0]
+        header = np.zeros(HEADER, dtype=np.int64)
+        body = [t.op, t.a, t.b, t.c, roots, self.jx.rows, self.jx.cols, self.jx.regs,
+                self.jp.rows, self.jp.cols, self.jp.regs]
+        header[:8] = (count, t.first, t.prologue, t.stops[0], t.stops[1], len(roots),
+                      len(self.jx.rows), len(self.jp.rows))
+        header[8] = HEADER + 4 * count                      # the roots
+        header[9] = header[8] + len(roots)                  # jx rows, cols, regs
+        header[10] = header[9] + 3 * len(self.jx.rows)      # jp rows, cols, regs
+        return np.concatenate([header, *(np.asarray(b, dtype=np.int64) for b in body)])
+
+    def kernel_args(self) -> tuple[IntArray, FloatArray]:
+        """``(program, template)``: what the compiled kernels take."""
+        return self.program(), self.template()
 
 
 @dataclass(frozen=True)

@@ -71,8 +71,10 @@ class Tape:
     Registers ``0 .. n_leaves - 1`` hold the leaves (states, inputs, parameters, constants,
     time, in :data:`LEAVES` order), the next ``len(numbers)`` the numbers, then one register
     per instruction: instruction ``i`` computes ``op[i]`` of registers ``a[i], b[i], c[i]``
-    into register ``first + i``. ``stops[g]`` instructions compute every root of groups
-    ``0..g``; ``roots[g]`` are the registers of group ``g``'s roots.
+    into register ``first + i``. The first ``prologue`` instructions depend on the parameters
+    and constants only (not on the states, inputs or time): a simulation computes them once.
+    ``stops[g]`` instructions compute every root of groups ``0..g``; ``roots[g]`` are the
+    registers of group ``g``'s roots.
     """
 
     op: IntArray
@@ -83,6 +85,7 @@ class Tape:
     n_leaves: int
     stops: tuple[int, ...]
     roots: tuple[IntArray, ...]
+    prologue: int = 0
 
     @property
     def first(self) -> int:
@@ -296,10 +299,21 @@ class Graph:
         raise AssertionError(f"no derivative rule for {op}")
 
     # ------------------------------------------------------------------ the tape
+    def _varying(self) -> list[bool]:
+        """For each node, whether it depends on a state, an input or the time."""
+        varying: list[bool] = []
+        for op, args, _ in self.nodes:  # creation order is topological
+            varying.append(op in ("x", "u", "t") or any(varying[a] for a in args))
+        return varying
+
     def tape(self, groups: Sequence[Sequence[int]]) -> Tape:
-        """The instructions computing ``groups`` of root nodes, group by group."""
-        done: set[int] = set()
-        order: list[int] = []
+        """The instructions computing ``groups`` of root nodes: first every instruction that
+        depends on the parameters and constants only (the prologue), then group by group."""
+        varying = self._varying()
+        everything = self._needed([r for g in groups for r in g], set())
+        order = sorted(i for i in everything if not varying[i])
+        prologue = len(order)
+        done: set[int] = set(order)
         stops: list[int] = []
         for group in groups:
             needed = self._needed(group, done)
@@ -333,7 +347,7 @@ class Graph:
                       for group in groups)
         values = np.array([self.nodes[i][2] for i in numbers], dtype=float)
         return Tape(ops, regs[0].copy(), regs[1].copy(), regs[2].copy(), values, n_leaves,
-                    tuple(stops), roots)
+                    tuple(stops), roots, prologue)
 
     def _needed(self, roots: Sequence[int], done: set[int]) -> set[int]:
         """Instruction nodes the roots depend on that are not in ``done``."""

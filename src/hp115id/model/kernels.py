@@ -1,11 +1,18 @@
 """Compiled kernels for models written as equations: the tape interpreter, RK4 integration of
 a record with the exact sensitivities of the discrete solution, and point evaluations.
 
-A model function travels as the tuple :meth:`hp115id.model.build.TapeFunction.kernel_args`
-gives: ``(op, a, b, c, template, first, stop_value, stop_jacobian, roots, jx_rows, jx_cols,
-jx_regs, jp_rows, jp_cols, jp_regs)``. Registers hold the leaves in the order states
-(``n``), inputs (``m``), parameters, constants, time. The interpreter is compiled once for
-every model (the model is data to it), so a new model costs no compilation.
+A model function travels as a program (one int64 array,
+:meth:`hp115id.model.build.TapeFunction.program`: a header ``[count, first, prologue,
+stop_value, stop_jacobian, n_roots, n_jx, n_jp, roots_at, jx_at, jp_at, 0]``, then the op
+codes, the operand registers ``a``, ``b``, ``c``, the roots' registers, the Jacobians' rows,
+columns and registers) and a template register file (the numbers in place). Registers hold
+the leaves in the order states (``n``), inputs (``m``), parameters, constants, time. The
+interpreter is compiled once for every model (the model is data to it), so a new model costs
+no compilation. The tape's prologue (what depends on the parameters and constants only) runs
+once whenever the parameters are set, the rest at every stage. The interpreter and the
+register loads are inlined into :func:`_evaluate` (one copy: twice as fast as a call per
+evaluation, which made numba count references to every array it passed); inlining more
+multiplies the first compilation (about 33 s for the simulation alone against 9 s).
 
 Integration (:func:`simulate_kernel`): classical RK4 over each sample interval, split into
 ``substeps`` steps, with the inputs linear between samples (FVSysID's ``ruku4``: the input at
@@ -32,31 +39,36 @@ from numba import njit
 from numpy.typing import NDArray
 
 from hp115id.kernel_cache import compiled
+from hp115id.model.build import HEADER
 
 FloatArray = NDArray[np.float64]
 
 
-@njit(cache=True, error_model="numpy")
-def run_tape(op: Any, a: Any, b: Any, c: Any, first: int, stop: int,
-             reg: FloatArray) -> None:  # pragma: no cover - compiled
-    """Execute the first ``stop`` instructions into the register file ``reg``."""
-    for j in range(stop):
-        o = op[j]
-        x = reg[a[j]]
+@njit(cache=True, error_model="numpy", inline="always")
+def run_tape(P: Any, start: int, stop: int, reg: FloatArray) -> None:  # pragma: no cover
+    """Execute instructions ``start`` to ``stop`` of program ``P`` into the register file
+    ``reg`` (the layout of :meth:`hp115id.model.build.TapeFunction.program`)."""
+    count, first = P[0], P[1]
+    base = HEADER
+    for j in range(start, stop):
+        o = P[base + j]
+        x = reg[P[base + count + j]]
+        bj = P[base + 2 * count + j]
+        cj = P[base + 3 * count + j]
         if o == 2:
-            r = x * reg[b[j]]
+            r = x * reg[bj]
         elif o == 0:
-            r = x + reg[b[j]]
+            r = x + reg[bj]
         elif o == 1:
-            r = x - reg[b[j]]
+            r = x - reg[bj]
         elif o == 3:
-            r = x / reg[b[j]]
+            r = x / reg[bj]
         elif o == 4:
             r = -x
         elif o == 5:
             r = x * x
         elif o == 6:
-            r = x ** reg[b[j]]
+            r = x ** reg[bj]
         elif o == 7:
             r = math.sin(x)
         elif o == 8:
@@ -70,7 +82,7 @@ def run_tape(op: Any, a: Any, b: Any, c: Any, first: int, stop: int,
         elif o == 12:
             r = math.atan(x)
         elif o == 13:
-            r = math.atan2(x, reg[b[j]])
+            r = math.atan2(x, reg[bj])
         elif o == 14:
             r = math.sqrt(x) if x >= 0.0 else math.nan
         elif o == 15:
@@ -84,29 +96,29 @@ def run_tape(op: Any, a: Any, b: Any, c: Any, first: int, stop: int,
         elif o == 19:
             r = 1.0 if x > 0.0 else (-1.0 if x < 0.0 else x)
         elif o == 20:
-            y = reg[b[j]]
+            y = reg[bj]
             r = x if x <= y else (y if y < x else math.nan)
         elif o == 21:
-            y = reg[b[j]]
+            y = reg[bj]
             r = x if x >= y else (y if y > x else math.nan)
         elif o == 22:
-            r = reg[b[j]] if x != 0.0 else reg[c[j]]
+            r = reg[bj] if x != 0.0 else reg[cj]
         elif o == 23:
-            r = 1.0 if x < reg[b[j]] else 0.0
+            r = 1.0 if x < reg[bj] else 0.0
         elif o == 24:
-            r = 1.0 if x <= reg[b[j]] else 0.0
+            r = 1.0 if x <= reg[bj] else 0.0
         elif o == 25:
-            r = 1.0 if x > reg[b[j]] else 0.0
+            r = 1.0 if x > reg[bj] else 0.0
         elif o == 26:
-            r = 1.0 if x >= reg[b[j]] else 0.0
+            r = 1.0 if x >= reg[bj] else 0.0
         elif o == 27:
-            r = 1.0 if x == reg[b[j]] else 0.0
+            r = 1.0 if x == reg[bj] else 0.0
         else:
-            r = 1.0 if x != reg[b[j]] else 0.0
+            r = 1.0 if x != reg[bj] else 0.0
         reg[first + j] = r
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _load(reg: FloatArray, x: FloatArray, u: FloatArray, t: float, n: int, m: int,
           t_reg: int) -> None:  # pragma: no cover - compiled
     for i in range(n):
@@ -117,34 +129,34 @@ def _load(reg: FloatArray, x: FloatArray, u: FloatArray, t: float, n: int, m: in
 
 
 @njit(cache=True, error_model="numpy")
-def _evaluate(F: Any, reg: FloatArray, x: FloatArray, u: FloatArray, t: float, n: int,
+def _evaluate(P: Any, reg: FloatArray, x: FloatArray, u: FloatArray, t: float, n: int,
               m: int, t_reg: int, S: FloatArray, pcol: Any, sens: bool, out: FloatArray,
               dout: FloatArray) -> int:  # pragma: no cover - compiled
     """``out = F(x, u)`` and, with ``sens``, ``dout = F_x S + F_p[:, pcol]``; returns the
     index of the first value that is not finite, or -1."""
     _load(reg, x, u, t, n, m, t_reg)
-    run_tape(F[0], F[1], F[2], F[3], F[5], F[7] if sens else F[6], reg)
-    roots = F[8]
+    run_tape(P, P[2], P[4] if sens else P[3], reg)
+    roots, n_roots = P[8], P[5]
     bad = -1
-    for i in range(roots.shape[0]):
-        v = reg[roots[i]]
+    for i in range(n_roots):
+        v = reg[P[roots + i]]
         out[i] = v
         if bad < 0 and not math.isfinite(v):
             bad = i
     if sens:
         q = dout.shape[1]
         dout[:, :] = 0.0
-        rows, cols, regs = F[9], F[10], F[11]
-        for e in range(rows.shape[0]):
-            g = reg[regs[e]]
-            r, col = rows[e], cols[e]
+        at, count = P[9], P[6]
+        for e in range(count):
+            g = reg[P[at + 2 * count + e]]
+            r, col = P[at + e], P[at + count + e]
             for j in range(q):
                 dout[r, j] += g * S[col, j]
-        rows, cols, regs = F[12], F[13], F[14]
-        for e in range(rows.shape[0]):
-            j = pcol[cols[e]]
+        at, count = P[10], P[7]
+        for e in range(count):
+            j = pcol[P[at + count + e]]
             if j >= 0:
-                dout[rows[e], j] += reg[regs[e]]
+                dout[P[at + e], j] += reg[P[at + 2 * count + e]]
     return bad
 
 
@@ -210,6 +222,12 @@ def _work(n: int, m: int, q: int) -> Any:  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy")
+def _prologue(P: Any, reg: FloatArray) -> None:  # pragma: no cover - compiled
+    """The instructions of the parameters and constants only."""
+    run_tape(P, 0, P[2], reg)
+
+
+@njit(cache=True, error_model="numpy")
 def _set_parameters(rf: FloatArray, rh: FloatArray, base_p: int, base_k: int,
                     theta: FloatArray, konst: FloatArray) -> None:  # pragma: no cover
     for i in range(theta.shape[0]):
@@ -221,7 +239,8 @@ def _set_parameters(rf: FloatArray, rh: FloatArray, base_p: int, base_k: int,
 
 
 @njit(cache=True, error_model="numpy")
-def simulate_kernel(F: Any, H: Any, n: int, m: int, theta: FloatArray, konst: FloatArray,
+def simulate_kernel(F: Any, TF: FloatArray, H: Any, TH: FloatArray, n: int, m: int,
+                    theta: FloatArray, konst: FloatArray,
                     t: FloatArray, u: FloatArray, x0: FloatArray, substeps: int, zoh: bool,
                     gain: FloatArray, z: FloatArray, pcol: Any, xcol: Any, q: int,
                     Y: FloatArray, dY: FloatArray, X: FloatArray,
@@ -236,8 +255,10 @@ def simulate_kernel(F: Any, H: Any, n: int, m: int, theta: FloatArray, konst: Fl
     npar, nk = theta.shape[0], konst.shape[0]
     base_p, base_k = n + m, n + m + npar
     t_reg = base_k + nk
-    rf, rh = F[4].copy(), H[4].copy()
+    rf, rh = TF.copy(), TH.copy()
     _set_parameters(rf, rh, base_p, base_k, theta, konst)
+    _prologue(F, rf)
+    _prologue(H, rh)
     sens = q > 0
     stabilize = gain.shape[0] > 0
     x = x0.copy()
@@ -317,7 +338,8 @@ def _gain(P: FloatArray, Hm: FloatArray, R: FloatArray, K: FloatArray,
 
 
 @njit(cache=True, error_model="numpy")
-def ekf_kernel(F: Any, H: Any, n: int, m: int, theta: FloatArray, konst: FloatArray,
+def ekf_kernel(F: Any, TF: FloatArray, H: Any, TH: FloatArray, n: int, m: int,
+               theta: FloatArray, konst: FloatArray,
                free: Any, t: FloatArray, u: FloatArray, z: FloatArray, substeps: int,
                zoh: bool, xa0: FloatArray, P0: FloatArray, Qd: FloatArray, R: FloatArray,
                xs: FloatArray, variances: FloatArray, innovations: FloatArray,
@@ -334,7 +356,7 @@ def ekf_kernel(F: Any, H: Any, n: int, m: int, theta: FloatArray, konst: FloatAr
     npar, nk = theta.shape[0], konst.shape[0]
     base_p, base_k = n + m, n + m + npar
     t_reg = base_k + nk
-    rf, rh = F[4].copy(), H[4].copy()
+    rf, rh = TF.copy(), TH.copy()
     th = theta.copy()
     _set_parameters(rf, rh, base_p, base_k, th, konst)
     pcol = np.full(npar, -1, dtype=np.int64)
@@ -356,6 +378,8 @@ def ekf_kernel(F: Any, H: Any, n: int, m: int, theta: FloatArray, konst: FloatAr
         for j in range(nfree):
             rf[base_p + free[j]] = xa[n + j]
             rh[base_p + free[j]] = xa[n + j]
+        _prologue(F, rf)
+        _prologue(H, rh)
         x[:] = xa[:n]
         if k > 0:
             S[:, :] = Ix
@@ -393,7 +417,8 @@ def ekf_kernel(F: Any, H: Any, n: int, m: int, theta: FloatArray, konst: FloatAr
 
 
 @njit(cache=True, error_model="numpy")
-def propagate_points_kernel(F: Any, n: int, m: int, theta: FloatArray, konst: FloatArray,
+def propagate_points_kernel(F: Any, TF: FloatArray, n: int, m: int, theta: FloatArray,
+                            konst: FloatArray,
                             free: Any, sigmas: FloatArray, u0: FloatArray, u1: FloatArray,
                             t0: float, t1: float, substeps: int, zoh: bool, out: FloatArray,
                             status: Any) -> None:  # pragma: no cover - compiled
@@ -403,7 +428,7 @@ def propagate_points_kernel(F: Any, n: int, m: int, theta: FloatArray, konst: Fl
     npar, nk = theta.shape[0], konst.shape[0]
     base_p, base_k = n + m, n + m + npar
     t_reg = base_k + nk
-    rf = F[4].copy()
+    rf = TF.copy()
     _set_parameters(rf, rf, base_p, base_k, theta, konst)
     pcol = np.full(npar, -1, dtype=np.int64)
     work = _work(n, m, 0)
@@ -413,6 +438,7 @@ def propagate_points_kernel(F: Any, n: int, m: int, theta: FloatArray, konst: Fl
     for p in range(sigmas.shape[0]):
         for j in range(free.shape[0]):
             rf[base_p + free[j]] = sigmas[p, n + j]
+        _prologue(F, rf)
         x[:] = sigmas[p, :n]
         bad = _interval(F, rf, n, m, t_reg, x, S, pcol, False, u0, u1, t0, t1, substeps,
                         zoh, work)
@@ -424,14 +450,15 @@ def propagate_points_kernel(F: Any, n: int, m: int, theta: FloatArray, konst: Fl
 
 
 @njit(cache=True, error_model="numpy")
-def measure_points_kernel(H: Any, n: int, m: int, theta: FloatArray, konst: FloatArray,
+def measure_points_kernel(H: Any, TH: FloatArray, n: int, m: int, theta: FloatArray,
+                          konst: FloatArray,
                           free: Any, sigmas: FloatArray, u: FloatArray, t: float,
                           out: FloatArray, status: Any) -> None:  # pragma: no cover
     """The outputs (S, ny) of each augmented point of ``sigmas`` (S, na)."""
     npar, nk = theta.shape[0], konst.shape[0]
     base_p, base_k = n + m, n + m + npar
     t_reg = base_k + nk
-    rh = H[4].copy()
+    rh = TH.copy()
     _set_parameters(rh, rh, base_p, base_k, theta, konst)
     pcol = np.full(npar, -1, dtype=np.int64)
     S = np.zeros((n, 0))
@@ -441,6 +468,7 @@ def measure_points_kernel(H: Any, n: int, m: int, theta: FloatArray, konst: Floa
     for p in range(sigmas.shape[0]):
         for j in range(free.shape[0]):
             rh[base_p + free[j]] = sigmas[p, n + j]
+        _prologue(H, rh)
         x[:] = sigmas[p, :n]
         bad = _evaluate(H, rh, x, u, t, n, m, t_reg, S, pcol, False, out[p], dy)
         if bad >= 0:
@@ -449,17 +477,18 @@ def measure_points_kernel(H: Any, n: int, m: int, theta: FloatArray, konst: Floa
 
 
 @njit(cache=True, error_model="numpy")
-def point_kernel(F: Any, n: int, m: int, x: FloatArray, u: FloatArray, t: float,
+def point_kernel(F: Any, TF: FloatArray, n: int, m: int, x: FloatArray, u: FloatArray,
+                 t: float,
                  theta: FloatArray, konst: FloatArray, stop: int,
                  reg: FloatArray) -> None:  # pragma: no cover - compiled
     """The register file ``reg`` after ``stop`` instructions at one point."""
     npar, nk = theta.shape[0], konst.shape[0]
     base_p, base_k = n + m, n + m + npar
-    reg[:] = F[4]
+    reg[:] = TF
     reg[base_p:base_k] = theta
     reg[base_k:base_k + nk] = konst
     _load(reg, x, u, t, n, m, base_k + nk)
-    run_tape(F[0], F[1], F[2], F[3], F[5], stop, reg)
+    run_tape(F, 0, stop, reg)
 
 
 def _example() -> tuple[Any, Any, int, FloatArray, FloatArray, FloatArray, Any]:
@@ -480,14 +509,15 @@ def _warm_simulate() -> None:
     F, H, _, konst, t, u, pcol = _example()
     status = np.zeros(3, dtype=np.int64)
     for q in (0, 2):
-        simulate_kernel(F, H, 1, 1, np.zeros(1), konst, t, u, np.zeros(1), 1, False,
-                        np.zeros((0, 1)), np.zeros((2, 1)), pcol, np.zeros(1, dtype=np.int64),
-                        q, np.empty((2, 1)), np.empty((2, 1, q)), np.empty((2, 1)), status)
+        simulate_kernel(F[0], F[1], H[0], H[1], 1, 1, np.zeros(1), konst, t, u, np.zeros(1),
+                        1, False, np.zeros((0, 1)), np.zeros((2, 1)), pcol,
+                        np.zeros(1, dtype=np.int64), q, np.empty((2, 1)), np.empty((2, 1, q)),
+                        np.empty((2, 1)), status)
 
 
 def _warm_point() -> None:
     F, _, size, konst, *_ = _example()
-    point_kernel(F, 1, 1, np.zeros(1), np.zeros(1), 0.0, np.zeros(1), konst, 1,
+    point_kernel(F[0], F[1], 1, 1, np.zeros(1), np.zeros(1), 0.0, np.zeros(1), konst, 1,
                  np.empty(size))
 
 
@@ -495,9 +525,9 @@ def _warm_points() -> None:
     F, H, _, konst, _, _, pcol = _example()
     status = np.zeros(3, dtype=np.int64)
     sig = np.zeros((3, 2))
-    propagate_points_kernel(F, 1, 1, np.zeros(1), konst, pcol, sig, np.zeros(1), np.zeros(1),
-                            0.0, 0.1, 1, False, np.empty((3, 2)), status)
-    measure_points_kernel(H, 1, 1, np.zeros(1), konst, pcol, sig, np.zeros(1), 0.0,
+    propagate_points_kernel(F[0], F[1], 1, 1, np.zeros(1), konst, pcol, sig, np.zeros(1),
+                            np.zeros(1), 0.0, 0.1, 1, False, np.empty((3, 2)), status)
+    measure_points_kernel(H[0], H[1], 1, 1, np.zeros(1), konst, pcol, sig, np.zeros(1), 0.0,
                           np.empty((3, 1)), status)
 
 
@@ -505,9 +535,9 @@ def _warm_ekf() -> None:
     F, H, _, konst, t, u, pcol = _example()
     status = np.zeros(3, dtype=np.int64)
     na = 2
-    ekf_kernel(F, H, 1, 1, np.zeros(1), konst, pcol, t, u, np.zeros((2, 1)), 1, False,
-               np.zeros(na), np.eye(na), np.zeros(na), np.eye(1), np.empty((2, na)),
-               np.empty((2, na)), np.empty((2, 1)), np.empty((na, na)), status)
+    ekf_kernel(F[0], F[1], H[0], H[1], 1, 1, np.zeros(1), konst, pcol, t, u,
+               np.zeros((2, 1)), 1, False, np.zeros(na), np.eye(na), np.zeros(na), np.eye(1),
+               np.empty((2, na)), np.empty((2, na)), np.empty((2, 1)), np.empty((na, na)), status)
 
 
 #: kernel group -> its warm-up (each compiled on first use: a record's simulation needs
