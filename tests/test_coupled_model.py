@@ -1,6 +1,6 @@
 """The HP 115's coupled equations written as a model file (pipelines/hp115_coupled_model.toml)
 fly hp115id.coupled's motion, and the records made with that motion support it over the
-paper's equations (hp115id.model_support)."""
+paper's equations (hp115id.model_choice)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import pytest
 from hp115id.aircraft import Aircraft
 from hp115id.coupled import simulate_coupled
 from hp115id.model import Model
-from hp115id.model_support import ModelSupport, model_support
+from hp115id.model_choice import ModelSupport, model_support
 from tests.conftest import ROOT
 
 MODEL_FILE = ROOT / "pipelines" / "hp115_coupled_model.toml"

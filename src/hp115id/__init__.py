@@ -33,6 +33,7 @@ _EXPORTS = {
     "simulate_coupled": "hp115id.coupled",
     "validate": "hp115id.api", "Validation": "hp115id.estimation.validation",
     "Model": "hp115id.model.model",
+    "model_support": "hp115id.model_choice", "ModelSupport": "hp115id.model_choice",
     "Aircraft": "hp115id.aircraft", "FlightCondition": "hp115id.aircraft",
     "LimitCycles": "hp115id.limitcycle.lateral", "LateralCycle": "hp115id.limitcycle.lateral",
     "AlphaSweep": "hp115id.limitcycle.over_alpha", "Branch": "hp115id.limitcycle.continuation",
@@ -63,6 +64,7 @@ __all__ = [
     "ModeSweep",
     "Model",
     "ModelError",
+    "ModelSupport",
     "MultisineDesign",
     "ParameterError",
     "StaticFits",
@@ -80,6 +82,7 @@ __all__ = [
     "fit_static",
     "limit_cycles",
     "load_aircraft",
+    "model_support",
     "propagate_uncertainty",
     "read_record",
     "read_table",
@@ -118,6 +121,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from hp115id.limitcycle.lateral import LateralCycle, LimitCycles
     from hp115id.limitcycle.over_alpha import AlphaSweep
     from hp115id.model.model import Model
+    from hp115id.model_choice import ModelSupport, model_support
     from hp115id.modes import ModeSet
     from hp115id.modes_over_alpha import ModeSweep
     from hp115id.nonlinear.table_fits import StaticFits

@@ -145,7 +145,7 @@ def model_support(records: list[str], model_file: str | Path, model: str = "hp11
     """Which model do the coupled records support: each identified with the model file's
     nonlinear model and with the paper's equations, n1, n3, l1 against the truth."""
     from hp115id.app import aircraft_from, finite, writable, write_json
-    from hp115id.model_support import model_support as study
+    from hp115id.model_choice import model_support as study
     from hp115id.report.figures import save_figure
 
     if not records:
