@@ -99,7 +99,7 @@ def _ekf(aircraft: Aircraft) -> None:
     fc = aircraft.at(math.radians(15.0), "flight")
     free = ["y1", "l1", "n1", "lp", "lr", "np", "nr"]
     for label, spec in (("cubic n(beta), RK4 steps", hp115_spec(fc)),
-                        ("linear model, closed-form RK4 step", hp115_spec(fc, linear=True))):
+                        ("linear model, RK4 steps", hp115_spec(fc, linear=True))):
         model = StateSpaceModel.build(spec, record)
         ExtendedKalmanEstimator(spec, free, hold="zoh").fit(record)  # load the kernel
         ekf_s, fast, ref_s, ref = _interleaved(

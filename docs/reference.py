@@ -16,6 +16,8 @@ from hp115id.pipeline_config import PipelineConfig
 
 def _type_name(annotation: Any) -> str:
     origin = typing.get_origin(annotation)
+    if origin is typing.Annotated:  # a constrained or tagged type: the type itself
+        return _type_name(typing.get_args(annotation)[0])
     if origin is typing.Literal:
         return " | ".join(repr(a) for a in typing.get_args(annotation))
     if origin in (types.UnionType, typing.Union):

@@ -113,9 +113,9 @@ def test_ukf_agrees_with_the_ekf_on_flight_data(pipeline: str) -> None:
     ukf = run_estimate(cfg, "ukf", earlier=earlier)
     z = {n: (ukf.estimates[n]["value"] - p["value"]) / np.hypot(ukf.estimates[n]["se"], p["se"])
          for n, p in ekf.estimates.items()}
-    # measured: largest |z| 2.8 (Twin Otter Cn_da), 1.9 (ATTAS Np); most below 1.5
-    assert max(abs(v) for v in z.values()) < 3, z
-    assert np.mean([abs(v) < 2 for v in z.values()]) > 0.9
+    # measured: largest |z| 0.39 (Twin Otter), 1.2 (ATTAS), since the EKF's transition is the
+    # exact derivative of its RK4 step (before: 2.8 and 1.9, its input ramp counted twice)
+    assert max(abs(v) for v in z.values()) < 1.5, z
 
 
 @needs_reference("sidpac-twin-otter-lateral")
