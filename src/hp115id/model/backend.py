@@ -41,7 +41,8 @@ class Backend(Protocol):
                    ) -> dict[str, float]: ...
 
     def point(self, x: FloatArray, u: FloatArray, t: float, theta: FloatArray,
-              konst: FloatArray, jacobians: bool = False) -> Point: ...
+              konst: FloatArray, jacobians: bool = False, which: str = "fh",
+              kernel: str = "compiled") -> Point: ...
 
     def simulate(self, theta: FloatArray, konst: FloatArray, t: FloatArray, u: FloatArray,
                  x0: FloatArray, substeps: int, zoh: bool, gain: FloatArray, z: FloatArray,

@@ -208,6 +208,86 @@ class Model:
                      substeps or self.substeps, self.perturbation)
         return other
 
+    def with_state_outputs(self) -> Model:
+        """The same equations with every state as an output (and nothing else): what the
+        limit-cycle analysis integrates, the output sensitivities then being the states'."""
+        cached = getattr(self, "_state_view", None)
+        if cached is not None:
+            return cached
+        if self.spec is not None:
+            spec = self.spec.model_copy(update={"outputs": {s: s for s in self.states}})
+            view = Model.from_spec(spec, self.name).with_integration(self.hold, self.substeps)
+        else:
+            from hp115id.model.functions import FunctionBackend
+
+            backend = self.backend
+            assert isinstance(backend, FunctionBackend)
+            view = Model.__new__(Model)
+            view._setup(FunctionBackend(backend.f, lambda t, x, u, p: x, self.states,
+                                        self.inputs, self.states, backend.start, {},
+                                        backend.differences, self.name),
+                        None, self.hold, self.substeps, self.perturbation)
+        self._state_view = view
+        return view
+
+    def with_parameter(self, name: str, value: float | None = None) -> Model:
+        """The model with a constant or an input made a parameter (``name``, starting at its
+        constant value or ``value``), so that it can be varied with exact derivatives; a
+        parameter's model is itself. Constants that use it become defines."""
+        if name in self.parameters:
+            return self
+        if self.spec is None:
+            raise ParameterError(f"model {self.name}: {name!r} is not a parameter, and a model "
+                                 "given as functions can vary only its parameters (params)")
+        spec = self.spec
+        if name in spec.inputs:
+            if value is None:
+                raise ParameterError(f"model {self.name}: give the value of input {name!r}")
+            start = {**spec.start, name: float(value)}
+            made = spec.model_copy(update={"inputs": [i for i in spec.inputs if i != name],
+                                           "start": start})
+        elif name in spec.constants:
+            made = self._constant_as_parameter(name, value)
+        else:
+            raise ParameterError(f"model {self.name}: {name!r} is not a parameter, a constant or "
+                                 "an input" + nearest(name, [*self.parameters, *spec.constants,
+                                                             *spec.inputs]))
+        return Model.from_spec(made, self.name).with_integration(self.hold, self.substeps)
+
+    def _constant_as_parameter(self, name: str, value: float | None) -> NonlinearModelSpec:
+        """The section with constant ``name`` a parameter, the constants after it that use it
+        (directly or not) moved to the front of the defines."""
+        from hp115id.model.expressions import parse
+
+        assert self.spec is not None
+        spec = self.spec
+        if value is None:
+            konst = self.backend.constants_of(None) if not any(
+                isinstance(v, str) and ("first(" in v or "mean(" in v)
+                for v in spec.constants.values()) else None
+            if konst is None:
+                raise ParameterError(f"model {self.name}: give the value of {name!r} (its "
+                                     "constants read a record)")
+            value = float(dict(zip(self.backend.equations.constants, konst,  # type: ignore
+                                   strict=True))[name])
+        moved, kept = [name], {}
+        for key, expr in spec.constants.items():
+            if key == name:
+                continue
+            uses = parse(expr, f"model {self.name}, constants.{key}", True).names() \
+                if isinstance(expr, str) else set()
+            if uses & set(moved):
+                if isinstance(expr, str) and ("first(" in expr or "mean(" in expr):
+                    raise ParameterError(f"model {self.name}: constants.{key} reads the record "
+                                         f"and uses {name!r}: it cannot be varied")
+                moved.append(key)
+            else:
+                kept[key] = expr
+        define = {k: spec.constants[k] for k in moved[1:]}
+        define.update(spec.define)
+        return spec.model_copy(update={"constants": kept, "define": define,
+                                       "start": {**spec.start, name: float(value)}})
+
     # ------------------------------------------------------------------ names
     @property
     def states(self) -> tuple[str, ...]:
