@@ -9,6 +9,7 @@ import pytest
 
 from hp115id.aircraft import Aircraft
 from hp115id.dynamics import LateralDynamics
+from hp115id.lateral_modes import lateral_modes
 from hp115id.limitcycle.averaging import (
     average,
     cubic_closed_form,
@@ -17,7 +18,6 @@ from hp115id.limitcycle.averaging import (
     solve_eq9,
 )
 from hp115id.limitcycle.operator import OddOperator, harmonic_gain
-from hp115id.modes import lateral_modes
 from tests.conftest import DEG
 
 

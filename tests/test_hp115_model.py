@@ -17,7 +17,7 @@ import pytest
 from hp115id.aircraft import Aircraft
 from hp115id.calibration import FactsFile
 from hp115id.dynamics import LateralDynamics
-from hp115id.modes import lateral_modes
+from hp115id.lateral_modes import lateral_modes
 from hp115id.modes_over_alpha import divergence_alpha_rad, mode_sweep
 from hp115id.simulate import simulate
 from tests.conftest import DEG, ROOT

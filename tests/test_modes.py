@@ -9,7 +9,7 @@ import pytest
 
 from hp115id.aircraft import Aircraft
 from hp115id.dynamics import LateralDynamics
-from hp115id.modes import Mode, lateral_modes
+from hp115id.lateral_modes import Mode, lateral_modes
 from tests.conftest import DEG
 
 

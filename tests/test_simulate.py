@@ -15,7 +15,7 @@ from hp115id.aircraft import Aircraft
 from hp115id.dynamics import LateralDynamics
 from hp115id.errors import ParameterError
 from hp115id.inputs import Multisine, Table, doublet, multistep_3211
-from hp115id.modes import lateral_modes
+from hp115id.lateral_modes import lateral_modes
 from hp115id.simulate import (
     AlphaSchedule,
     Turbulence,

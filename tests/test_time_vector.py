@@ -13,7 +13,7 @@ from hp115id.aircraft import Aircraft
 from hp115id.dynamics import LateralDynamics
 from hp115id.estimation.run import run_estimate
 from hp115id.estimation.time_vector import describing_function_fit, fit_phasors, time_vector
-from hp115id.modes import lateral_modes
+from hp115id.lateral_modes import lateral_modes
 from hp115id.pipeline_config import PipelineConfig
 from hp115id.records.ingest import ingest_time_history
 from tests.conftest import ROOT

@@ -33,11 +33,19 @@ _EXPORTS = {
     "simulate_coupled": "hp115id.coupled",
     "validate": "hp115id.api", "Validation": "hp115id.estimation.validation",
     "Model": "hp115id.model.model",
+    "trim": "hp115id.analysis.equilibrium", "modes": "hp115id.analysis.equilibrium",
+    "Equilibrium": "hp115id.analysis.equilibrium", "Modes": "hp115id.analysis.equilibrium",
+    "periodic_orbit": "hp115id.analysis.orbit", "PeriodicOrbit": "hp115id.analysis.orbit",
+    "continue_orbits": "hp115id.analysis.continuation",
+    "continue_equilibria": "hp115id.analysis.continuation",
+    "OrbitBranch": "hp115id.analysis.continuation",
+    "EquilibriumBranch": "hp115id.analysis.continuation",
+    "OrbitUncertainty": "hp115id.analysis.uncertainty",
     "model_support": "hp115id.model_choice", "ModelSupport": "hp115id.model_choice",
     "Aircraft": "hp115id.aircraft", "FlightCondition": "hp115id.aircraft",
     "LimitCycles": "hp115id.limitcycle.lateral", "LateralCycle": "hp115id.limitcycle.lateral",
     "AlphaSweep": "hp115id.limitcycle.over_alpha", "Branch": "hp115id.limitcycle.continuation",
-    "ModeSweep": "hp115id.modes_over_alpha", "ModeSet": "hp115id.modes",
+    "ModeSweep": "hp115id.modes_over_alpha", "ModeSet": "hp115id.lateral_modes",
     "TimeHistory": "hp115id.records.timehistory", "StaticTable": "hp115id.records.timehistory",
     "EstimationResult": "hp115id.estimation.result", "StaticFits": "hp115id.nonlinear.table_fits",
     "Extrapolation": "hp115id.limitcycle.envelope",
@@ -52,6 +60,8 @@ __all__ = [
     "Branch",
     "Calibration",
     "CouplingStudy",
+    "Equilibrium",
+    "EquilibriumBranch",
     "EstimationResult",
     "Extrapolation",
     "FactsFile",
@@ -65,8 +75,12 @@ __all__ = [
     "Model",
     "ModelError",
     "ModelSupport",
+    "Modes",
     "MultisineDesign",
+    "OrbitBranch",
+    "OrbitUncertainty",
     "ParameterError",
+    "PeriodicOrbit",
     "StaticFits",
     "StaticTable",
     "TimeHistory",
@@ -75,6 +89,8 @@ __all__ = [
     "__version__",
     "bundled_aircraft_path",
     "calibrate",
+    "continue_equilibria",
+    "continue_orbits",
     "coupling_study",
     "design_input",
     "estimate",
@@ -83,16 +99,28 @@ __all__ = [
     "limit_cycles",
     "load_aircraft",
     "model_support",
+    "modes",
+    "periodic_orbit",
     "propagate_uncertainty",
     "read_record",
     "read_table",
     "simulate_coupled",
     "sweep_alpha",
+    "trim",
     "validate",
 ]
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from hp115id.aircraft import Aircraft, FlightCondition
+    from hp115id.analysis.continuation import (
+        EquilibriumBranch,
+        OrbitBranch,
+        continue_equilibria,
+        continue_orbits,
+    )
+    from hp115id.analysis.equilibrium import Equilibrium, Modes, modes, trim
+    from hp115id.analysis.orbit import PeriodicOrbit, periodic_orbit
+    from hp115id.analysis.uncertainty import OrbitUncertainty
     from hp115id.api import (
         bundled_aircraft_path,
         calibrate,
@@ -116,13 +144,13 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from hp115id.estimation.result import EstimationResult
     from hp115id.estimation.validation import Validation
     from hp115id.input_design import MultisineDesign
+    from hp115id.lateral_modes import ModeSet
     from hp115id.limitcycle.continuation import Branch
     from hp115id.limitcycle.envelope import Extrapolation
     from hp115id.limitcycle.lateral import LateralCycle, LimitCycles
     from hp115id.limitcycle.over_alpha import AlphaSweep
     from hp115id.model.model import Model
     from hp115id.model_choice import ModelSupport, model_support
-    from hp115id.modes import ModeSet
     from hp115id.modes_over_alpha import ModeSweep
     from hp115id.nonlinear.table_fits import StaticFits
     from hp115id.records.timehistory import StaticTable, TimeHistory

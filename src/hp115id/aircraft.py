@@ -516,8 +516,8 @@ class FlightCondition:
         return np.asarray(self.dynamics().quartic())
 
     def modes(self) -> Any:
-        """The lateral modes (:class:`hp115id.modes.ModeSet`: Dutch roll, roll, spiral)."""
-        from hp115id.modes import lateral_modes
+        """The lateral modes (:class:`hp115id.lateral_modes.ModeSet`: Dutch roll, roll, spiral)."""
+        from hp115id.lateral_modes import lateral_modes
 
         return lateral_modes(self.dynamics())
 

@@ -34,7 +34,6 @@ from hp115id.limitcycle.lateral import LimitCycles
 from hp115id.limitcycle.over_alpha import AlphaSweep
 from hp115id.nonlinear.table_fits import StaticFits
 from hp115id.records.timehistory import StaticTable, TimeHistory
-from hp115id.uncertainty import UncertaintyResult
 
 LIMIT_CYCLE_METHODS = ("approx", "exact")
 
@@ -525,45 +524,75 @@ def design_input(controls: Sequence[str] = ("aileron", "rudder"),
     return design_multisine(controls, band_hz, duration_s, dt_s, amplitude_deg)
 
 
-def propagate_uncertainty(aircraft: str | Path | None = None, *,
-                          sources: Sequence[Mapping[str, Any]], alpha_deg: Sequence[float],
+def propagate_uncertainty(aircraft: str | Path | Any | None = None, estimate: Any = None, *,
+                          sources: Sequence[Mapping[str, Any]] | None = None,
+                          alpha_deg: Sequence[float] | None = None,
                           variant: str = "flight", method: str = "approx", draws: int = 2000,
                           seed: int = 0, jobs: int | None = None, store: str | Path | None = None,
-                          progress: bool = False) -> UncertaintyResult:
+                          progress: bool = False, guess: Any = None,
+                          parameters: Sequence[str] | None = None, level: float = 0.95,
+                          theta: Any = None, inputs: Mapping[str, float] | None = None,
+                          constants: Mapping[str, float] | None = None, record: Any = None,
+                          scheduler: str | None = None) -> Any:
     """Carry the estimated derivatives' uncertainty to the limit cycle.
 
-    Monte Carlo over the joint relative covariance of the ``sources`` (through averaging or
-    exact orbits), beside the delta method; the divergence angle with its interval and the
-    probability that a stable cycle exists.
+    Two forms. On the HP 115 (``aircraft`` a model file or None): Monte Carlo over the joint
+    relative covariance of the ``sources`` (through averaging or exact orbits), beside the
+    delta method; the divergence angle with its interval and the probability that a stable
+    cycle exists. On any model (``aircraft`` an :class:`hp115id.Model`, ``estimate`` its
+    :class:`EstimationResult`): the estimate's covariance through exact periodic orbits
+    (:func:`hp115id.analysis.uncertainty.propagate_orbit_uncertainty`: delta method and
+    Monte Carlo, the probability of a stable cycle).
 
     Parameters
     ----------
-    aircraft : path, optional
-        The nominal model file (default: the bundled HP 115).
+    aircraft : path, Model or None
+        The nominal HP 115 model file (default: the bundled one), or a model of your own.
+    estimate : EstimationResult or path
+        With a Model: the estimates and their covariance.
     sources : sequence of dict
-        Each ``{"estimate": FILE, "parameters": [...]}`` (an estimate result) or ``{"fit":
-        FILE, "parameters": [...], "alpha_deg": A}`` (a fits file), as ``[[uncertainty.sources]]``.
+        HP 115: each ``{"estimate": FILE, "parameters": [...]}`` (an estimate result) or
+        ``{"fit": FILE, "parameters": [...], "alpha_deg": A}`` (a fits file), as
+        ``[[uncertainty.sources]]``.
     alpha_deg : sequence of float
-        Where the cycle is predicted (deg).
+        HP 115: where the cycle is predicted (deg).
     variant : str
-        Model variant.
+        HP 115: model variant.
     method : {"approx", "exact"}
-        Averaging or exact orbits.
+        HP 115: averaging or exact orbits.
     draws : int
-        Monte Carlo draws (at least 2).
+        Monte Carlo draws (HP 115: at least 2; a Model: 0 for the delta method alone).
     seed : int
-        Root seed; each draw has its own spawned child.
+        Root seed.
     jobs : int, optional
         Worker processes (joblib).
     store : path, optional
-        A JSON-lines file the draws stream to (an interrupted run resumes from it).
+        HP 115: a JSON-lines file the draws stream to (an interrupted run resumes from it).
     progress : bool
         Show a progress bar.
+    guess, parameters, level, theta, inputs, constants, record, scheduler
+        A Model: the nominal orbit's guess, the parameters drawn, the intervals' probability,
+        the other parameters' values, the inputs held, constants or the record they read, a
+        dask scheduler.
 
     Returns
     -------
-    UncertaintyResult
+    UncertaintyResult or OrbitUncertainty
     """
+    from hp115id.model import Model
+
+    if isinstance(aircraft, Model):
+        from hp115id.analysis.uncertainty import propagate_orbit_uncertainty
+
+        if estimate is None:
+            raise ParameterError("propagate_uncertainty(model, estimate): give the estimate "
+                                 "(an EstimationResult or its file)")
+        return propagate_orbit_uncertainty(aircraft, estimate, guess, parameters, draws, seed,
+                                           level, theta, inputs, constants, record,
+                                           jobs=jobs, scheduler=scheduler, progress=progress)
+    if sources is None or alpha_deg is None:
+        raise ParameterError("propagate_uncertainty on the HP 115: give sources= and "
+                             "alpha_deg= (or a Model and its estimate)")
     from hp115id.parallel import backend_for
     from hp115id.uncertainty import UncertaintyStudy, distribution_from
 

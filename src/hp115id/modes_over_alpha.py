@@ -15,7 +15,7 @@ from tqdm import tqdm
 from hp115id.aircraft import Aircraft
 from hp115id.dynamics import LateralDynamics
 from hp115id.io import atomic_write
-from hp115id.modes import lateral_modes
+from hp115id.lateral_modes import lateral_modes
 from hp115id.results import Result, figure_of
 
 
