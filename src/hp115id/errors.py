@@ -25,5 +25,11 @@ class OutputFileError(HP115Error):
     parent, a full disk, a protected place); the message names the path."""
 
 
+class ComputationError(HP115Error):
+    """A computation failed on valid input (Newton's method on a trim or an orbit did not
+    converge, a branch could not be followed); the message says what to change. The CLI
+    exits with code 1 for it, not 2."""
+
+
 class ModelError(HP115Error):
     """The aircraft model cannot be evaluated as asked (e.g. alpha outside its range)."""

@@ -38,14 +38,14 @@ from hp115id.analysis.orbit import (
     shoot,
 )
 from hp115id.analysis.setting import Flow, Setting
-from hp115id.errors import HP115Error, ParameterError
+from hp115id.errors import ComputationError, ParameterError
 from hp115id.model import Model
 from hp115id.results import Result, figure_of
 
 FloatArray = NDArray[np.float64]
 
 
-class ContinuationError(HP115Error):
+class ContinuationError(ComputationError):
     """A branch could not be followed (a computation that failed)."""
 
 
@@ -125,8 +125,9 @@ class OrbitBranch(Result):
     model, vary : str
         The model's name and the quantity varied.
     frame : pandas.DataFrame
-        One row per orbit: the varied quantity (its name), ``period_s``, ``amp_<state>``,
-        ``peak_<state>``, ``multiplier_max``, ``stable``.
+        One row per orbit: the varied quantity (its name), ``period_s``, ``amp_<state>``
+        (half of max - min), ``peak_<state>`` (largest ``|x|``), ``harmonic_<state>`` (the
+        first-harmonic amplitude, the paper's measure), ``multiplier_max``, ``stable``.
     folds : list of float
         Values of the varied quantity at folds (where two cycles meet).
     hopf : list of float
@@ -296,7 +297,8 @@ def continue_equilibria(model: Model, theta: Any = None, vary: str = "", range: 
     tangent = np.zeros_like(y)
     tangent[-1] = direction
     rows, folds, hopf_points = [], [], []
-    previous_pair, previous_tangent = None, None
+    previous_pair: float | None = None
+    previous: tuple[FloatArray, FloatArray] | None = None  # the last point and its tangent
     bar = tqdm(total=points * 3, desc="equilibria", leave=False, disable=not progress)
     for _ in builtins.range(points * 3):  # ``range`` is the argument here
         bar.update(1)
@@ -314,9 +316,10 @@ def continue_equilibria(model: Model, theta: Any = None, vary: str = "", range: 
         previous_pair = pair
         J = np.hstack([fx, fp[:, [index]]])
         tangent = _tangent(J, tangent)
-        if previous_tangent is not None and np.sign(tangent[-1]) != np.sign(previous_tangent):
-            folds.append(_turning_from_rows(rows[-3:], vary, model.states))
-        previous_tangent = tangent[-1]
+        if previous is not None and np.sign(tangent[-1]) != np.sign(previous[1][-1]):
+            folds.append(_equilibrium_fold(setting, vary, index, previous[0], previous[1],
+                                           float(previous[1] @ (y - previous[0]))))
+        previous = (y.copy(), tangent.copy())
         if (y[-1] - b) * direction >= 0 or len(rows) >= points + 1:
             break
         y, ds = _corrector(setting, vary, index, y, tangent, min(ds, 2 * abs(b - a) / points))
@@ -328,18 +331,38 @@ def continue_equilibria(model: Model, theta: Any = None, vary: str = "", range: 
                              hopf_points)
 
 
-def _turning_from_rows(rows: list[dict[str, Any]], vary: str, states: Sequence[str]) -> float:
-    """The fold's value from the last (up to) three points of an equilibrium branch."""
-    if len(rows) < 3:
-        return float(rows[-1][vary])
-    points = [np.array([r[s] for s in states] + [r[vary]]) for r in rows]
-    s1 = float(np.linalg.norm(points[1] - points[0]))
-    s2 = s1 + float(np.linalg.norm(points[2] - points[1]))
-    coefficients = np.polyfit([0.0, s1, s2], [p[-1] for p in points], 2)
-    if coefficients[0] == 0:
-        return float(points[1][-1])
-    vertex = -coefficients[1] / (2 * coefficients[0])
-    return float(np.polyval(coefficients, min(max(vertex, 0.0), s2)))
+def _equilibrium_fold(setting: Setting, vary: str, index: int, y: FloatArray,
+                      tangent: FloatArray, span: float) -> float:
+    """The fold between the point ``y`` (its tangent ``tangent``) and the next one, ``span``
+    along the tangent: where the branch's tangent has no component in the varied quantity,
+    by regula falsi (Illinois) on that component against the arclength."""
+    def component(s: float) -> tuple[float, float]:
+        z = _on_branch(setting, vary, index, y, tangent, s)
+        if z is None:
+            raise ContinuationError("the equilibrium branch's fold could not be located")
+        here = setting.with_theta(vary, z[-1])
+        _, fx, _, fp = here.jacobians(z[:-1])
+        return float(_tangent(np.hstack([fx, fp[:, [index]]]), tangent)[-1]), float(z[-1])
+
+    a, (ga, value) = 0.0, (float(tangent[-1]), float(y[-1]))
+    b, (gb, _) = span, component(span)
+    side = 0
+    for _ in range(60):
+        c = (a * gb - b * ga) / (gb - ga) if gb != ga else 0.5 * (a + b)
+        gc, value = component(c)
+        if abs(gc) < 1e-13 or abs(b - a) < 1e-13 * (1 + abs(span)):
+            break
+        if np.sign(gc) == np.sign(gb):
+            b, gb = c, gc
+            if side == -1:
+                ga /= 2
+            side = -1
+        else:
+            a, ga = c, gc
+            if side == 1:
+                gb /= 2
+            side = 1
+    return value
 
 
 def _tangent(J: FloatArray, previous: FloatArray) -> FloatArray:
@@ -350,23 +373,33 @@ def _tangent(J: FloatArray, previous: FloatArray) -> FloatArray:
     return t if float(t @ previous) >= 0 else -t
 
 
+def _on_branch(setting: Setting, vary: str, index: int, y: FloatArray, tangent: FloatArray,
+               ds: float) -> FloatArray | None:
+    """The branch's point ``ds`` along ``tangent`` from ``y`` (Newton with the arclength
+    condition), or None when Newton fails."""
+    z = y + ds * tangent
+    for _ in range(20):
+        here = setting.with_theta(vary, z[-1])
+        f, fx, _, fp = here.jacobians(z[:-1])
+        J = np.vstack([np.hstack([fx, fp[:, [index]]]), tangent[None]])
+        r = np.concatenate([f, [tangent @ (z - y) - ds]])
+        if not np.all(np.isfinite(r)):
+            return None
+        step = np.linalg.lstsq(J, -r, rcond=None)[0]
+        z = z + step
+        if float(np.max(np.abs(step))) < 1e-12 * (1 + float(np.max(np.abs(z)))):
+            return z
+    return None
+
+
 def _corrector(setting: Setting, vary: str, index: int, y: FloatArray, tangent: FloatArray,
                ds: float) -> tuple[FloatArray, float]:
-    """Predictor along the tangent, Newton back onto the branch with the arclength
-    condition; the step halved when Newton fails."""
+    """The next point of the branch (:func:`_on_branch`); the step halved when Newton fails,
+    lengthened when it converges."""
     for _ in range(12):
-        z = y + ds * tangent
-        for _ in range(20):
-            here = setting.with_theta(vary, z[-1])
-            f, fx, _, fp = here.jacobians(z[:-1])
-            J = np.vstack([np.hstack([fx, fp[:, [index]]]), tangent[None]])
-            r = np.concatenate([f, [tangent @ (z - y) - ds]])
-            if not np.all(np.isfinite(r)):
-                break
-            step = np.linalg.lstsq(J, -r, rcond=None)[0]
-            z = z + step
-            if float(np.max(np.abs(step))) < 1e-12 * (1 + float(np.max(np.abs(z)))):
-                return z, ds * 1.3
+        z = _on_branch(setting, vary, index, y, tangent, ds)
+        if z is not None:
+            return z, ds * 1.3
         ds /= 2
     raise ContinuationError("the equilibrium branch could not be followed (Newton failed on "
                             "twelve halvings of the step)")

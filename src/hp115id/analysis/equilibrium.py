@@ -15,12 +15,16 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from hp115id.analysis.setting import Setting
-from hp115id.errors import ParameterError
+from hp115id.errors import ComputationError, ParameterError
 from hp115id.model import Model
 from hp115id.model.expressions import nearest
 from hp115id.results import Result, figure_of
 
 FloatArray = NDArray[np.float64]
+
+
+class TrimError(ComputationError):
+    """Newton's method found no equilibrium from the guess (a computation that failed)."""
 
 
 @dataclass(frozen=True, repr=False)
@@ -158,7 +162,7 @@ def trim(model: Model, theta: Any = None, inputs: Mapping[str, float] | None = N
             break
         x, u = _damped(trial, x, u, xi, ui, np.asarray(delta, dtype=float), residual)
     if not done and not residual <= 1e3 * tol * (1.0 + float(np.max(np.abs(x)))):
-        raise ParameterError(f"trim: no equilibrium of model {model.name} found from the guess "
+        raise TrimError(f"trim: no equilibrium of model {model.name} found from the guess "
                              f"(largest |f| {residual:.3g} after {step} "
                              "steps): give another guess=, fix other states or free other "
                              "inputs")

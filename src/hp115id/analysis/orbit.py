@@ -20,7 +20,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from hp115id.analysis.setting import Flow, Setting
-from hp115id.errors import HP115Error, ParameterError
+from hp115id.errors import ComputationError, ParameterError
 from hp115id.model import Model
 from hp115id.results import Result, figure_of
 
@@ -31,7 +31,7 @@ FloatArray = NDArray[np.float64]
 STEPS = 400
 
 
-class ShootingError(HP115Error):
+class ShootingError(ComputationError):
     """Newton's method on the orbit did not converge (a computation that failed)."""
 
 
@@ -85,8 +85,8 @@ def neutral_directions(monodromy: FloatArray, along: FloatArray) -> FloatArray:
     n = len(monodromy)
     _, singular, vt = np.linalg.svd(monodromy - np.eye(n))
     null = vt[singular < NEUTRAL * (1.0 + float(np.max(np.abs(monodromy))))]
-    if len(null) <= 1:
-        return np.zeros((0, n))
+    if not len(null):  # (the trivial direction is in it only when the integration keeps
+        return np.zeros((0, n))  # its multiplier 1 to rounding as well)
     f = along / (np.linalg.norm(along) or 1.0)
     rest = null - np.outer(null @ f, f)
     _, s, wt = np.linalg.svd(rest, full_matrices=False)
@@ -219,10 +219,15 @@ class PeriodicOrbit(Result):
         x = self.samples[:-1, self.states.index(state)]
         return float(2.0 * abs(np.fft.rfft(x)[1]) / len(x))
 
+    def harmonics(self) -> dict[str, float]:
+        """``harmonic_<state>``: every state's first-harmonic amplitude."""
+        return {f"harmonic_{s}": self.harmonic(s) for s in self.states}
+
     def row(self) -> dict[str, Any]:
         """The orbit as one row of a branch's table."""
         return {"period_s": self.period_s, **self.amplitudes(), **self.peaks(),
-                "multiplier_max": self.multiplier_max, "stable": self.stable}
+                **self.harmonics(), "multiplier_max": self.multiplier_max,
+                "stable": self.stable}
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON object."""
@@ -233,8 +238,8 @@ class PeriodicOrbit(Result):
                 "parameters": self.parameters}
 
     def to_frame(self) -> pd.DataFrame:
-        """One row: ``period_s``, ``amp_<state>``, ``peak_<state>``, ``multiplier_max``,
-        ``stable`` (the columns of a branch's rows)."""
+        """One row: ``period_s``, ``amp_<state>``, ``peak_<state>``, ``harmonic_<state>``,
+        ``multiplier_max``, ``stable`` (the columns of a branch's rows)."""
         return pd.DataFrame([self.row()])
 
     def plot(self, ax: Any = None) -> Any:

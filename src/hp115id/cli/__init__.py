@@ -2,9 +2,10 @@
 its flags, calls one task of :mod:`hp115id.app` and prints.
 
 Exit codes: 0 success; 1 a computation that failed (an estimate that did not converge, failed
-draws, grid points or stages; what was computed is still written); 2 a user's mistake (bad
-flag, bad file, bad configuration), printed as one line ``hp115id: error: ...`` on stderr,
-never a traceback.
+draws, grid points or stages, what was computed still written; a trim, an orbit or a branch
+that Newton's method could not find, :class:`~hp115id.errors.ComputationError`); 2 a user's
+mistake (bad flag, bad file, bad configuration). Both print one line ``hp115id: error: ...``
+on stderr, never a traceback.
 """
 
 from __future__ import annotations
@@ -16,11 +17,12 @@ import typer
 from typer.exceptions import Abort, Exit, TyperException
 
 from hp115id._version import __version__
-from hp115id.cli import estimate, figures, limitcycle, model, pipeline, records
+from hp115id.cli import analysis, estimate, figures, limitcycle, model, pipeline, records
 from hp115id.cli.common import app
-from hp115id.errors import HP115Error
+from hp115id.errors import ComputationError, HP115Error
 
-__all__ = ["app", "estimate", "figures", "limitcycle", "main", "model", "pipeline", "records"]
+__all__ = ["analysis", "app", "estimate", "figures", "limitcycle", "main", "model", "pipeline",
+           "records"]
 
 
 def _version(value: bool) -> None:
@@ -44,6 +46,9 @@ def main(argv: list[str] | None = None) -> None:
     os.environ.setdefault("MPLBACKEND", "Agg")
     try:
         code = app(args=argv, standalone_mode=False)  # an Exit comes back as its code
+    except ComputationError as exc:
+        typer.echo(f"hp115id: error: {exc}", err=True)
+        sys.exit(1)
     except HP115Error as exc:
         typer.echo(f"hp115id: error: {exc}", err=True)
         sys.exit(2)
