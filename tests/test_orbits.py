@@ -186,3 +186,13 @@ def test_unknown_names_and_free_inputs_are_parameter_errors() -> None:
         hp115id.trim(model, None, free=["u"])
     with pytest.raises(ParameterError, match="period"):
         hp115id.periodic_orbit(model, None, {"x": 0.4, "y": 0.0}, period_s=-1.0)
+
+
+def test_shooting_that_falls_onto_the_equilibrium_is_an_error_not_an_orbit() -> None:
+    # the closing equations hold at the equilibrium too: from inside the cycle (r = 0.076,
+    # the cycle at 0.14) Newton's step heads for it; below the Hopf point (no cycle) the
+    # orbit once "converged" with an amplitude of 7e-10
+    for mu in (0.0196, -0.002):
+        with pytest.raises(ShootingError, match="equilibrium"):
+            hp115id.periodic_orbit(hopf_model(mu), None, {"x": 0.0758, "y": 0.0},
+                                   period_s=6.28)

@@ -392,10 +392,16 @@ def _fill(text: str, values: dict[str, str], outs: dict[str, Path], where: str,
     return "".join(out)
 
 
+#: Modules renamed since pipeline files began naming them in ``code`` (old -> new): the
+#: HP 115's lateral modes became ``lateral_modes`` when ``hp115id.modes`` became the modes
+#: of any model.
+RENAMED = {"modes": "lateral_modes"}
+
+
 def _code_files(names: Sequence[str], where: str) -> tuple[Path, ...]:
     files: list[Path] = []
     for name in (*CORE, *(names or ["."])):
-        path = PACKAGE / name
+        path = PACKAGE / RENAMED.get(name, name)
         if path.is_dir():
             files.extend(Path(os.path.relpath(p)) for p in sorted(path.rglob("*.py")))
         elif path.is_file() or path.with_suffix(".py").is_file():

@@ -58,8 +58,14 @@ def shoot(setting: Setting, x0: FloatArray, period_s: float, steps: int = STEPS,
     n = len(x)
     flow = _flow(setting, x, T, steps)
     residual = _closing(flow, x)
+    spread0 = _spread(flow)
     for iteration in range(1, max_iter + 1):
         if residual < tol:
+            if _spread(flow) < COLLAPSE * spread0:
+                raise ShootingError("the shooting converged to an equilibrium, not a cycle "
+                                    f"(the orbit shrank from {spread0:.3g} to "
+                                    f"{_spread(flow):.3g}): give a guess on the cycle, or "
+                                    "there is none here")
             return Shot(x, T, flow, iteration, residual)
         reference = setting.field(x)
         across = neutral_directions(flow.monodromy, reference)
@@ -71,10 +77,25 @@ def shoot(setting: Setting, x0: FloatArray, period_s: float, steps: int = STEPS,
         rhs = np.concatenate([x - flow.end, np.zeros(1 + len(across))])
         delta = np.linalg.lstsq(J, rhs, rcond=1e-12)[0]  # minimum norm: no drift along a
         # neutral direction (a symmetry: the paper's phi and psi enter only as one combination)
+        largest, size = float(np.max(np.abs(delta[:n]))), MAX_STEP * _spread(flow)
+        if size > 0 and largest > size:  # a step of at most a third of the orbit's size:
+            delta *= size / largest      # never a leap onto the equilibrium inside it
         x, T, flow, residual = _halved(setting, x, T, delta, residual, steps)
     raise ShootingError(f"the periodic orbit did not converge in {max_iter} Newton steps "
                         f"(closing error {residual:.3g} of the state): give a guess nearer the "
                         "cycle (a simulated or recorded cycle, guess=TimeHistory)")
+
+
+#: The largest Newton step on the orbit's point, as a fraction of the orbit's spread (the
+#: largest max - min of a state over the period): an equilibrium inside a cycle also closes
+#: the shooting equations, and an unlimited step can land on it.
+MAX_STEP = 1.0 / 3.0
+#: An orbit whose spread fell below this fraction of its guess's converged to an equilibrium.
+COLLAPSE = 1e-6
+
+
+def _spread(flow: Flow) -> float:
+    return float(np.max(np.ptp(flow.samples, axis=0)))
 
 
 def neutral_directions(monodromy: FloatArray, along: FloatArray) -> FloatArray:
@@ -329,8 +350,9 @@ def periodic_orbit(model: Model, theta: Any = None, guess: Any = None,
     theta : mapping, vector or EstimationResult, optional
         Parameter values (default: the model's start values).
     guess : mapping, PeriodicOrbit or TimeHistory
-        A point near the cycle (states by name, with ``period_s``), an orbit found before, or
-        a simulated or recorded motion that has settled into the cycle.
+        A point near the cycle (states by name, and ``period_s`` there or as the argument),
+        an orbit found before, or a simulated or recorded motion that has settled into the
+        cycle.
     period_s : float, optional
         The period's guess (with a mapping ``guess``).
     inputs, constants, record
@@ -348,8 +370,7 @@ def periodic_orbit(model: Model, theta: Any = None, guess: Any = None,
     setting = Setting.of(model, theta, inputs, constants, record)
     x0, T = _initial(model, guess, period_s)
     shot = shoot(setting, x0, T, steps, tol)
-    spread = np.ptp(shot.flow.samples, axis=0)
-    if float(np.max(spread)) <= 1e-9 * (1.0 + float(np.max(np.abs(shot.x0)))):
+    if _spread(shot.flow) <= 1e-12 * (1.0 + float(np.max(np.abs(shot.x0)))):
         raise ShootingError("the shooting converged to an equilibrium, not a cycle: give a "
                             "guess on the cycle")
     return orbit_result(setting, shot)
@@ -359,6 +380,9 @@ def _initial(model: Model, guess: Any, period_s: float | None) -> tuple[FloatArr
     if isinstance(guess, PeriodicOrbit):
         return np.array([guess.x0[s] for s in model.states]), float(period_s or guess.period_s)
     if isinstance(guess, Mapping):
+        guess = dict(guess)
+        given = guess.pop("period_s", None)
+        period_s = period_s if period_s is not None else given
         unknown = [k for k in guess if k not in model.states]
         if unknown:
             raise ParameterError(f"guess: {unknown[0]!r} is not a state of model {model.name} "

@@ -21,7 +21,14 @@ import pandas as pd
 from numpy.typing import NDArray
 from scipy.stats import norm
 
-from hp115id.analysis.orbit import STEPS, PeriodicOrbit, orbit_result, periodic_orbit, shoot
+from hp115id.analysis.orbit import (
+    STEPS,
+    PeriodicOrbit,
+    ShootingError,
+    orbit_result,
+    periodic_orbit,
+    shoot,
+)
 from hp115id.analysis.setting import Setting
 from hp115id.errors import HP115Error, ParameterError
 from hp115id.model import Model
@@ -198,10 +205,21 @@ def propagate_orbit_uncertainty(model: Model, estimate: Any, guess: Any = None,
     rng = np.random.default_rng(seed)
     drawn = rng.multivariate_normal(values, cov, size=draws, method="eigh") if draws else \
         np.zeros((0, len(names)))
-    rows = _montecarlo(model, setting, names, drawn, x0, nominal.period_s, steps, jobs,
-                       scheduler, progress)
+    start = _Start(x0, nominal.period_s, values, float(np.max(np.ptp(nominal.samples, 0))))
+    rows = _montecarlo(model, setting, names, drawn, start, steps, jobs, scheduler, progress)
     return OrbitUncertainty(model.name, names, nominal.row(), delta, pd.DataFrame(rows),
                             float(level))
+
+
+@dataclass(frozen=True)
+class _Start:
+    """Where every draw's orbit is followed from: the nominal orbit's point, period,
+    parameters and spread."""
+
+    x0: FloatArray
+    period: float
+    values: FloatArray
+    spread: float
 
 
 def _base_values(theta: Any, model: Model) -> dict[str, float]:
@@ -212,12 +230,54 @@ def _base_values(theta: Any, model: Model) -> dict[str, float]:
     return dict(zip(model.parameters, np.asarray(theta, dtype=float).tolist(), strict=True))
 
 
-def _orbit_at(setting: Setting, names: Sequence[str], vector: FloatArray, x0: FloatArray,
-              period: float, steps: int) -> PeriodicOrbit:
+def _at(setting: Setting, names: Sequence[str], vector: FloatArray) -> Setting:
     here = setting
     for name, value in zip(names, vector, strict=True):
         here = here.with_theta(name, float(value))
-    return orbit_result(here, shoot(here, x0, period, steps))
+    return here
+
+
+def _orbit_at(setting: Setting, names: Sequence[str], vector: FloatArray, x0: FloatArray,
+              period: float, steps: int) -> PeriodicOrbit:
+    """The orbit at ``vector`` of the one at ``setting``'s parameters through ``x0``."""
+    return orbit_result(_at(setting, names, vector), shoot(_at(setting, names, vector), x0,
+                                                           period, steps))
+
+
+#: The largest factor by which the orbit's spread may change in one step of
+#: :func:`_followed_orbit` (more is another cycle or the equilibrium, not the same one).
+SPREAD_CHANGE = 2.0
+
+
+def _followed_orbit(setting: Setting, names: Sequence[str], start: FloatArray,
+                    end: FloatArray, x0: FloatArray, period: float, spread: float,
+                    steps: int) -> PeriodicOrbit:
+    """The same cycle followed from the parameters ``start`` (its orbit through ``x0``) to
+    ``end`` along the straight line between them: one step when it can, halved while the
+    shooting fails or lands on another solution (the largest max - min of a state,
+    ``spread`` at the start, changing by more than :data:`SPREAD_CHANGE`: the equilibrium
+    inside the cycle, another cycle). A cycle that vanishes on the way (through a Hopf point
+    or a fold) raises ShootingError."""
+    x, T = np.asarray(x0, dtype=float), float(period)
+    done, step = 0.0, 1.0
+    while done < 1.0:
+        trial = min(1.0, done + step)
+        here = _at(setting, names, start + trial * (end - start))
+        try:
+            shot = shoot(here, x, T, steps)
+            new = float(np.max(np.ptp(shot.flow.samples, axis=0)))
+            ok = spread / SPREAD_CHANGE <= new <= spread * SPREAD_CHANGE
+        except HP115Error:
+            ok = False
+        if ok:
+            done, x, T, spread, step = trial, shot.x0, shot.period_s, new, 2 * step
+            last = shot
+        else:
+            step /= 2
+            if step < 1.0 / 512:
+                raise ShootingError("the cycle vanishes between the nominal parameters and "
+                                    "the draw's (a Hopf point or a fold on the way)")
+    return orbit_result(_at(setting, names, end), last)
 
 
 def _delta_method(setting: Setting, names: Sequence[str], values: FloatArray, cov: FloatArray,
@@ -239,11 +299,12 @@ def _delta_method(setting: Setting, names: Sequence[str], values: FloatArray, co
     return {q: float(math.sqrt(max(v, 0.0))) for q, v in zip(base, variance, strict=True)}
 
 
-def _draw_row(setting: Setting, names: Sequence[str], vector: FloatArray, x0: FloatArray,
-              period: float, steps: int) -> dict[str, Any]:
+def _draw_row(setting: Setting, names: Sequence[str], vector: FloatArray, start: _Start,
+              steps: int) -> dict[str, Any]:
     row: dict[str, Any] = dict(zip(names, vector.tolist(), strict=True))
     try:
-        orbit = _orbit_at(setting, names, vector, x0, period, steps)
+        orbit = _followed_orbit(setting, names, start.values, vector, start.x0, start.period,
+                                start.spread, steps)
         spread = float(np.max(np.ptp(orbit.samples, axis=0)))
         found = spread > 1e-9 * (1.0 + float(np.max(np.abs(orbit.samples))))
     except HP115Error:
@@ -258,20 +319,22 @@ def _draw_row(setting: Setting, names: Sequence[str], vector: FloatArray, x0: Fl
 
 
 def _montecarlo(model: Model, setting: Setting, names: Sequence[str], drawn: FloatArray,
-                x0: FloatArray, period: float, steps: int, jobs: int | None,
-                scheduler: str | None, progress: bool) -> list[dict[str, Any]]:
+                start: _Start, steps: int, jobs: int | None, scheduler: str | None,
+                progress: bool) -> list[dict[str, Any]]:
     """Every draw's orbit, in this process or on workers (a model written as equations)."""
     from tqdm import tqdm
 
     if ((jobs is None or jobs <= 1) and scheduler is None) or model.spec is None:
-        return [_draw_row(setting, names, d, x0, period, steps)
+        return [_draw_row(setting, names, d, start, steps)
                 for d in tqdm(drawn, desc="orbit draws", leave=False, disable=not progress)]
     from hp115id.parallel import backend_for, run_tasks
 
     common = {"spec": model.spec.model_dump(), "name": model.name, "names": list(names),
               "theta": setting.theta.tolist(), "constants": setting.constants.tolist(),
-              "inputs": setting.inputs.tolist(), "x0": x0.tolist(), "period": period,
-              "steps": steps, "hold": model.hold, "substeps": model.substeps}
+              "inputs": setting.inputs.tolist(), "x0": start.x0.tolist(),
+              "period": start.period, "values": start.values.tolist(),
+              "spread": start.spread, "steps": steps, "hold": model.hold,
+              "substeps": model.substeps}
     tasks = [{**common, "draw": d.tolist()} for d in drawn]
     backend = backend_for(jobs, scheduler)
     with backend if hasattr(backend, "__enter__") else _nothing(backend) as running:
@@ -301,5 +364,6 @@ def orbit_task(task: dict[str, Any]) -> dict[str, Any]:
                             ).with_integration(task["hold"], task["substeps"])
     setting = Setting(model, np.array(task["theta"]), np.array(task["constants"]),
                       np.array(task["inputs"]))
-    return _draw_row(setting, task["names"], np.array(task["draw"]), np.array(task["x0"]),
-                     float(task["period"]), int(task["steps"]))
+    start = _Start(np.array(task["x0"]), float(task["period"]), np.array(task["values"]),
+                   float(task["spread"]))
+    return _draw_row(setting, task["names"], np.array(task["draw"]), start, int(task["steps"]))

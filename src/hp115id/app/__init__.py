@@ -75,6 +75,7 @@ TASKS: dict[str, str] = {
     "coupling_study": "hp115id.app.limitcycle_tasks:coupling_study",
     "uncertainty": "hp115id.app.uncertainty_tasks:uncertainty",
     "orbits": "hp115id.app.orbit_tasks:orbits",
+    "coupled_cycles": "hp115id.app.orbit_tasks:coupled_cycles",
     "estimate": "hp115id.app.estimate_tasks:estimate",
     "derivatives": "hp115id.app.estimate_tasks:derivatives",
     "validate": "hp115id.app.estimate_tasks:validate",

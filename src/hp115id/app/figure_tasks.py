@@ -181,6 +181,19 @@ def _prediction_table(predictions: dict[str, Path]) -> Any:
     return prediction_table({k: read_json(p, "predictions") for k, p in predictions.items()})
 
 
+def _branch_file(path: str | Path) -> Any:
+    """A branch file: the specialised ``hp115id branch`` CSV (its JSON beside it), or an
+    ``hp115id orbits --out FILE.json`` of any model (an :class:`OrbitBranch`)."""
+    from hp115id.analysis.continuation import OrbitBranch
+    from hp115id.config_files import read_json
+    from hp115id.limitcycle.continuation import Branch
+
+    source = Path(path)
+    if source.suffix.lower() == ".json" and "orbits" in read_json(source, "branch"):
+        return OrbitBranch.read(source)
+    return read_result(Branch, source)
+
+
 def _reference(path: str | Path | None) -> Any:
     """A published-estimates table (CSV), or None."""
     if path is None:
@@ -213,7 +226,9 @@ def _figure(kind: str, sweeps: dict[str, Path], branches: dict[str, Path],
     if kind == "branch":
         from hp115id.limitcycle.continuation import Branch
 
-        return lf.branch_figure({k: read_result(Branch, p) for k, p in branches.items()})
+        found = {k: _branch_file(p) for k, p in branches.items()}
+        return lf.branch_figure({k: b for k, b in found.items() if isinstance(b, Branch)},
+                                {k: b for k, b in found.items() if not isinstance(b, Branch)})
     if kind == "envelope":
         from hp115id.api import read_record
 

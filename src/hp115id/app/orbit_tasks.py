@@ -39,9 +39,8 @@ def _numbers(items: list[str] | None, flag: str) -> dict[str, float]:
     return values
 
 
-def split_settings(model: Any, values: dict[str, float]) -> tuple[dict[str, float],
-                                                                  dict[str, float],
-                                                                  dict[str, float]]:
+def split_settings(model: Any, values: dict[str, float], flag: str = "--set"
+                   ) -> tuple[dict[str, float], dict[str, float], dict[str, float]]:
     """``--set`` values sorted into the model's parameters, inputs and constants; an error
     naming the one the model does not have."""
     from hp115id.model.expressions import nearest
@@ -57,7 +56,7 @@ def split_settings(model: Any, values: dict[str, float]) -> tuple[dict[str, floa
             konst[name] = value
         else:
             known = [*model.parameters, *model.inputs, *constants]
-            raise ParameterError(f"--set {name}: model {model.name} has no parameter, input "
+            raise ParameterError(f"{flag} {name}: model {model.name} has no parameter, input "
                                  f"or constant {name!r}" + nearest(name, known))
     return theta, inputs, konst
 
@@ -114,7 +113,7 @@ def orbits(config: str | Path, model: str, vary: str, points: int = 100,
     if estimate is not None:
         theta.update({k: p["value"] for k, p in EstimationResult.read(estimate).estimates.items()
                       if k in found.parameters})
-    split_settings(found, {name: low})  # the quantity varied must be the model's
+    split_settings(found, {name: low}, "--vary")  # the quantity varied must be the model's
     given, inputs, constants = split_settings(found, _numbers(settings, "--set"))
     theta.update(given)
     near = _numbers(guess, "--guess")
@@ -129,9 +128,15 @@ def orbits(config: str | Path, model: str, vary: str, points: int = 100,
         where[name] = low
         start = periodic_orbit(found, at, near, period_s, inputs=inputs, constants=constants,
                                record=source)
-    branch = continue_orbits(found, theta, name, (low, high), points, start=start,
-                             guess=near or None, inputs=inputs, constants=constants,
-                             record=source, progress=not quiet)
+    try:
+        branch = continue_orbits(found, theta, name, (low, high), points, start=start,
+                                 guess=near or None, inputs=inputs, constants=constants,
+                                 record=source, progress=not quiet)
+    except ParameterError as exc:
+        if "no Hopf point" not in str(exc):
+            raise
+        raise ParameterError(str(exc).replace("start= an orbit", "start from an orbit: "
+                                              "--guess STATE=VALUE ... --period-s T")) from None
     written = _write(branch, out, plot, state)
     return Outcome(branch, written, _lines(branch, written), json=branch.to_dict())
 
@@ -174,3 +179,46 @@ def _lines(branch: Any, written: list[Path]) -> list[str]:
         lines.append("no stable cycle on the branch")
     lines.extend(f"wrote {w}" for w in written)
     return lines
+
+
+def coupled_cycles(records: list[str], model_file: str | Path,
+                   model: str = "hp115_coupled", aircraft: str | Path | None = None,
+                   extrapolations: list[str] | None = None, settle_s: float = 1500.0,
+                   out_file: str | Path | None = None, table: str | Path | None = None,
+                   plot: str | Path | None = None, quiet: bool = False) -> Outcome:
+    """The coupled equations' own limit cycle at each record's alpha (an exact orbit of the
+    model file's equations) against the records extrapolated and the paper's equations.
+    ``extrapolations``: ``RECORD=JSON`` of ``hp115id extrapolate`` (else extrapolated)."""
+    from hp115id.app import aircraft_from, labelled, positive, write_json
+    from hp115id.coupled_cycles import coupled_cycles as study
+    from hp115id.report.figures import save_figure
+
+    if not records:
+        raise ParameterError("--record: give at least one record of the coupled equations")
+    positive(settle_s, "--settle-s")
+    for path in (*records, model_file):
+        if not Path(path).is_file():
+            raise ParameterError(f"{path}: not found")
+    if out_file is not None:
+        output(out_file, (".json",))
+    if table is not None:
+        output(table, (".md", ".csv"), "--table")
+    if plot is not None:
+        writable(Path(plot).with_suffix(".png"))
+    done = labelled(extrapolations, "RECORD=JSON")
+    result = study(aircraft_from(aircraft), records, model_file, model, done,
+                   settle_s=settle_s, tail_s=min(200.0, settle_s / 4), progress=not quiet)
+    written = write_json(result, out_file)
+    if table is not None:
+        from hp115id.app.figure_tasks import write_table
+
+        written += write_table(result.to_frame(), Path(table).with_suffix(""), "%.6g")
+    if plot is not None:
+        written += save_figure(result.plot(), Path(plot))
+    lines = [f"{r.record}: orbit {r.orbit_beta_rad:.5f} rad, period {r.orbit_period_s:.4f} s, "
+             f"{'stable' if r.stable else 'unstable'}; flown {r.simulated_beta_rad:.5f}; "
+             f"record extrapolated {r.refined_beta_rad:.5f} (sqrt 3: {r.sqrt3_beta_rad:.5f}); "
+             f"paper's equations {r.paper_beta_rad:.5f}"
+             for r in result.to_frame().itertuples()]
+    lines.extend(f"wrote {w}" for w in written)
+    return Outcome(result, written, lines, json=result.to_dict())

@@ -1,4 +1,4 @@
-"""Commands of the limit-cycle analysis of any model: ``orbits``."""
+"""Commands of the limit-cycle analysis of any model: ``orbits``, ``coupled-cycles``."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from hp115id.app import orbit_tasks
-from hp115id.cli.common import JsonOpt, QuietOpt, app, emit
+from hp115id.cli.common import AircraftOpt, JsonOpt, JsonOutOpt, QuietOpt, app, emit
 
 
 @app.command()
@@ -53,3 +53,34 @@ def orbits(
     folds), each orbit's period, amplitudes and Floquet stability."""
     emit(orbit_tasks.orbits(config, model, vary, points, out, estimate, settings, record, guess,
                             period_s, substeps, plot, state, quiet), quiet, as_json)
+
+
+@app.command("coupled-cycles")
+def coupled_cycles(
+    records: Annotated[list[Path], typer.Option(
+        "--record", help="A record of the coupled equations (CSV with its JSON sidecar); "
+        "repeatable.")],
+    model_file: Annotated[Path, typer.Option(
+        help="TOML with the coupled equations as a [models.NAME] section.")]
+    = Path("pipelines/hp115_coupled_model.toml"),
+    model: Annotated[str, typer.Option(help="The section's name.")] = "hp115_coupled",
+    aircraft: AircraftOpt = None,
+    extrapolations: Annotated[list[str] | None, typer.Option(
+        "--extrapolation", help="RECORD=JSON of `hp115id extrapolate --out` (RECORD the "
+        "file's stem), used instead of extrapolating the record again.")] = None,
+    settle_s: Annotated[float, typer.Option(
+        help="How long the model is flown to steady state (s).")] = 1500.0,
+    table: Annotated[Path | None, typer.Option(
+        help="Also write the table here (Markdown and CSV).")] = None,
+    plot: Annotated[Path | None, typer.Option(
+        help="Also draw the figure here (path without extension: PNG + SVG).")] = None,
+    as_json: JsonOpt = False,
+    out_file: JsonOutOpt = None,
+    quiet: QuietOpt = False,
+) -> None:
+    """The coupled equations' own limit cycle (paper Fig. 13's other side): at each record's
+    alpha, the exact periodic orbit of the model file's equations, the same flown to steady
+    state, the record extrapolated and the paper's equations' orbit."""
+    emit(orbit_tasks.coupled_cycles([str(r) for r in records], model_file, model, aircraft,
+                                    extrapolations, settle_s, out_file, table, plot, quiet),
+         quiet, as_json=as_json, wrote_json=out_file is not None)

@@ -25,7 +25,8 @@ def figure(
     sweep_files: Annotated[list[str] | None, typer.Option(
         "--sweep", help="LABEL=CSV of `hp115id sweep` (amplitude).")] = None,
     branch_files: Annotated[list[str] | None, typer.Option(
-        "--branch", help="LABEL=CSV of `hp115id branch` (amplitude, branch).")] = None,
+        "--branch", help="LABEL=CSV of `hp115id branch` (amplitude, branch), or (branch) "
+        "LABEL=JSON of `hp115id orbits` with alpha varied (rad), drawn over it.")] = None,
     extrapolation_files: Annotated[list[Path] | None, typer.Option(
         "--extrapolation", help="JSON of `hp115id extrapolate --json` (amplitude, envelope)."
     )] = None,

@@ -144,9 +144,13 @@ def _difference_panel(ax: Any, frames: dict[str, pd.DataFrame]) -> None:
     ax.set_ylabel("averaging - exact [%]")
 
 
-def branch_figure(branches: dict[str, Branch]) -> Figure:
+def branch_figure(branches: dict[str, Branch], general: dict[str, Any] | None = None
+                  ) -> Figure:
     """Bifurcation diagram: first-harmonic sideslip amplitude against alpha from continuation,
-    stable solid and unstable dashed, folds as dotted verticals."""
+    stable solid and unstable dashed, folds as dotted verticals; ``general``: branches of the
+    same equations by the analysis of any model (:class:`hp115id.OrbitBranch`, alpha varied
+    in rad) drawn over them as circles (filled stable, open unstable), each in the colour of
+    the specialised branch whose label its label starts with."""
     fig, ax = plt.subplots(figsize=(7, 4.2))
     for i, (label, branch) in enumerate(branches.items()):
         b = branch.frame
@@ -162,12 +166,28 @@ def branch_figure(branches: dict[str, Branch]) -> Figure:
             ax.plot([hopf, alpha[0]], [0.0, amp[0]], ":", color=f"C{i}")
             ax.plot([hopf], [0.0], "o", color=f"C{i}", label=f"{label}: Hopf point "
                     f"{hopf:.2f} deg (linear divergence)")
+    _general_branches(ax, list(branches), general or {})
     ax.set_xlabel("trimmed angle of attack [deg]")
     ax.set_ylabel("sideslip amplitude [deg] (first harmonic)")
     ax.set_title("Bifurcation diagram: limit cycles born at the Hopf point (exact orbits)")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     return fig
+
+
+def _general_branches(ax: Any, labels: list[str], general: dict[str, Any]) -> None:
+    for j, (label, branch) in enumerate(general.items()):
+        i = next((k for k, name in enumerate(labels) if label.startswith(name)),
+                 len(labels) + j)
+        f = branch.frame
+        alpha = np.degrees(f[branch.vary].to_numpy(dtype=float))
+        amp = np.degrees(f["harmonic_beta"].to_numpy(dtype=float))
+        stable = f["stable"].astype(bool).to_numpy()
+        ax.plot(alpha[stable], amp[stable], "o", ms=3.5, color=f"C{i}", alpha=0.8,
+                label=f"{label}: stable")
+        if (~stable).any():
+            ax.plot(alpha[~stable], amp[~stable], "o", ms=3.5, mfc="none", color=f"C{i}",
+                    alpha=0.8, label=f"{label}: unstable")
 
 
 def envelope_figure(record: TimeHistory, extrapolation: Extrapolation) -> Figure:
