@@ -143,3 +143,21 @@ def test_paper_model_equilibria_lose_stability_at_the_divergence_angle(hp115,
 
     branch = hp115id.continue_equilibria(paper_model, None, "alpha", (10 * DEG, 30 * DEG), 40)
     assert branch.hopf == [pytest.approx(divergence_alpha_rad(hp115, "flight"), rel=1e-9)]
+
+
+def test_a_branch_that_runs_into_a_saddle_ends_stalled_with_what_it_found() -> None:
+    # wing rock's stiffness a1 phi + a5 phi^3 vanishes at the saddles phi = +-sqrt(-a1/a5):
+    # as the damping a2 grows the cycle swells onto them and its period grows without bound
+    # (a heteroclinic loop); the branch ends there, keeping its orbits, instead of raising
+    from hp115id.model import examples
+
+    wing_rock = examples.wing_rock()
+    branch = hp115id.continue_orbits(wing_rock.model, wing_rock.truth, vary="a2",
+                                     range=(-0.3, 8.0), points=100)
+    assert branch.ended in ("stalled", "failed"), branch.ended_note
+    f = branch.to_frame()
+    saddle = math.sqrt(-wing_rock.truth["a1"] / wing_rock.truth["a5"])
+    assert f["amp_phi"].iloc[-1] == pytest.approx(saddle, rel=0.03)
+    assert f["period_s"].iloc[-1] > 2.5 * f["period_s"].iloc[0]
+    assert f["a2"].max() < 8.0 and "saddle" in branch.ended_note
+    assert branch.to_dict()["ended"] == branch.ended

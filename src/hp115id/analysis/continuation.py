@@ -134,6 +134,14 @@ class OrbitBranch(Result):
         Values at the Hopf points the branch started from.
     equilibria : EquilibriumBranch or None
         The equilibrium branch the Hopf points were found on.
+    ended : str
+        Why the branch ends: ``"range"`` (it left the range), ``"points"`` (``points``
+        orbits found), ``"period"`` (the period grew past 20 times the first's),
+        ``"stalled"`` (ten orbits moved the varied quantity by under 1e-4 of the range and
+        no state's max - min by a per cent: the period growing without bound as the cycle
+        meets a saddle, a homoclinic orbit, is the usual reason; :attr:`ended_note` says
+        what the last orbits did) or ``"failed"`` (Newton's method failed on ten halvings
+        of the step; what was found is kept).
     """
 
     model: str
@@ -142,11 +150,32 @@ class OrbitBranch(Result):
     folds: list[float]
     hopf: list[float]
     equilibria: EquilibriumBranch | None = None
+    ended: str = "range"
+
+    @property
+    def ended_note(self) -> str:
+        """One line on how the branch ends."""
+        f = self.frame
+        last = f"{self.vary} = {f[self.vary].iloc[-1]:.6g}, period {f['period_s'].iloc[-1]:.4g} s"
+        if self.ended == "stalled":
+            tail = f.iloc[-10:]
+            return (f"stalled at {last}: over its last {len(tail)} orbits the period rose "
+                    f"{tail['period_s'].iloc[-1] / tail['period_s'].iloc[0]:.4f}-fold while "
+                    f"{self.vary} moved {tail[self.vary].max() - tail[self.vary].min():.2g} "
+                    "(a cycle meeting a saddle: a homoclinic orbit, where the period grows "
+                    "without bound)")
+        return {"range": f"left the range at {last}",
+                "failed": f"could not be followed past {last} (Newton's method failed on "
+                          "ten halvings of the step)",
+                "points": f"all the orbits asked for found, the last at {last}",
+                "period": f"the period grew past 20 times the first's, at {last}"
+                }.get(self.ended, last)
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON object (``hp115id orbits --out FILE.json``)."""
         return {"model": self.model, "vary": self.vary, "folds": self.folds,
-                "hopf": self.hopf, "orbits": self.frame.to_dict(orient="records")}
+                "hopf": self.hopf, "ended": self.ended, "ended_note": self.ended_note,
+                "orbits": self.frame.to_dict(orient="records")}
 
     def to_frame(self) -> pd.DataFrame:
         """The branch's orbits."""
@@ -182,7 +211,8 @@ class OrbitBranch(Result):
 
     def __repr__(self) -> str:
         return (f"OrbitBranch({self.model}, {len(self.frame)} orbits in {self.vary}; Hopf "
-                f"{[round(h, 6) for h in self.hopf]}, folds {[round(f, 6) for f in self.folds]})")
+                f"{[round(h, 6) for h in self.hopf]}, folds {[round(f, 6) for f in self.folds]}"
+                f"; ended: {self.ended})")
 
 
 def _stability_lines(ax: Any, x: Any, y: Any, stable: Any, colour: str, label: str) -> None:
@@ -454,7 +484,8 @@ def continue_orbits(model: Model, theta: Any = None, vary: str = "",
     hp115id.errors.ParameterError
         A name the model does not have, a range that crosses no Hopf point (and no start).
     ContinuationError
-        The branch could not be followed.
+        No orbit next to the Hopf point (a branch that fails later ends there, with
+        ``ended`` ``"failed"``).
     """
     a, b = _range(range, vary)
     equilibria = None
@@ -511,7 +542,8 @@ def _orbit_newton(setting: Setting, vary: str, z: FloatArray, extra: Any, steps:
         assert flow.d_parameter is not None
         phase = here.field(reference)
         extra_r, extra_g = extra(z)
-        across = neutral_directions(flow.monodromy, phase)
+        across = neutral_directions(flow.monodromy, here.field(x0))  # (the flow's own
+        # direction at this point: the trivial multiplier's, left out)
         r = np.concatenate([flow.end - x0, [phase @ (x0 - reference), extra_r],
                             across @ (x0 - reference)])
         J = np.zeros((n + 2 + len(across), n + 2))
@@ -595,7 +627,11 @@ def _follow(setting: Setting, model: Model, vary: str, bounds: tuple[float, floa
         scale = _scale(last, span)
         limit = 2.0 / max(points, 2) / max(abs(tangent[-1]), 1e-12)
         ds = min(ds, 0.3, limit)
-        point, ds = _next_orbit(setting, vary, last, tangent, scale, ds, steps)
+        try:
+            point, ds = _next_orbit(setting, vary, last, tangent, scale, ds, steps)
+        except ContinuationError:
+            ended = "failed"
+            break
         new_tangent = _secant(setting, vary, last, point, scale)
         if np.sign(new_tangent[-1]) != np.sign(tangent[-1]) and len(orbits) > 2:
             folds.append(_refined_fold(setting, vary, orbits[-2], last, tangent, scale,
@@ -603,9 +639,11 @@ def _follow(setting: Setting, model: Model, vary: str, bounds: tuple[float, floa
                                                             / scale)), steps))
         tangent = new_tangent
         orbits.append(point)
-        outside = (point.value - max(a, b)) > 1e-12 or (min(a, b) - point.value) > 1e-12
-        if outside or point.period > 20 * orbits[0].period:
+        ended = _end_of(orbits, a, b, span)
+        if ended:
             break
+    else:
+        ended = "points"
     bar.close()
     rows = []
     for point in orbits:
@@ -614,7 +652,25 @@ def _follow(setting: Setting, model: Model, vary: str, bounds: tuple[float, floa
         rows.append({vary: point.value, **result.row()})
     frame = pd.DataFrame(rows)
     hopf = [] if equilibria is None else [equilibria.hopf[0]]
-    return OrbitBranch(model.name, vary, frame, folds, hopf, equilibria)
+    return OrbitBranch(model.name, vary, frame, folds, hopf, equilibria, ended)
+
+
+def _end_of(orbits: list[_Point], a: float, b: float, span: float) -> str:
+    """Why the branch ends after its last orbit (:attr:`OrbitBranch.ended`), or ``""``."""
+    last = orbits[-1]
+    if (last.value - max(a, b)) > 1e-12 or (min(a, b) - last.value) > 1e-12:
+        return "range"
+    if last.period > 20 * orbits[0].period:
+        return "period"
+    if len(orbits) > 10:  # creeping: neither the quantity nor the orbit's size moves
+        tail = orbits[-10:]
+        values = [o.value for o in tail]
+        spreads = np.array([np.ptp(o.samples, axis=0) for o in tail])
+        size = np.max(spreads, axis=0)
+        if max(values) - min(values) < 1e-4 * span and \
+                np.all(np.ptp(spreads, axis=0) <= 1e-2 * np.maximum(size, 1e-300)):
+            return "stalled"
+    return ""
 
 
 def _refined_fold(setting: Setting, vary: str, before: _Point, last: _Point,

@@ -138,7 +138,11 @@ def orbits(config: str | Path, model: str, vary: str, points: int = 100,
         raise ParameterError(str(exc).replace("start= an orbit", "start from an orbit: "
                                               "--guess STATE=VALUE ... --period-s T")) from None
     written = _write(branch, out, plot, state)
-    return Outcome(branch, written, _lines(branch, written), json=branch.to_dict())
+    outcome = Outcome(branch, written, _lines(branch, written), json=branch.to_dict())
+    if branch.ended == "failed":  # a computation that failed: exit 1, what was found kept
+        outcome.failures.append(f"the branch {branch.ended_note}; the {len(branch.frame)} "
+                                "orbits before are written")
+    return outcome
 
 
 def _write(branch: Any, out: str | Path | None, plot: str | Path | None,
@@ -169,6 +173,7 @@ def _lines(branch: Any, written: list[Path]) -> list[str]:
              f"{frame[branch.vary].min():.6g} to {frame[branch.vary].max():.6g}; Hopf at "
              f"{', '.join(f'{h:.6g}' for h in branch.hopf) or 'none (started from an orbit)'}"
              f"; folds at {', '.join(f'{f:.6g}' for f in branch.folds) or 'none'}"]
+    lines.append(f"the branch {branch.ended_note}")
     stable = frame[frame["stable"]]
     if len(stable):
         amps = [c for c in frame.columns if c.startswith("amp_")]
