@@ -17,6 +17,7 @@ EXAMPLES = {
     "fit_tunnel_table.py": ["tunnel_Cn.png", "fits_Cn.png"],
     "uncertainty_to_cycle.py": ["uncertainty_band.png"],
     "own_aircraft.py": ["own_aircraft_fit.png"],
+    "limit_cycle_of_own_model.py": ["own_limit_cycle.png"],
 }
 
 

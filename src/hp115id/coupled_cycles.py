@@ -12,7 +12,7 @@ trimmed alpha and the variant), at the aircraft's true n1, n3, l1 there:
 - the same simulation's last ``tail_s`` seconds: the steady amplitude reached by
   integration, the independent check on the shooting;
 - the record's final amplitude by the paper's sqrt(3) rule and by the growth-law fit
-  (:func:`hp115id.extrapolate`; the records end still growing);
+  (:func:`hp115id.extrapolate`'s; the records end still growing);
 - the paper's equations' exact orbit at the same alpha (what the averaging theory is
   measured against in Fig. 13).
 """
@@ -154,10 +154,9 @@ def coupled_cycles(aircraft: Aircraft, records: Sequence[str | Path],
     from tqdm import tqdm
 
     from hp115id.analysis.orbit import periodic_orbit
-    from hp115id.api import extrapolate
     from hp115id.limitcycle.envelope import Extrapolation
     from hp115id.limitcycle.lateral import predict_exact
-    from hp115id.limitcycle.record import steady_amplitude
+    from hp115id.limitcycle.record import extrapolate_record, steady_amplitude
     from hp115id.model import Model
     from hp115id.records.ingest import ingest_time_history
 
@@ -181,7 +180,8 @@ def coupled_cycles(aircraft: Aircraft, records: Sequence[str | Path],
         simulated = steady_amplitude(tail["time"].to_numpy(), tail["beta"].to_numpy())
         orbit = periodic_orbit(model, theta, flown, record=record)
         done = (extrapolations or {}).get(path.stem)
-        grown = Extrapolation.read(done) if done is not None else extrapolate(path)
+        grown = Extrapolation.read(done) if done is not None else \
+            extrapolate_record(path, "beta", None)
         paper = predict_exact(fc.dynamics()).stable
         rows.append({"record": path.stem, "alpha_deg": float(meta["alpha_deg"]),
                      "variant": variant, "orbit_beta_rad": orbit.harmonic("beta"),
