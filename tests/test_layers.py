@@ -48,6 +48,22 @@ def test_layer_contracts_hold() -> None:
     assert "0 broken" in done.stdout
 
 
+def test_every_module_is_in_a_layer() -> None:
+    # a module the layers contract does not name is checked by nothing (hp115id.coupled_cycles
+    # once imported hp115id.api, above it, unnoticed)
+    import tomllib
+
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    contract = next(c for c in config["tool"]["importlinter"]["contracts"]
+                    if c["type"] == "layers")
+    named = {part.strip() for layer in contract["layers"]
+             for part in layer.replace(":", "|").split("|")}
+    top = {f"hp115id.{p.stem}" for p in PACKAGE.glob("*.py") if p.stem != "__init__"}
+    top |= {f"hp115id.{p.parent.name}" for p in PACKAGE.glob("*/__init__.py")}
+    top -= {"hp115id.__main__"}
+    assert sorted(top - named) == []
+
+
 def _imports(path: Path) -> set[str]:
     names: set[str] = set()
     for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
