@@ -202,3 +202,52 @@ def test_a_pipeline_files_relative_paths_are_its_own(tmp_path: Path,
     mine = hp115id.estimate(pipeline=ROOT / "pipelines" / "hp115.toml", method="ee",
                             records={"doublet": "rec.csv"}, alpha_deg=15.0)
     assert mine.estimates["n1"]["value"] == pytest.approx(result.estimates["n1"]["value"])
+
+
+def test_round_trips_keep_the_order_of_everything(tmp_path: Path) -> None:
+    # a result file once sorted every mapping by name (json.dumps(sort_keys=True)): an
+    # estimate came back with its parameters in alphabetical order, not the model's, and
+    # same_state, sorting too, did not see it
+    from hp115id.model import examples
+    from hp115id.results import decode, encode
+
+    rock = examples.wing_rock()
+    record = examples.wing_rock_record(rock, seed=1)
+    fit = hp115id.estimate(rock.model, record, method="oe", free=list(rock.free),
+                           start=rock.model.start)
+    assert list(fit.parameters.index)[-2:] == ["phi0", "p0"]   # the model's order
+    fit.to_json(tmp_path / "e.json")
+    back = hp115id.EstimationResult.read(tmp_path / "e.json")
+    assert back.parameters.equals(fit.parameters)
+    assert back.covariance.equals(fit.covariance)
+    assert list(back.estimates) == list(fit.estimates)
+    assert same_state(back, fit)
+    assert not same_state({"b": 1, "a": 2}, {"a": 2, "b": 1})
+    assert list(decode(encode({"z": 1, "a": 2}))) == ["z", "a"]
+
+
+@pytest.mark.parametrize("name", ["cycles", "sweep", "table", "fits", "extrapolation",
+                                  "orbit", "branch", "equilibrium", "modes"])
+def test_every_result_frame_survives_a_round_trip(name: str, tmp_path: Path) -> None:
+    import math
+
+    from tests.test_orbits import hopf_model
+
+    model = hopf_model(0.25)
+    aircraft = hp115id.load_aircraft()
+    made = {
+        "cycles": lambda: hp115id.limit_cycles(aircraft, alpha_deg=21.0, method="exact"),
+        "sweep": lambda: hp115id.sweep_alpha(aircraft, alpha_deg=[18.0, 21.0, 24.0]),
+        "table": lambda: hp115id.read_table(RAW / "tunnel_static.csv"),
+        "fits": lambda: hp115id.fit_static(hp115id.read_table(RAW / "tunnel_static.csv")),
+        "extrapolation": lambda: hp115id.extrapolate(RAW / "growth_flight_a21.csv"),
+        "orbit": lambda: hp115id.periodic_orbit(model, None, {"x": 0.4, "y": 0.0,
+                                                              "period_s": 2 * math.pi}),
+        "branch": lambda: hp115id.continue_orbits(model, None, "mu", (-0.2, 0.3), 15),
+        "equilibrium": lambda: hp115id.trim(model, None),
+        "modes": lambda: hp115id.modes(model, None, at={"x": 0.0, "y": 0.0}),
+    }[name]()
+    made.to_json(tmp_path / "r.json")
+    back = type(made).read(tmp_path / "r.json")
+    assert back.to_frame().equals(made.to_frame())
+    assert same_state(back, made)

@@ -63,10 +63,12 @@ class Result:
         str
             The JSON text (the contract keys plus ``"hp115id_result"``, the exact state).
         """
-        payload = {**self.file_dict(), FORMAT_KEY: {
+        contract = self.file_dict()
+        payload = {k: contract[k] for k in sorted(contract)}  # the contract keys by name;
+        payload[FORMAT_KEY] = {                               # the state in its own order
             "type": f"{type(self).__module__}:{type(self).__qualname__}",
-            "version": FORMAT_VERSION, "state": encode(self)}}
-        text = json.dumps(payload, indent=2, sort_keys=True, default=json_default) + "\n"
+            "version": FORMAT_VERSION, "state": encode(self)}
+        text = json.dumps(payload, indent=2, default=json_default) + "\n"
         if path is not None:
             from hp115id.io import write_text_atomic
 
@@ -262,8 +264,9 @@ def _decode_dataclass(data: dict[str, Any], where: str) -> Any:
 
 
 def same_state(a: Any, b: Any) -> bool:
-    """Whether two objects have the same stored state (what a round trip must keep)."""
-    return bool(json.dumps(encode(a), sort_keys=True) == json.dumps(encode(b), sort_keys=True))
+    """Whether two objects have the same stored state, every mapping in the same order (what a
+    round trip must keep)."""
+    return bool(json.dumps(encode(a)) == json.dumps(encode(b)))
 
 
 def figure_of(ax: Any) -> Any:
