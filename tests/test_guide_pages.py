@@ -12,7 +12,7 @@ import pytest
 from tests.conftest import ROOT
 
 matplotlib.use("Agg")
-PAGES = ["own-aircraft.md", "own-limit-cycles.md"]
+PAGES = ["own-aircraft.md", "own-limit-cycles.md", "estimation.md"]
 
 
 @pytest.mark.parametrize("page", PAGES)
