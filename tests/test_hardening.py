@@ -345,3 +345,33 @@ def test_a_torn_last_line_of_a_store_is_cut_before_appending(tmp_path: Path) -> 
 
 def _square(task: dict[str, float]) -> dict[str, float]:
     return {"y": task["x"] ** 2}
+
+
+@pytest.mark.parametrize(("term", "needle"), [
+    ("x = 1\nv = 2\ncoef = true", "coef"),
+    ("x = true\nv = 2\ncoef = 1.0", "x"),
+    ("x = 1\nv = 2\ncoef = \"0.5\"", "coef"),
+    ("x = 1.5\nv = 2\ncoef = 1.0", "x"),
+])
+def test_an_oscillator_file_refuses_booleans_and_text_for_numbers(
+        project: Path, capsys: pytest.CaptureFixture[str], term: str, needle: str) -> None:
+    # `coef = true` was read as 1.0 and solved
+    path = project / "osc.toml"
+    path.write_text("[[term]]\nx = 1\nv = 0\ncoef = 1.0\n[[term]]\n" + term + "\n")
+    user_error(["oscillator", str(path)], capsys, "term 2", needle)
+
+
+def test_a_sidecar_refuses_a_boolean_for_a_number(project: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    table = project / "data" / "raw" / "hp115" / "tunnel_static.csv"
+    shutil.copy(table, project / "t.csv")
+    (project / "t.json").write_text('{"reference_area_m2": true}\n')
+    user_error(["fit-static", str(project / "t.csv"), "--out", str(project / "f.json")],
+               capsys, "t.json", "reference_area_m2")
+    record = project / "r.csv"
+    shutil.copy(RAW / "coupled_flight_a21.csv", record)
+    meta = json.loads((RAW / "coupled_flight_a21.json").read_text())
+    (project / "r.json").write_text(json.dumps({**meta, "alpha_deg": True}))
+    user_error(["coupled-cycles", "--record", str(record), "--model-file",
+                str(ROOT / "pipelines" / "hp115_coupled_model.toml"), "-q"], capsys,
+               "r.json", "alpha_deg")

@@ -189,3 +189,28 @@ def test_fig6_static_fits_figure_and_its_errors(tmp_path: Path,
     code, _, err = run([*base, "--out", str(tmp_path / "bad"), "--fit",
                         f"Cm={tmp_path / 'Cn.json'}"], capsys)
     assert code == 2 and "CY, Cl or Cn" in err
+
+
+def test_a_table_with_one_sideslip_magnitude_fits_only_the_linear_term(tmp_path: Path,
+                                                                        capsys) -> None:
+    # every point at beta = 5 deg once ended the fit with a TypeError traceback (no bootstrap
+    # draw could be solved); one magnitude |beta| determines n1 and nothing more
+    beta = np.radians(np.array([5.0, 5.0, -5.0, -5.0, 5.0]))
+    fit = OddPolynomialFit("Cn", "auto", bootstrap=50, context="at alpha = 10 deg").fit(
+        beta, 0.05 * beta + 1e-4 * np.array([1, -1, 1, -1, 0]))
+    assert fit.degree_ == 1 and math.isfinite(fit.stderr_["n1"])
+    with pytest.raises(ParameterError, match=r"at alpha = 10 deg: .*1 distinct sideslip "
+                                             r"magnitude.* degree 3 needs 2"):
+        OddPolynomialFit("Cn", 3, context="at alpha = 10 deg").fit(beta, 0.05 * beta)
+    zero = np.zeros(4)
+    with pytest.raises(ParameterError, match=r"at alpha = 10 deg: .*no sideslip but 0"):
+        OddPolynomialFit("Cn", "auto", context="at alpha = 10 deg").fit(zero, zero + 0.01)
+    table = tmp_path / "t.csv"
+    table.write_text("alpha[deg],beta[deg],CY,Cl,Cn\n" + "".join(
+        f"10,5,{0.01 + k * 1e-4},{0.001},{0.002 + k * 1e-5}\n" for k in range(4)),
+        encoding="utf-8")
+    from tests.test_cli import run
+
+    code, _, err = run(["fit-static", str(table), "--out", str(tmp_path / "f.json"),
+                        "--degree", "3"], capsys)
+    assert code == 2 and err.count("\n") == 1 and "alpha = 10 deg" in err

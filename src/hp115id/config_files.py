@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import tomllib
 import typing
 from pathlib import Path
@@ -92,6 +93,23 @@ LINEAR_TAG, NONLINEAR_TAG = "linear model", "nonlinear model"
 Number = Annotated[float, Strict()]
 
 M = TypeVar("M", bound=BaseModel)
+
+
+def number(value: Any, where: str) -> float:
+    """A finite number read from a file without a schema (an oscillator's terms, a sidecar's
+    keys): an integer or a float, never a boolean or text; ``where`` names file and key."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InputFileError(f"{where}: a number expected, not {json.dumps(value)}")
+    if not math.isfinite(value):
+        raise InputFileError(f"{where}: a finite number expected, not {value}")
+    return float(value)
+
+
+def integer(value: Any, where: str) -> int:
+    """An integer read from a file without a schema (never a boolean, a float or text)."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise InputFileError(f"{where}: an integer expected, not {json.dumps(value)}")
+    return int(value)
 
 
 def validate(model: type[M], raw: Any, source: str | Path) -> M:

@@ -111,6 +111,9 @@ def _meta(path: Path) -> dict[str, Any]:
     for key in ("alpha_deg", "variant"):
         if key not in meta:
             raise ParameterError(f"{sidecar}: no {key!r}: not a simulated record")
+    from hp115id.config_files import number
+
+    meta["alpha_deg"] = number(meta["alpha_deg"], f"{sidecar}: alpha_deg")
     return meta
 
 

@@ -131,6 +131,13 @@ def _record_meta(path: Path) -> dict[str, Any]:
     for key in ("alpha_deg", "variant", "noise_std"):
         if key not in meta:
             raise ParameterError(f"{sidecar}: no {key!r}: not a simulated record")
+    from hp115id.config_files import number
+
+    meta["alpha_deg"] = number(meta["alpha_deg"], f"{sidecar}: alpha_deg")
+    if not isinstance(meta["noise_std"], dict):
+        raise ParameterError(f"{sidecar}: noise_std: a table of sd by channel expected")
+    meta["noise_std"] = {k: number(v, f"{sidecar}: noise_std.{k}")
+                         for k, v in meta["noise_std"].items()}
     return meta
 
 

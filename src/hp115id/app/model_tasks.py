@@ -89,6 +89,9 @@ def _record_root(label: str, path: Path, t_start: float, method: str = "timevect
     if "alpha_deg" not in meta:
         raise ParameterError(f"{path}: plot-modes --records needs the record's trim alpha "
                              f"in its sidecar {sidecar} ('alpha_deg')")
+    from hp115id.config_files import number
+
+    meta["alpha_deg"] = number(meta["alpha_deg"], f"{sidecar}: alpha_deg")
     frame = read_record(path).frame
     if method == "oe":
         fc = aircraft_from(aircraft).at(alpha_deg=float(meta["alpha_deg"]),

@@ -51,13 +51,15 @@ class PolynomialOscillator:
         items = raw.get("term")
         if not isinstance(items, list) or not items:
             raise InputFileError(f"{source}: needs [[term]] tables with x, v and coef")
+        from hp115id.config_files import integer, number
+
         terms = []
         for i, item in enumerate(items, 1):
-            try:
-                x_pow, v_pow, coef = int(item["x"]), int(item["v"]), float(item["coef"])
-            except (KeyError, TypeError, ValueError):
-                raise InputFileError(f"{source}: term {i}: needs integer x, v and number coef") \
-                    from None
+            if not isinstance(item, dict) or {"x", "v", "coef"} - set(item):
+                raise InputFileError(f"{source}: term {i}: needs integer x, v and number coef")
+            x_pow = integer(item["x"], f"{source}: term {i}: x")
+            v_pow = integer(item["v"], f"{source}: term {i}: v")
+            coef = number(item["coef"], f"{source}: term {i}: coef")
             if x_pow < 0 or v_pow < 0:
                 raise InputFileError(f"{source}: term {i}: powers must be >= 0")
             if not (math.isfinite(coef) and x_pow <= 15 and v_pow <= 15):

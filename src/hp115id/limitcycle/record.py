@@ -58,7 +58,10 @@ def extrapolate_record(path: Path, channel: str = "beta",
         "sigma_s_true": true_terminal_amplitude(sidecar) if channel == "beta" else None,
         "variant": sidecar.get("variant")}
     if sidecar.get("alpha_deg") is not None:
-        meta["alpha_deg"] = sidecar["alpha_deg"]
+        from hp115id.config_files import number
+
+        meta["alpha_deg"] = number(sidecar["alpha_deg"], f"{path.with_suffix('.json')}: "
+                                   "alpha_deg")
     meta["equations"] = sidecar.get("coupled", {}).get("equations", "paper")
     if meta["equations"] != "paper" and t[-1] - t[0] > 120.0:
         # a coupled record has no exact orbit of the paper's equations to compare with: its

@@ -177,7 +177,11 @@ class OddPolynomialFit:
             raise ParameterError(f"need at least 3 matching (beta, value) points "
                                  f"{self.context}".strip())
         wanted: tuple[int, ...] = DEGREES if self.degree == "auto" else (int(self.degree),)
-        degrees = tuple(d for d in wanted if (d + 1) // 2 < len(beta))
+        magnitudes = _magnitudes(beta)
+        degrees = tuple(d for d in wanted if (d + 1) // 2 < len(beta)
+                        and (d + 1) // 2 <= magnitudes)
+        if not degrees:
+            raise ParameterError(self._undetermined(magnitudes, wanted[0]))
         rng = np.random.default_rng(self.seed)
         self.candidates_ = [self._score(beta, y, w, d, rng) for d in degrees]
         if self.degree == "auto":
@@ -200,6 +204,16 @@ class OddPolynomialFit:
         self.ols_stderr_ = self._ols_stderr(X, y, w, names)
         self.stderr_ = self._bootstrap(beta, y, w, names, cons, rng)
         return self
+
+    def _undetermined(self, magnitudes: int, degree: int) -> str:
+        where = f"{self.context}: " if self.context else ""
+        if not magnitudes:
+            return (f"{where}the table holds no sideslip but 0: an odd polynomial in beta "
+                    "cannot be fitted (give points at several sideslips)")
+        plural = "s" if magnitudes != 1 else ""
+        return (f"{where}{magnitudes} distinct sideslip magnitude{plural} |beta|: degree "
+                f"{degree} needs {(degree + 1) // 2} (give points at more sideslips, or "
+                "--degree 1)")
 
     def _all_names(self) -> list[str]:
         return paper_names(self.coefficient, 5)
@@ -241,12 +255,14 @@ class OddPolynomialFit:
         X = design(beta, self.degree_)
         for _ in range(self.bootstrap):
             idx = rng.integers(0, len(y), len(y))
-            if len(np.unique(beta[idx])) <= X.shape[1]:
+            if _magnitudes(beta[idx]) < X.shape[1] or len(idx) <= X.shape[1]:
                 continue
             try:
                 draws.append(solve(X[idx], y[idx], w[idx], names, cons, self.degree_).coef)
             except ParameterError:
                 continue
+        if len(draws) < 2:  # no resample determines the polynomial: no bootstrap sd
+            return {n: math.nan for n in names}
         draws_array = np.asarray(draws)
         sd = np.std(draws_array, axis=0, ddof=1)
         cov = np.atleast_2d(np.cov(draws_array.T, ddof=1))
@@ -266,3 +282,10 @@ class OddPolynomialFit:
                 "active_constraints": self.active_constraints_, "aic": self.aic_,
                 "bic": self.bic_, "cv_rmse": self.cv_rmse_, "degree": self.degree_,
                 "degree_reason": self.degree_reason_, "candidates": self.candidates_}
+
+
+def _magnitudes(beta: FloatArray) -> int:
+    """How many distinct nonzero sideslip magnitudes ``|beta|`` (an odd polynomial's k terms
+    need k of them)."""
+    size = np.abs(np.asarray(beta, dtype=float))
+    return len(np.unique(np.round(size[size > 1e-12], 12)))

@@ -139,7 +139,6 @@ def _ingest(path: str, options: IngestOptions, digest: Future[str]) -> TimeHisto
 
 def ingest_static_table(src: str | Path, options: IngestOptions | None = None) -> StaticTable:
     """A tunnel table: ``alpha``, ``beta`` and coefficients ``CY, Cl, Cn`` (body axes)."""
-    import json
 
     options = options or IngestOptions(format="csv")
     path = str(src)
@@ -159,10 +158,12 @@ def ingest_static_table(src: str | Path, options: IngestOptions | None = None) -
     sidecar = Path(path).with_suffix(".json")
     reference: dict[str, float] = {}
     if sidecar.is_file():
-        meta = json.loads(sidecar.read_text(encoding="utf-8"))
+        from hp115id.config_files import number, read_json
+
+        meta = read_json(sidecar, "table sidecar")
         for key in ("reference_area_m2", "reference_span_m"):
-            if key in meta:
-                reference[key] = float(meta[key])
+            if isinstance(meta, dict) and key in meta:
+                reference[key] = number(meta[key], f"{sidecar}: {key}")
     provenance = {"source": path, "sha256": sha256_of(path), "reader": "static-csv",
                   "options": options.to_dict(), "package": f"hp115id {__version__}"}
     return StaticTable(frame[["alpha", "beta", *coeffs]].reset_index(drop=True), reference,
