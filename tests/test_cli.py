@@ -150,3 +150,25 @@ def test_exit_codes_user_mistake_2_failed_computation_1(
     assert out.is_file()
     # 0: done
     assert run(["--version"], capsys)[0] == 0
+
+
+def test_the_command_map_names_every_command_and_its_module() -> None:
+    # a command imports only its group's module (start-up); the map must know every command
+    import hp115id.cli as cli
+
+    app = cli.load()
+    registered = {(c.name or c.callback.__name__.replace("_", "-")):
+                  c.callback.__module__.rsplit(".", 1)[-1] for c in app.registered_commands}
+    assert registered == cli.COMMANDS
+
+
+def test_version_and_a_short_command_import_only_what_they_need() -> None:
+    code = ("import sys, hp115id.cli as c\n"
+            "try:\n    c.main(['--version'])\nexcept SystemExit:\n    pass\n"
+            "heavy = [m for m in ('typer', 'numpy', 'pandas', 'scipy') if m in sys.modules]\n"
+            "c.load(['model'])\n"
+            "print(heavy, 'hp115id.api' in sys.modules, 'scipy.signal' in sys.modules,"
+            " 'hp115id.cli.estimate' in sys.modules)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True)
+    assert done.stdout.strip().endswith("[] False False False"), done.stdout

@@ -532,3 +532,16 @@ class FlightCondition:
             value = getattr(self, key)
             out[key] = value.tolist() if isinstance(value, np.ndarray) else value
         return out
+
+
+def bundled_aircraft_path() -> Path:
+    """The HP 115 model file shipped inside the package."""
+    from importlib import resources
+
+    return Path(str(resources.files("hp115id") / "models" / "hp115.toml"))
+
+
+def load_aircraft(path: str | Path | None = None) -> Aircraft:
+    """The bundled HP 115 (``path=None``) or a model file of your own
+    (:func:`hp115id.load_aircraft`)."""
+    return Aircraft.from_toml(bundled_aircraft_path() if path is None else path)

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +39,9 @@ LIMIT_CYCLE_METHODS = ("approx", "exact")
 
 def bundled_aircraft_path() -> Path:
     """The HP 115 model file shipped inside the package."""
-    return Path(str(resources.files("hp115id") / "models" / "hp115.toml"))
+    from hp115id.aircraft import bundled_aircraft_path as bundled
+
+    return bundled()
 
 
 def load_aircraft(path: str | Path | None = None) -> Aircraft:

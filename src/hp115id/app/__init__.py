@@ -123,7 +123,7 @@ def pairs(items: list[str] | None, flag: str) -> dict[str, str]:
 
 def aircraft_from(path: str | Path | None) -> Any:
     """The model of a task's ``aircraft`` argument (``None``: the bundled HP 115)."""
-    from hp115id.api import load_aircraft
+    from hp115id.aircraft import load_aircraft  # not hp115id.api: it imports every method
 
     return load_aircraft(path)
 

@@ -32,6 +32,21 @@ QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars.
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object.")]
 JsonOutOpt = Annotated[Path | None, typer.Option(
     "--out", help="Write the JSON object to this file (atomically) instead of printing.")]
+def _version(value: bool) -> None:
+    if value:
+        from hp115id._version import __version__
+
+        typer.echo(f"hp115id {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(version: bool = typer.Option(False, "--version", callback=_version,
+                                       is_eager=True, help="Print the version and exit.")
+          ) -> None:
+    """Flight-test records to aerodynamic derivatives and Dutch-roll limit cycles (HP 115)."""
+
+
 JobsOpt = Annotated[int | None, typer.Option(
     "--jobs", help="Local worker processes (joblib); with --scheduler local, its workers.")]
 SchedulerOpt = Annotated[str | None, typer.Option(

@@ -26,7 +26,6 @@ import pandas as pd
 from numpy.typing import NDArray
 from scipy.interpolate import make_smoothing_spline
 from scipy.optimize import least_squares
-from scipy.signal import butter, filtfilt
 
 from hp115id.errors import ParameterError
 from hp115id.results import Result, figure_of
@@ -71,6 +70,8 @@ def extrema_envelope(t: FloatArray, x: FloatArray, lowpass_hz: float | None = No
     if lowpass_hz is not None:
         nyquist = 0.5 / dt
         if lowpass_hz < nyquist:
+            from scipy.signal import butter, filtfilt  # (scipy.signal takes 0.7 s to import)
+
             b, a = butter(4, lowpass_hz / nyquist)
             x = filtfilt(b, a, x)
     i = np.arange(1, len(x) - 1)
