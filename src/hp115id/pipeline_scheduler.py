@@ -58,10 +58,7 @@ def compile_kernels() -> None:
         compiled(module.__file__ or "", module._warm_up)
     from hp115id.model import kernels as model_kernels
 
-    # nonlinear models: records, the EKF (the coupled records' model support), point
-    # evaluations (trim, orbits); the UKF's sigma points only on demand (no stage uses them)
-    for group in ("simulate", "ekf", "point"):
-        model_kernels.ready(group)
+    model_kernels.ready("simulate")  # nonlinear models' records (the other groups on demand)
 
 
 def producers(pipe: Pipeline) -> dict[str, set[str]]:
