@@ -285,7 +285,8 @@ def test_missing_stage_output_is_a_clear_error(built: tuple[Path, Pipeline],
 def test_renders_in_headless_chromium(built: tuple[Path, Pipeline]) -> None:
     browser = shutil.which("chromium") or shutil.which("chromium-browser")
     if browser is None:
-        pytest.skip("chromium not installed (Debian: apt-get install chromium; see README)")
+        pytest.skip("chromium not installed (Debian: apt-get install chromium; see "
+                    "docs/getting-started.md)")
     folder, _ = built
     page = (folder / "reports" / "r.html").resolve()
     done = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu",

@@ -45,7 +45,8 @@ def load_record(cfg: EstimationSetup, name: str) -> TimeHistory:
     path = cfg.resolve(rec.src)
     if rec.needs_reference_data and not path.is_file():
         raise InputFileError(f"{path}: reference data not found; set HP115ID_REFERENCE_DATA "
-                             "to the folder that holds them (see README, Reference data)")
+                             "to the folder that holds them (see docs/architecture.md, "
+                             "Reference data)")
     record = ingest_time_history(path, IngestOptions(
         format=rec.format, mapping=rec.map, units=rec.units, preset=rec.preset))
     if rec.highpass_hz is not None:
