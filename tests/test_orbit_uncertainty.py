@@ -127,3 +127,14 @@ def test_bad_uncertainty_requests(wing_rock, fitted) -> None:
         hp115id.propagate_uncertainty(wing_rock.model, fit, guess=record, level=1.5)
     with pytest.raises(ParameterError, match="give the estimate"):
         hp115id.propagate_uncertainty(wing_rock.model)
+
+
+def test_a_dask_cluster_gives_the_draws_of_this_process(wing_rock, fitted) -> None:
+    pytest.importorskip("distributed", reason="the 'distributed' extra is not installed")
+    fit, record = fitted
+    here = propagate_orbit_uncertainty(wing_rock.model, fit, record, draws=4, seed=8)
+    there = propagate_orbit_uncertainty(wing_rock.model, fit, record, draws=4, seed=8,
+                                        scheduler="local", jobs=2)
+    columns = ["period_s", "amp_phi", "amp_p"]
+    assert np.allclose(here.draws[columns].to_numpy(), there.draws[columns].to_numpy(),
+                       rtol=1e-9)
