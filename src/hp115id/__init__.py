@@ -24,22 +24,22 @@ from hp115id._version import __version__
 _EXPORTS = {
     "load_aircraft": "hp115id.api", "limit_cycles": "hp115id.api",
     "sweep_alpha": "hp115id.api", "read_record": "hp115id.api", "read_table": "hp115id.api",
-    "estimate": "hp115id.api", "fit_static": "hp115id.api", "extrapolate": "hp115id.api",
+    "estimate": "hp115id.api_estimation", "fit_static": "hp115id.api", "extrapolate": "hp115id.api",
     "propagate_uncertainty": "hp115id.api", "bundled_aircraft_path": "hp115id.api",
     "design_input": "hp115id.api", "MultisineDesign": "hp115id.input_design",
     "calibrate": "hp115id.api", "Calibration": "hp115id.calibration",
     "FactsFile": "hp115id.calibration",
     "coupling_study": "hp115id.api", "CouplingStudy": "hp115id.coupling_effects",
     "simulate_coupled": "hp115id.coupled",
-    "validate": "hp115id.api", "Validation": "hp115id.estimation.validation",
+    "validate": "hp115id.api_estimation", "Validation": "hp115id.estimation.validation",
     "Model": "hp115id.model.model",
     "trim": "hp115id.analysis.equilibrium", "modes": "hp115id.analysis.equilibrium",
     "Equilibrium": "hp115id.analysis.equilibrium", "Modes": "hp115id.analysis.equilibrium",
     "periodic_orbit": "hp115id.analysis.orbit", "PeriodicOrbit": "hp115id.analysis.orbit",
-    "continue_orbits": "hp115id.analysis.continuation",
-    "continue_equilibria": "hp115id.analysis.continuation",
-    "OrbitBranch": "hp115id.analysis.continuation",
-    "EquilibriumBranch": "hp115id.analysis.continuation",
+    "continue_orbits": "hp115id.analysis.orbit_continuation",
+    "continue_equilibria": "hp115id.analysis.equilibrium_continuation",
+    "OrbitBranch": "hp115id.analysis.branches",
+    "EquilibriumBranch": "hp115id.analysis.branches",
     "OrbitUncertainty": "hp115id.analysis.uncertainty",
     "model_support": "hp115id.model_choice", "ModelSupport": "hp115id.model_choice",
     "Aircraft": "hp115id.aircraft", "FlightCondition": "hp115id.aircraft",
@@ -112,21 +112,17 @@ __all__ = [
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from hp115id.aircraft import Aircraft, FlightCondition
-    from hp115id.analysis.continuation import (
-        EquilibriumBranch,
-        OrbitBranch,
-        continue_equilibria,
-        continue_orbits,
-    )
+    from hp115id.analysis.branches import EquilibriumBranch, OrbitBranch
     from hp115id.analysis.equilibrium import Equilibrium, Modes, modes, trim
+    from hp115id.analysis.equilibrium_continuation import continue_equilibria
     from hp115id.analysis.orbit import PeriodicOrbit, periodic_orbit
+    from hp115id.analysis.orbit_continuation import continue_orbits
     from hp115id.analysis.uncertainty import OrbitUncertainty
     from hp115id.api import (
         bundled_aircraft_path,
         calibrate,
         coupling_study,
         design_input,
-        estimate,
         extrapolate,
         fit_static,
         limit_cycles,
@@ -135,8 +131,8 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
         read_record,
         read_table,
         sweep_alpha,
-        validate,
     )
+    from hp115id.api_estimation import estimate, validate
     from hp115id.calibration import Calibration, FactsFile
     from hp115id.coupled import simulate_coupled
     from hp115id.coupling_effects import CouplingStudy

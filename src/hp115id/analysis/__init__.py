@@ -7,6 +7,9 @@ to the cycle.
   flow with the variational equations;
 - :mod:`~hp115id.analysis.equilibrium`: :func:`trim`, :func:`modes`;
 - :mod:`~hp115id.analysis.orbit`: :func:`periodic_orbit` (shooting);
-- :mod:`~hp115id.analysis.continuation`: :func:`continue_equilibria`, :func:`continue_orbits`;
+- :mod:`~hp115id.analysis.equilibrium_continuation`: :func:`continue_equilibria`;
+- :mod:`~hp115id.analysis.orbit_continuation`: :func:`continue_orbits`;
+- :mod:`~hp115id.analysis.branches`: their results, :class:`OrbitBranch` and
+  :class:`EquilibriumBranch`;
 - :mod:`~hp115id.analysis.uncertainty`: the estimate's covariance carried to the orbit.
 """

@@ -184,7 +184,7 @@ def _prediction_table(predictions: dict[str, Path]) -> Any:
 def _branch_file(path: str | Path) -> Any:
     """A branch file: the specialised ``hp115id branch`` CSV (its JSON beside it), or an
     ``hp115id orbits --out FILE.json`` of any model (an :class:`OrbitBranch`)."""
-    from hp115id.analysis.continuation import OrbitBranch
+    from hp115id.analysis.branches import OrbitBranch
     from hp115id.config_files import read_json
     from hp115id.limitcycle.continuation import Branch
 

@@ -92,8 +92,8 @@ def orbits(config: str | Path, model: str, vary: str, points: int = 100,
     values, the ``estimate`` file's estimates and ``settings`` (``NAME=VALUE`` for a
     parameter, an input or a constant), in that order. ``out``: ``.csv`` (the orbits' table)
     or ``.json`` (the whole result, :meth:`OrbitBranch.read`)."""
-    from hp115id.analysis.continuation import continue_orbits
     from hp115id.analysis.orbit import periodic_orbit
+    from hp115id.analysis.orbit_continuation import continue_orbits
     from hp115id.estimation.result import EstimationResult
     from hp115id.model import Model
 
