@@ -132,3 +132,29 @@ def test_coupled_cycles_command(tmp_path: Path, capsys) -> None:
     code, _, err = run(["coupled-cycles", "--record", str(tmp_path / "none.csv"), "-q"],
                        capsys)
     assert code == 2 and "not found" in err
+
+
+def test_orbits_unknown_state_to_plot_is_refused_before_anything_is_written(
+        tmp_path: Path, capsys) -> None:
+    out = tmp_path / "b.csv"
+    code, _, err = run(["orbits", PAPER, "--model", "hp115_paper", "--vary", "alpha=0.3:0.4",
+                        "--points", "5", "--out", str(out), "--plot", str(tmp_path / "p"),
+                        "--state", "bta", "-q"], capsys)
+    assert code == 2 and "--state bta" in err and "did you mean 'beta'" in err
+    assert not out.exists()
+
+
+def test_orbits_from_an_orbit_instead_of_a_hopf_point(hp115, tmp_path: Path, capsys) -> None:
+    from hp115id.limitcycle.lateral import predict_exact
+
+    exact = predict_exact(hp115.at(alpha_deg=21.0, variant="flight").dynamics()).stable
+    code, _, err = run(["orbits", PAPER, "--model", "hp115_paper", "--vary",
+                        f"alpha={math.radians(21.0)}:0.40", "--points", "8", "--guess",
+                        f"beta={exact.sigma_s_rad}", "--period-s", str(exact.period_s),
+                        "--out", str(tmp_path / "o.json"), "-q"], capsys)
+    assert code == 0, err
+    branch = hp115id.OrbitBranch.read(tmp_path / "o.json")
+    first = branch.frame.iloc[0]
+    assert branch.hopf == [] and first["alpha"] == pytest.approx(math.radians(21.0))
+    assert first["period_s"] == pytest.approx(exact.period_s, rel=1e-6)
+    assert first["harmonic_beta"] == pytest.approx(exact.sigma_s_rad, rel=1e-6)

@@ -19,7 +19,6 @@ trimmed alpha and the variant), at the aircraft's true n1, n3, l1 there:
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -31,6 +30,7 @@ import pandas as pd
 
 from hp115id.aircraft import Aircraft
 from hp115id.errors import ParameterError
+from hp115id.records.sidecars import simulated_record_meta
 from hp115id.results import Result, figure_of
 
 #: Columns of :meth:`CoupledCycles.to_frame`.
@@ -101,22 +101,6 @@ class CoupledCycles(Result):
                 f"extrapolation within {100 * gap:.2f} %)")
 
 
-def _meta(path: Path) -> dict[str, Any]:
-    sidecar = path.with_suffix(".json")
-    try:
-        meta = json.loads(sidecar.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise ParameterError(f"{sidecar}: the record's sidecar is needed (alpha, variant): "
-                             f"{exc}") from None
-    for key in ("alpha_deg", "variant"):
-        if key not in meta:
-            raise ParameterError(f"{sidecar}: no {key!r}: not a simulated record")
-    from hp115id.config_files import number
-
-    meta["alpha_deg"] = number(meta["alpha_deg"], f"{sidecar}: alpha_deg")
-    return meta
-
-
 def _flown(model: Any, theta: Mapping[str, float], first: pd.Series, settle_s: float,
            dt_s: float) -> pd.DataFrame:
     """The model flown from 0.05 rad of sideslip at the record's trim, without inputs."""
@@ -171,7 +155,7 @@ def coupled_cycles(aircraft: Aircraft, records: Sequence[str | Path],
     rows = []
     for path in tqdm([Path(r) for r in records], desc="coupled cycles", disable=not progress,
                      leave=False):
-        meta = _meta(path)
+        meta = simulated_record_meta(path)
         variant = str(meta["variant"])
         fc = aircraft.at(math.radians(float(meta["alpha_deg"])), variant)
         theta = {"n1": float(fc.n[0]), "n3": float(fc.n[1]), "l1": float(fc.l[0]),

@@ -19,7 +19,6 @@ motion, needs n3 four to eight times the truth.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -30,7 +29,7 @@ import numpy as np
 import pandas as pd
 
 from hp115id.aircraft import Aircraft
-from hp115id.errors import ParameterError
+from hp115id.records.sidecars import simulated_record_meta
 from hp115id.results import Result
 
 #: The parameters both models estimate (their values at the record's trimmed alpha).
@@ -121,26 +120,6 @@ class ModelSupport(Result):
                 f"{worst.get('paper', float('nan')):.1f})")
 
 
-def _record_meta(path: Path) -> dict[str, Any]:
-    sidecar = path.with_suffix(".json")
-    try:
-        meta = json.loads(sidecar.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise ParameterError(f"{sidecar}: the record's sidecar is needed (alpha, variant, "
-                             f"noise): {exc}") from None
-    for key in ("alpha_deg", "variant", "noise_std"):
-        if key not in meta:
-            raise ParameterError(f"{sidecar}: no {key!r}: not a simulated record")
-    from hp115id.config_files import number
-
-    meta["alpha_deg"] = number(meta["alpha_deg"], f"{sidecar}: alpha_deg")
-    if not isinstance(meta["noise_std"], dict):
-        raise ParameterError(f"{sidecar}: noise_std: a table of sd by channel expected")
-    meta["noise_std"] = {k: number(v, f"{sidecar}: noise_std.{k}")
-                         for k, v in meta["noise_std"].items()}
-    return meta
-
-
 def _fit(model: Any, frame: pd.DataFrame, start: Mapping[str, float],
          measurement_sd: Mapping[str, float], linear_spec: bool) -> Any:
     """The EKF on the three parameters, then output error from its estimates."""
@@ -189,7 +168,7 @@ def model_support(aircraft: Aircraft, records: Sequence[str | Path], model_file:
     estimates, fits = [], []
     for path in tqdm([Path(r) for r in records], desc="coupled records", disable=not progress,
                      leave=False):
-        meta = _record_meta(path)
+        meta = simulated_record_meta(path, noise=True)
         fc = aircraft.at(math.radians(float(meta["alpha_deg"])), str(meta["variant"]))
         frame = ingest_time_history(path).frame
         frame = frame[frame["time"] <= t_end_s].reset_index(drop=True)

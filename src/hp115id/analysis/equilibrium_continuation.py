@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from hp115id.analysis.branches import ContinuationError, EquilibriumBranch, Hopf
-from hp115id.analysis.setting import Setting
+from hp115id.analysis.setting import Setting, named_values
 from hp115id.errors import ParameterError
 from hp115id.model import Model
 
@@ -39,17 +39,6 @@ def varied(model: Model, vary: str, start: float, inputs: Mapping[str, float] | 
     values[vary] = start
     return Setting.of(made, {k: v for k, v in values.items() if k in made.parameters}, held,
                       {k: v for k, v in (constants or {}).items() if k != vary}, record)
-
-
-def named_values(theta: Any, model: Model) -> dict[str, float]:
-    if theta is None:
-        return {}
-    estimates = getattr(theta, "estimates", None)
-    if isinstance(estimates, Mapping):
-        return {k: p["value"] for k, p in estimates.items() if k in model.parameters}
-    if isinstance(theta, Mapping):
-        return dict(theta)
-    return dict(zip(model.parameters, np.asarray(theta, dtype=float).tolist(), strict=True))
 
 
 def parse_range(value: Sequence[float], vary: str) -> tuple[float, float]:

@@ -135,3 +135,16 @@ def _values(theta: Any, parameters: tuple[str, ...]) -> Any:
     if isinstance(estimates, Mapping):
         return {k: p["value"] for k, p in estimates.items() if k in parameters}
     return theta
+
+
+def named_values(theta: Any, model: Model) -> dict[str, float]:
+    """Parameter values by name: of a mapping, a vector in the model's order or an estimate
+    result (its values of the model's parameters); none for None."""
+    if theta is None:
+        return {}
+    estimates = getattr(theta, "estimates", None)
+    if isinstance(estimates, Mapping):
+        return {k: p["value"] for k, p in estimates.items() if k in model.parameters}
+    if isinstance(theta, Mapping):
+        return dict(theta)
+    return dict(zip(model.parameters, np.asarray(theta, dtype=float).tolist(), strict=True))

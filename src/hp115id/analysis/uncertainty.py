@@ -29,7 +29,7 @@ from hp115id.analysis.orbit import (
     periodic_orbit,
     shoot,
 )
-from hp115id.analysis.setting import Setting
+from hp115id.analysis.setting import Setting, named_values
 from hp115id.errors import HP115Error, ParameterError
 from hp115id.model import Model
 from hp115id.results import Result, figure_of
@@ -196,7 +196,7 @@ def propagate_orbit_uncertainty(model: Model, estimate: Any, guess: Any = None,
     if draws < 0:
         raise ParameterError(f"draws must be >= 0, got {draws!r}")
     names, values, cov = _estimate_parts(model, estimate, parameters)
-    base = {**_base_values(theta, model), **dict(zip(names, values.tolist(), strict=True))}
+    base = {**named_values(theta, model), **dict(zip(names, values.tolist(), strict=True))}
     nominal = periodic_orbit(model, base, guess, inputs=inputs, constants=constants,
                              record=record, steps=steps)
     setting = Setting.of(model, base, inputs, constants, record)
@@ -220,14 +220,6 @@ class _Start:
     period: float
     values: FloatArray
     spread: float
-
-
-def _base_values(theta: Any, model: Model) -> dict[str, float]:
-    if theta is None:
-        return {}
-    if isinstance(theta, Mapping):
-        return dict(theta)
-    return dict(zip(model.parameters, np.asarray(theta, dtype=float).tolist(), strict=True))
 
 
 def _at(setting: Setting, names: Sequence[str], vector: FloatArray) -> Setting:
@@ -301,21 +293,20 @@ def _delta_method(setting: Setting, names: Sequence[str], values: FloatArray, co
 
 def _draw_row(setting: Setting, names: Sequence[str], vector: FloatArray, start: _Start,
               steps: int) -> dict[str, Any]:
-    row: dict[str, Any] = dict(zip(names, vector.tolist(), strict=True))
-    try:
+    try:  # (a cycle that collapses onto the equilibrium is a ShootingError)
         orbit = _followed_orbit(setting, names, start.values, vector, start.x0, start.period,
                                 start.spread, steps)
-        spread = float(np.max(np.ptp(orbit.samples, axis=0)))
-        found = spread > 1e-9 * (1.0 + float(np.max(np.abs(orbit.samples))))
     except HP115Error:
-        orbit, found = None, False
-    if orbit is not None and found:
-        row.update({"found": True, "stable": bool(orbit.stable),
-                    **_quantities(orbit)})
-    else:
-        row.update({"found": False, "stable": False, "period_s": math.nan,
-                    **{f"amp_{s}": math.nan for s in setting.states}})
-    return row
+        return _missing_row(names, vector, setting.states)
+    return {**dict(zip(names, vector.tolist(), strict=True)), "found": True,
+            "stable": bool(orbit.stable), **_quantities(orbit)}
+
+
+def _missing_row(names: Sequence[str], vector: FloatArray, states: Sequence[str]
+                 ) -> dict[str, Any]:
+    """A draw without a cycle (or whose worker failed)."""
+    return {**dict(zip(names, vector.tolist(), strict=True)), "found": False,
+            "stable": False, "period_s": math.nan, **{f"amp_{s}": math.nan for s in states}}
 
 
 def _montecarlo(model: Model, setting: Setting, names: Sequence[str], drawn: FloatArray,
@@ -340,8 +331,7 @@ def _montecarlo(model: Model, setting: Setting, names: Sequence[str], drawn: Flo
     with backend if hasattr(backend, "__enter__") else _nothing(backend) as running:
         done = run_tasks(orbit_task, tasks, running, chunk_size=max(1, len(tasks) // 50),
                          progress=progress, desc="orbit draws", name="orbit-uncertainty")
-    return [r if r is not None else {**dict(zip(names, d.tolist(), strict=True)),
-                                     "found": False, "stable": False, "period_s": math.nan}
+    return [r if r is not None else _missing_row(names, d, setting.states)
             for r, d in zip(done.results, drawn, strict=True)]
 
 

@@ -144,9 +144,9 @@ def model_support(records: list[str], model_file: str | Path, model: str = "hp11
                   plot: str | Path | None = None, quiet: bool = False) -> Outcome:
     """Which model do the coupled records support: each identified with the model file's
     nonlinear model and with the paper's equations, n1, n3, l1 against the truth."""
-    from hp115id.app import aircraft_from, finite, writable, write_json
+    from hp115id.app import aircraft_from, finite
+    from hp115id.app.study_outputs import study_outputs, write_study
     from hp115id.model_choice import model_support as study
-    from hp115id.report.figures import save_figure
 
     if not records:
         raise ParameterError("--record: give at least one record of the coupled equations")
@@ -155,21 +155,10 @@ def model_support(records: list[str], model_file: str | Path, model: str = "hp11
     for path in (*records, model_file):
         if not Path(path).is_file():
             raise ParameterError(f"{path}: not found")
-    if out_file is not None:
-        output(out_file, (".json",))
-    if table is not None:
-        output(table, (".md", ".csv"), "--table")
-    if plot is not None:
-        writable(Path(plot).with_suffix(".png"))
+    study_outputs(out_file, table, plot)
     result = study(aircraft_from(aircraft), records, model_file, model, t_end,
                    progress=not quiet)
-    written = write_json(result, out_file)
-    if table is not None:
-        from hp115id.app.figure_tasks import write_table
-
-        written += write_table(result.to_frame(), Path(table).with_suffix(""), "%.5g")
-    if plot is not None:
-        written += save_figure(result.plot(), Path(plot))
+    written = write_study(result, out_file, table, plot, "%.5g")
     lines = [f"{r.record} {r.parameter}: truth {r.truth:.4g}; coupled model {r.coupled_value:.4g}"
              f" ({r.coupled_z:+.1f} se), paper's model {r.paper_value:.4g} ({r.paper_z:+.1f} se)"
              for r in result.to_frame().itertuples()]

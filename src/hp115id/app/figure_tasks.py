@@ -189,8 +189,10 @@ def _branch_file(path: str | Path) -> Any:
     from hp115id.limitcycle.continuation import Branch
 
     source = Path(path)
-    if source.suffix.lower() == ".json" and "orbits" in read_json(source, "branch"):
-        return OrbitBranch.read(source)
+    if source.suffix.lower() == ".json":
+        data = read_json(source, "branch")
+        if isinstance(data, dict) and "orbits" in data:
+            return OrbitBranch.from_json_object(data, str(source))
     return read_result(Branch, source)
 
 

@@ -171,28 +171,17 @@ def coupling_study(aircraft: str | Path | None = None, alpha_deg: float = 21.0,
                    plot: str | Path | None = None, quiet: bool = False) -> Outcome:
     """What the averaging theory leaves out, one effect at a time: steady amplitudes of the
     coupled equations (hp115id.coupled) against the exact orbit of the paper's equations."""
+    from hp115id.app.study_outputs import study_outputs, write_study
     from hp115id.coupling_effects import coupling_study as study
-    from hp115id.report.figures import save_figure
 
     finite(alpha_deg, "--alpha-deg")
     if not finite(duration, "--duration") >= 180.0:
         raise ParameterError(f"--duration must be >= 180 s (each run's last 120 s are "
                              f"measured), got {duration!r}")
-    if out_file is not None:
-        output(out_file, (".json",))
-    if table is not None:
-        output(table, (".md", ".csv"), "--table")
-    if plot is not None:
-        writable(Path(plot).with_suffix(".png"))
+    study_outputs(out_file, table, plot)
     result = study(aircraft_from(aircraft), alpha_deg * DEG, variant, duration,
                    progress=not quiet)
-    written = write_json(result, out_file)
-    if table is not None:
-        from hp115id.app.figure_tasks import write_table
-
-        written += write_table(result.to_frame(), Path(table).with_suffix(""), "%.4g")
-    if plot is not None:
-        written += save_figure(result.plot(), Path(plot))
+    written = write_study(result, out_file, table, plot, "%.4g")
     lines = [f"{r.case}: sideslip {r.sideslip_deg:.2f} deg ({r.over_theory:.2f} of the "
              f"theory's), {r.frequency_hz:.3f} Hz" for r in result.to_frame().itertuples()]
     lines.append(f"wrote {', '.join(str(w) for w in written)}" if written else "")

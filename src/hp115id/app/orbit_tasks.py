@@ -94,6 +94,7 @@ def orbits(config: str | Path, model: str, vary: str, points: int = 100,
     or ``.json`` (the whole result, :meth:`OrbitBranch.read`)."""
     from hp115id.analysis.orbit import periodic_orbit
     from hp115id.analysis.orbit_continuation import continue_orbits
+    from hp115id.analysis.setting import named_values
     from hp115id.estimation.result import EstimationResult
     from hp115id.model import Model
 
@@ -111,9 +112,13 @@ def orbits(config: str | Path, model: str, vary: str, points: int = 100,
         found = found.with_integration(substeps=substeps)
     theta: dict[str, float] = {}
     if estimate is not None:
-        theta.update({k: p["value"] for k, p in EstimationResult.read(estimate).estimates.items()
-                      if k in found.parameters})
+        theta.update(named_values(EstimationResult.read(estimate), found))
     split_settings(found, {name: low}, "--vary")  # the quantity varied must be the model's
+    if state is not None and state not in found.states:
+        from hp115id.model.expressions import nearest
+
+        raise ParameterError(f"--state {state}: not a state of model {model}"
+                             + nearest(state, found.states) + f" (states: {list(found.states)})")
     given, inputs, constants = split_settings(found, _numbers(settings, "--set"))
     theta.update(given)
     near = _numbers(guess, "--guess")
@@ -122,11 +127,9 @@ def orbits(config: str | Path, model: str, vary: str, points: int = 100,
     if period_s is not None:
         if not period_s > 0:
             raise ParameterError(f"--period-s must be > 0 s, got {period_s!r}")
-        at = dict(theta)
-        where = at if name in found.parameters else constants if name not in found.inputs \
-            else inputs
-        where[name] = low
-        start = periodic_orbit(found, at, near, period_s, inputs=inputs, constants=constants,
+        at, held, fixed = dict(theta), dict(inputs), dict(constants)  # the quantity at FROM
+        (at if name in found.parameters else held if name in found.inputs else fixed)[name] = low
+        start = periodic_orbit(found, at, near, period_s, inputs=held, constants=fixed,
                                record=source)
     try:
         branch = continue_orbits(found, theta, name, (low, high), points, start=start,
@@ -161,8 +164,6 @@ def _write(branch: Any, out: str | Path | None, plot: str | Path | None,
     if plot is not None:
         from hp115id.report.figures import save_figure
 
-        if state is not None and f"amp_{state}" not in branch.frame:
-            raise ParameterError(f"--state {state}: not a state of model {branch.model}")
         written += save_figure(branch.plot(state=state), Path(plot))
     return written
 
@@ -194,9 +195,9 @@ def coupled_cycles(records: list[str], model_file: str | Path,
     """The coupled equations' own limit cycle at each record's alpha (an exact orbit of the
     model file's equations) against the records extrapolated and the paper's equations.
     ``extrapolations``: ``RECORD=JSON`` of ``hp115id extrapolate`` (else extrapolated)."""
-    from hp115id.app import aircraft_from, labelled, positive, write_json
+    from hp115id.app import aircraft_from, labelled, positive
+    from hp115id.app.study_outputs import study_outputs, write_study
     from hp115id.coupled_cycles import coupled_cycles as study
-    from hp115id.report.figures import save_figure
 
     if not records:
         raise ParameterError("--record: give at least one record of the coupled equations")
@@ -204,22 +205,11 @@ def coupled_cycles(records: list[str], model_file: str | Path,
     for path in (*records, model_file):
         if not Path(path).is_file():
             raise ParameterError(f"{path}: not found")
-    if out_file is not None:
-        output(out_file, (".json",))
-    if table is not None:
-        output(table, (".md", ".csv"), "--table")
-    if plot is not None:
-        writable(Path(plot).with_suffix(".png"))
+    study_outputs(out_file, table, plot)
     done = labelled(extrapolations, "RECORD=JSON")
     result = study(aircraft_from(aircraft), records, model_file, model, done,
                    settle_s=settle_s, tail_s=min(200.0, settle_s / 4), progress=not quiet)
-    written = write_json(result, out_file)
-    if table is not None:
-        from hp115id.app.figure_tasks import write_table
-
-        written += write_table(result.to_frame(), Path(table).with_suffix(""), "%.6g")
-    if plot is not None:
-        written += save_figure(result.plot(), Path(plot))
+    written = write_study(result, out_file, table, plot, "%.6g")
     lines = [f"{r.record}: orbit {r.orbit_beta_rad:.5f} rad, period {r.orbit_period_s:.4f} s, "
              f"{'stable' if r.stable else 'unstable'}; flown {r.simulated_beta_rad:.5f}; "
              f"record extrapolated {r.refined_beta_rad:.5f} (sqrt 3: {r.sqrt3_beta_rad:.5f}); "

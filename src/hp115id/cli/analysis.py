@@ -8,7 +8,19 @@ from typing import Annotated
 import typer
 
 from hp115id.app import orbit_tasks
-from hp115id.cli.common import AircraftOpt, JsonOpt, JsonOutOpt, QuietOpt, app, emit
+from hp115id.cli.common import (
+    AircraftOpt,
+    CoupledModelFileOpt,
+    CoupledRecordsOpt,
+    JsonOpt,
+    JsonOutOpt,
+    PlotOpt,
+    QuietOpt,
+    SectionOpt,
+    TableOpt,
+    app,
+    emit,
+)
 
 
 @app.command()
@@ -57,23 +69,17 @@ def orbits(
 
 @app.command("coupled-cycles")
 def coupled_cycles(
-    records: Annotated[list[Path], typer.Option(
-        "--record", help="A record of the coupled equations (CSV with its JSON sidecar); "
-        "repeatable.")],
-    model_file: Annotated[Path, typer.Option(
-        help="TOML with the coupled equations as a [models.NAME] section.")]
-    = Path("pipelines/hp115_coupled_model.toml"),
-    model: Annotated[str, typer.Option(help="The section's name.")] = "hp115_coupled",
+    records: CoupledRecordsOpt,
+    model_file: CoupledModelFileOpt = Path("pipelines/hp115_coupled_model.toml"),
+    model: SectionOpt = "hp115_coupled",
     aircraft: AircraftOpt = None,
     extrapolations: Annotated[list[str] | None, typer.Option(
         "--extrapolation", help="RECORD=JSON of `hp115id extrapolate --out` (RECORD the "
         "file's stem), used instead of extrapolating the record again.")] = None,
     settle_s: Annotated[float, typer.Option(
         help="How long the model is flown to steady state (s).")] = 1500.0,
-    table: Annotated[Path | None, typer.Option(
-        help="Also write the table here (Markdown and CSV).")] = None,
-    plot: Annotated[Path | None, typer.Option(
-        help="Also draw the figure here (path without extension: PNG + SVG).")] = None,
+    table: TableOpt = None,
+    plot: PlotOpt = None,
     as_json: JsonOpt = False,
     out_file: JsonOutOpt = None,
     quiet: QuietOpt = False,

@@ -47,6 +47,16 @@ def _root(version: bool = typer.Option(False, "--version", callback=_version,
     """Flight-test records to aerodynamic derivatives and Dutch-roll limit cycles (HP 115)."""
 
 
+TableOpt = Annotated[Path | None, typer.Option(
+    help="Also write the table here (Markdown and CSV).")]
+PlotOpt = Annotated[Path | None, typer.Option(
+    help="Also draw the figure here (path without extension: PNG + SVG).")]
+CoupledRecordsOpt = Annotated[list[Path], typer.Option(
+    "--record", help="A record of the coupled equations (CSV with its JSON sidecar); "
+    "repeatable.")]
+CoupledModelFileOpt = Annotated[Path, typer.Option(
+    help="TOML with the coupled equations as a [models.NAME] section.")]
+SectionOpt = Annotated[str, typer.Option(help="The section's name.")]
 JobsOpt = Annotated[int | None, typer.Option(
     "--jobs", help="Local worker processes (joblib); with --scheduler local, its workers.")]
 SchedulerOpt = Annotated[str | None, typer.Option(

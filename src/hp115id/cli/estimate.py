@@ -10,7 +10,20 @@ from typing import Annotated
 import typer
 
 from hp115id.app import estimate_tasks, fit_tasks
-from hp115id.cli.common import AircraftOpt, JsonOpt, JsonOutOpt, QuietOpt, VariantOpt, app, emit
+from hp115id.cli.common import (
+    AircraftOpt,
+    CoupledModelFileOpt,
+    CoupledRecordsOpt,
+    JsonOpt,
+    JsonOutOpt,
+    PlotOpt,
+    QuietOpt,
+    SectionOpt,
+    TableOpt,
+    VariantOpt,
+    app,
+    emit,
+)
 from hp115id.cli.limitcycle import Method
 from hp115id.estimation.methods import METHODS
 
@@ -43,19 +56,13 @@ def estimate(
 
 @app.command("model-support")
 def model_support(
-    records: Annotated[list[Path], typer.Option(
-        "--record", help="A record of the coupled equations (CSV with its JSON sidecar); "
-        "repeatable.")],
-    model_file: Annotated[Path, typer.Option(
-        help="TOML with the coupled equations as a [models.NAME] section.")]
-    = Path("pipelines/hp115_coupled_model.toml"),
-    model: Annotated[str, typer.Option(help="The section's name.")] = "hp115_coupled",
+    records: CoupledRecordsOpt,
+    model_file: CoupledModelFileOpt = Path("pipelines/hp115_coupled_model.toml"),
+    model: SectionOpt = "hp115_coupled",
     aircraft: AircraftOpt = None,
     t_end: Annotated[float, typer.Option(help="Window of every record from 0 (s).")] = 300.0,
-    table: Annotated[Path | None, typer.Option(
-        help="Also write the table here (Markdown and CSV).")] = None,
-    plot: Annotated[Path | None, typer.Option(
-        help="Also draw the figure here (path without extension: PNG + SVG).")] = None,
+    table: TableOpt = None,
+    plot: PlotOpt = None,
     as_json: JsonOpt = False,
     out_file: JsonOutOpt = None,
     quiet: QuietOpt = False,

@@ -66,21 +66,10 @@ class RecordModel(Protocol):
     def growth_warning(self, theta: FloatArray) -> str | None: ...
 
 
-@dataclass
-class LinearRecord:
-    """A linear state-space model on one record (perturbations as the model says)."""
+class _ModelNames:
+    """The names a record model takes from its model (states, outputs, parameters, start)."""
 
-    model: StateSpaceModel
-    t: FloatArray
-    w: FloatArray
-    z: FloatArray
-    hold: str
-    kernel: str
-    stabilized: dict[str, float | str] = field(default_factory=dict)
-
-    @property
-    def exact(self) -> bool:
-        return False
+    model: Any
 
     @property
     def states(self) -> tuple[str, ...]:
@@ -97,6 +86,23 @@ class LinearRecord:
     @property
     def start(self) -> dict[str, float]:
         return self.model.start
+
+
+@dataclass
+class LinearRecord(_ModelNames):
+    """A linear state-space model on one record (perturbations as the model says)."""
+
+    model: StateSpaceModel
+    t: FloatArray
+    w: FloatArray
+    z: FloatArray
+    hold: str
+    kernel: str
+    stabilized: dict[str, float | str] = field(default_factory=dict)
+
+    @property
+    def exact(self) -> bool:
+        return False
 
     def predict(self, theta: FloatArray, x0: FloatArray) -> FloatArray:
         """Outputs (P, n_out, N)."""
@@ -119,7 +125,7 @@ class LinearRecord:
 
 
 @dataclass
-class NonlinearRecord:
+class NonlinearRecord(_ModelNames):
     """An :class:`hp115id.Model` on one record, with an artificial stabilization gain."""
 
     model: Model
@@ -127,22 +133,6 @@ class NonlinearRecord:
     gain: FloatArray | None
     kernel: str
     stabilized: dict[str, float | str] = field(default_factory=dict)
-
-    @property
-    def states(self) -> tuple[str, ...]:
-        return self.model.states
-
-    @property
-    def outputs(self) -> tuple[str, ...]:
-        return self.model.outputs
-
-    @property
-    def parameters(self) -> tuple[str, ...]:
-        return self.model.parameters
-
-    @property
-    def start(self) -> dict[str, float]:
-        return self.model.start
 
     @property
     def exact(self) -> bool:
