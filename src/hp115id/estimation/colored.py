@@ -11,18 +11,21 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.fft import irfft, next_fast_len, rfft
 from scipy.linalg import toeplitz
 
 FloatArray = NDArray[np.float64]
 
 
 def residual_autocorrelation(residuals: FloatArray) -> FloatArray:
-    """Biased autocorrelation estimate ``R(k) = (1/N) sum v_i v_(i+k)``, k = 0..N-1 (by FFT)."""
+    """Biased autocorrelation estimate ``R(k) = (1/N) sum v_i v_(i+k)``, k = 0..N-1, of a
+    series (N,) or of every row of an array (..., N) at once (by FFT, zero-padded to a fast
+    length of at least ``2 N - 1``)."""
     v = np.asarray(residuals, dtype=float)
-    n = len(v)
-    size = 1 << (2 * n - 1).bit_length()
-    spectrum = np.fft.rfft(v, size)
-    return np.fft.irfft(spectrum * np.conj(spectrum), size)[:n] / n
+    n = v.shape[-1]
+    size = next_fast_len(2 * n - 1, real=True)
+    spectrum = rfft(v, size, axis=-1)
+    return np.asarray(irfft(spectrum * np.conj(spectrum), size, axis=-1)[..., :n] / n)
 
 
 def colored_covariance(X: FloatArray, residuals: FloatArray) -> FloatArray:

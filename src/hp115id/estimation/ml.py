@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.fft import irfft, next_fast_len, rfft
 from tqdm import tqdm
 
 from hp115id.errors import ParameterError
@@ -63,6 +64,7 @@ class MLFit:
     simulations: int
     history: list[float] = field(default_factory=list)
     noise_updates: int = 0
+    start_residuals: list[FloatArray] = field(default_factory=list)
 
 
 def _evaluate(problems: Sequence[Problem], thetas: FloatArray
@@ -130,14 +132,14 @@ def colored_information(sensitivities: Sequence[FloatArray], residuals: Sequence
     middle = np.zeros((n, n))
     for S, v in zip(sensitivities, residuals, strict=True):
         count = v.shape[1]
-        size = 1 << (2 * count - 1).bit_length()
-        r = np.stack([residual_autocorrelation(row) for row in v])  # (n_out, N)
+        size = next_fast_len(2 * count - 1, real=True)
+        r = residual_autocorrelation(v)                             # (n_out, N)
         circulant = np.zeros((v.shape[0], size))
         circulant[:, :count] = r
         circulant[:, size - count + 1:] = r[:, :0:-1]
-        spectrum = np.fft.rfft(circulant, axis=-1)                  # (n_out, F)
-        TS = np.fft.irfft(np.fft.rfft(S, size, axis=-1) * spectrum[None], size,
-                          axis=-1)[:, :, :count]                    # (n, n_out, N)
+        spectrum = rfft(circulant, axis=-1)                         # (n_out, F)
+        TS = irfft(rfft(S, size, axis=-1) * spectrum[None], size,
+                   axis=-1)[:, :, :count]                           # (n, n_out, N)
         middle += np.einsum("iok,o,jok->ij", S, Rinv**2, TS, optimize=True)
     return middle
 
@@ -227,8 +229,8 @@ def maximum_likelihood(problems: Sequence[Problem], names: Sequence[str], theta0
     theta = np.clip(np.asarray(theta0, dtype=float), lo, hi)
     steps = 1e-6 * np.maximum(np.abs(theta), 1e-3)
     ys, sims = _trial(problems, theta)
-    R = _noise([p.z - y[0] for p, y in zip(problems, ys, strict=True)]) \
-        if noise_cov is None else np.asarray(noise_cov, dtype=float)
+    start_residuals = [p.z - y[0] for p, y in zip(problems, ys, strict=True)]
+    R = _noise(start_residuals) if noise_cov is None else np.asarray(noise_cov, dtype=float)
     lam, history, converged, iteration, updates = 1e-3, [], False, 0, 0
     bar = tqdm(total=max_iter, desc="output error", unit="it", leave=False,
                disable=not progress)
@@ -283,7 +285,7 @@ def maximum_likelihood(problems: Sequence[Problem], names: Sequence[str], theta0
     cov = np.asarray(np.linalg.inv(M), dtype=float)
     cov_corrected = cov @ colored_information(sens, res, Rinv) @ cov
     return MLFit(theta, cov, cov_corrected, R, res, iteration, converged, sims, history,
-                 updates)
+                 updates, start_residuals)
 
 
 def _pinv(M: FloatArray) -> FloatArray:

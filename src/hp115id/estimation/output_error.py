@@ -182,22 +182,24 @@ class StateSpaceOutputError:
         self.stderr_corrected_ = dict(zip(names, np.sqrt(np.diag(fit.cov_corrected)).tolist(),
                                           strict=True))
         self.cov_ = pd.DataFrame(fit.cov, index=names, columns=names)
-        self.warnings_ = self._growth(layouts, list(named), fit.theta, theta0)
+        self.warnings_ = self._growth(layouts, list(named), fit, theta0)
         return self
 
-    def _growth(self, layouts: list[_Layout], records: list[str], theta: FloatArray,
+    def _growth(self, layouts: list[_Layout], records: list[str], fit: MLFit,
                 theta0: FloatArray) -> list[str]:
         """Plain output error on a model that grows over the record: a warning each for the
-        start and the estimate (stabilized fits are not warned)."""
+        start and the estimate (stabilized fits are not warned), from the outputs the fit
+        computed there."""
         if self.stabilization is not None:
             return []
         found = []
-        for label, vector in (("start", theta0), ("estimate", theta)):
-            for rec, lay in zip(records, layouts, strict=True):
+        for label, vector, residuals in (("start", theta0, fit.start_residuals),
+                                         ("estimate", fit.theta, fit.residuals)):
+            for rec, lay, res in zip(records, layouts, residuals, strict=True):
                 full = lay.base_theta.copy()
                 for g, j in lay.theta_slots:
                     full[j] = vector[g]
-                warning = lay.record.growth_warning(full)
+                warning = lay.record.growth_warning(full, (lay.z - res).T)
                 if warning:
                     found.append(f"output error ({label}, {rec}): {warning}")
                     break

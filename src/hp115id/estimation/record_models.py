@@ -63,7 +63,8 @@ class RecordModel(Protocol):
 
     def initial(self, state: str) -> float | None: ...
 
-    def growth_warning(self, theta: FloatArray) -> str | None: ...
+    def growth_warning(self, theta: FloatArray, outputs: FloatArray | None = None
+                       ) -> str | None: ...
 
 
 class _ModelNames:
@@ -118,7 +119,10 @@ class LinearRecord(_ModelNames):
             return float(self.z[self.model.outputs.index(state), 0])
         return None
 
-    def growth_warning(self, theta: FloatArray) -> str | None:
+    def growth_warning(self, theta: FloatArray, outputs: FloatArray | None = None
+                       ) -> str | None:
+        """Whether the model at ``theta`` is unstable over the record (its eigenvalues;
+        ``outputs`` is not needed)."""
         from hp115id.estimation.stabilization import growth_warning
 
         return growth_warning(self.model, theta, float(self.t[-1] - self.t[0]))
@@ -175,14 +179,21 @@ class NonlinearRecord(_ModelNames):
             return -math.inf
         return float(np.max(np.linalg.eigvals(p.fx).real))
 
-    def growth_warning(self, theta: FloatArray) -> str | None:
+    def growth_warning(self, theta: FloatArray, outputs: FloatArray | None = None
+                       ) -> str | None:
         """A nonlinear model may be unstable about its start and bounded (a limit cycle):
-        warn only when its simulation leaves the measurements' range tenfold."""
-        x0 = self.model.initial_state(self.bound)
-        try:
-            y = self.model.run(theta, self.bound, x0, gain=self.gain, kernel=self.kernel).Y
-        except ParameterError as exc:
-            return f"the model's simulation fails ({exc})"
+        warn only when its simulation leaves the measurements' range tenfold. ``outputs``
+        (N, n_out): the model's outputs at ``theta`` where the caller has them (a fit's
+        residuals), else the record is simulated from the model's initial state."""
+        if outputs is not None:
+            y = np.asarray(outputs, dtype=float)
+        else:
+            x0 = self.model.initial_state(self.bound)
+            try:
+                y = self.model.run(theta, self.bound, x0, gain=self.gain,
+                                   kernel=self.kernel).Y
+            except ParameterError as exc:
+                return f"the model's simulation fails ({exc})"
         z = np.asarray(self.bound.z)
         reach = np.max(np.abs(y - z[:1]), axis=0)
         measured = np.max(np.abs(z - z[:1]), axis=0) + 1e-12

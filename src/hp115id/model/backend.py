@@ -19,6 +19,7 @@ from hp115id.model.evaluate import evaluate_number
 from hp115id.model.filters import FilterPass, ReferenceFilters
 from hp115id.model.graph import run_tape
 from hp115id.model.integrate import Point, Simulation, integrate
+from hp115id.model.native import NativeTape, compile_tape
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -57,14 +58,50 @@ class ExpressionBackend(ReferenceFilters):
 
     exact_derivatives = True
 
-    def __init__(self, equations: Equations, start: Mapping[str, float]) -> None:
+    def __init__(self, equations: Equations, start: Mapping[str, float],
+                 native: bool = True) -> None:
         self.equations = equations
         self.name = equations.name
         self.states, self.inputs = equations.states, equations.inputs
         self.outputs, self.parameters = equations.outputs, equations.parameters
         self.start = dict(start)
-        self._f_args = equations.f.kernel_args()
-        self._h_args = equations.h.kernel_args()
+        self.native = native
+        self._programs: dict[str, tuple[IntArray, FloatArray]] = {}
+        self._machine_code: list[NativeTape] = []
+
+    def _args(self, which: str) -> tuple[IntArray, FloatArray]:
+        """``(program, template)`` of ``f`` or ``h`` for the compiled kernels, with the
+        tape's segments in machine code (:mod:`hp115id.model.native`) unless ``native`` is
+        False or llvmlite cannot; made on first use, once per process."""
+        found = self._programs.get(which)
+        if found is None:
+            function = self.equations.f if which == "f" else self.equations.h
+            code = compile_tape(function.tape) if self.native else None
+            if code is not None:
+                self._machine_code.append(code)
+            found = function.kernel_args(None if code is None else code.addresses)
+            self._programs[which] = found
+        return found
+
+    @property
+    def _f_args(self) -> tuple[IntArray, FloatArray]:
+        return self._args("f")
+
+    @property
+    def _h_args(self) -> tuple[IntArray, FloatArray]:
+        return self._args("h")
+
+    @property
+    def machine_code(self) -> bool:
+        """Whether the compiled kernels run this model's tapes as machine code (after the
+        first compiled evaluation; False before it and where llvmlite cannot)."""
+        return len(self._machine_code) == 2
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickled without the programs: their addresses belong to this process."""
+        state = dict(self.__dict__)
+        state["_programs"], state["_machine_code"] = {}, []
+        return state
 
     # ------------------------------------------------------------------ per record
     def constants_of(self, record: Mapping[str, FloatArray] | None) -> FloatArray:

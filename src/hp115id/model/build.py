@@ -33,7 +33,10 @@ PREDEFINED: dict[str, float] = {"pi": math.pi, "g0": 9.80665}
 #: Largest graph a model may make (nodes, derivatives included).
 MAX_NODES = 2_000_000
 #: Length of a program's header (:meth:`TapeFunction.program`).
-HEADER = 12
+HEADER = 16
+#: Where in a program's header the addresses of its compiled segments start
+#: (:mod:`hp115id.model.native`; 0 where a segment is interpreted).
+NATIVE_AT = 12
 
 
 @dataclass(frozen=True)
@@ -72,12 +75,14 @@ class TapeFunction:
         reg[self.tape.n_leaves:self.tape.first] = self.tape.numbers
         return reg
 
-    def program(self) -> IntArray:
+    def program(self, native: IntArray | None = None) -> IntArray:
         """The function as one integer array, what the compiled kernels take
         (:mod:`hp115id.model.kernels`, which names its layout): a header of counts and
-        offsets, then the op codes, the three operand registers, the roots' registers and
-        the Jacobians' entries. One array, not sixteen: numba counts references to every
-        array a call passes, and that, not the arithmetic, was most of a call's cost."""
+        offsets (and ``native``, the addresses of the tape's segments compiled by
+        :func:`hp115id.model.native.compile_tape`, valid in this process only), then the op
+        codes, the three operand registers, the roots' registers and the Jacobians' entries.
+        One array, not sixteen: numba counts references to every array a call passes, and
+        that, not the arithmetic, was most of a call's cost."""
         t = self.tape
         count, roots = len(t.op), t.roots[0]
         header = np.zeros(HEADER, dtype=np.int64)
@@ -88,11 +93,13 @@ class TapeFunction:
         header[8] = HEADER + 4 * count                      # the roots
         header[9] = header[8] + len(roots)                  # jx rows, cols, regs
         header[10] = header[9] + 3 * len(self.jx.rows)      # jp rows, cols, regs
+        if native is not None:
+            header[NATIVE_AT:NATIVE_AT + len(native)] = native
         return np.concatenate([header, *(np.asarray(b, dtype=np.int64) for b in body)])
 
-    def kernel_args(self) -> tuple[IntArray, FloatArray]:
+    def kernel_args(self, native: IntArray | None = None) -> tuple[IntArray, FloatArray]:
         """``(program, template)``: what the compiled kernels take."""
-        return self.program(), self.template()
+        return self.program(native), self.template()
 
 
 @dataclass(frozen=True)

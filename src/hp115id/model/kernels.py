@@ -40,15 +40,30 @@ from numpy.typing import NDArray
 
 from hp115id.kernel_cache import compiled
 from hp115id.kernel_ops import copy_1d, copy_2d
-from hp115id.model.build import HEADER
+from hp115id.model.build import HEADER, NATIVE_AT
+from hp115id.model.native import SEGMENTS, call_native
 
 FloatArray = NDArray[np.float64]
+
+
+@njit(cache=True)
+def _run_native(P: Any, start: int, stop: int, reg: FloatArray) -> None:  # pragma: no cover
+    """The compiled segments of ``P`` that instructions ``start`` to ``stop`` cover (those
+    are whole segments: the kernels run the prologue, the values, the Jacobians)."""
+    bounds = (0, P[2], P[3], P[4], P[0])
+    for s in range(SEGMENTS):
+        if start <= bounds[s] and bounds[s + 1] <= stop and bounds[s] < bounds[s + 1]:
+            call_native(P[NATIVE_AT + s], reg)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def run_tape(P: Any, start: int, stop: int, reg: FloatArray) -> None:  # pragma: no cover
     """Execute instructions ``start`` to ``stop`` of program ``P`` into the register file
-    ``reg`` (the layout of :meth:`hp115id.model.build.TapeFunction.program`)."""
+    ``reg`` (the layout of :meth:`hp115id.model.build.TapeFunction.program`): by its
+    compiled segments where it has them (:mod:`hp115id.model.native`), else interpreted."""
+    if P[NATIVE_AT] != 0:
+        _run_native(P, start, stop, reg)
+        return
     count, first = P[0], P[1]
     base = HEADER
     for j in range(start, stop):
