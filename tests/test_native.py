@@ -1,7 +1,8 @@
-"""Tapes compiled to machine code (hp115id.model.native) against the interpreter they replace:
-every operation of the language at ordinary points and at the edges of its domain (NaN,
-infinities, zero, outside [-1, 1]), whole simulations with sensitivities, and a model that is
-pickled (its addresses belong to the process that compiled them)."""
+"""Tapes compiled to machine code (hp115id.model.native) that the compiled kernels run, against
+the numpy reference: every operation of the language at ordinary points and at the edges of
+its domain (NaN, infinities, zero, outside [-1, 1]), whole simulations with sensitivities, a
+model that is pickled (its addresses belong to the process that compiled them) and one whose
+tapes cannot be compiled (it runs the reference)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import math
 import pickle
 
 import numpy as np
+import pytest
 
 from hp115id.model import Model
 from hp115id.model.native import compile_tape, tape_ir
@@ -33,10 +35,14 @@ def _pair(native: bool) -> Model:
 
 
 def _same(x: np.ndarray, y: np.ndarray) -> None:
-    np.testing.assert_allclose(x, y, rtol=1e-15, atol=0.0, equal_nan=True)
+    """Equal to rounding: numpy's sin, exp, ... may differ from the C library's in the last
+    bit, and the reference sums the Jacobian products in another order."""
+    finite = np.abs(y[np.isfinite(y)])
+    scale = float(finite.max()) if finite.size else 1.0
+    np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-13 * scale, equal_nan=True)
 
 
-def test_every_operation_is_the_interpreters_at_the_edges_of_its_domain() -> None:
+def test_every_operation_is_the_references_at_the_edges_of_its_domain() -> None:
     native, interpreted = _pair(True), _pair(False)
     theta = native.theta()
     for a, b in itertools.product(EDGES, EDGES):
@@ -51,7 +57,7 @@ def test_every_operation_is_the_interpreters_at_the_edges_of_its_domain() -> Non
     assert native.backend.machine_code and not interpreted.backend.machine_code
 
 
-def test_a_simulation_with_sensitivities_is_the_interpreters() -> None:
+def test_a_simulation_with_sensitivities_is_the_references() -> None:
     from tests.test_model import WING_ROCK, wing_rock_record
 
     runs = []
@@ -96,3 +102,17 @@ def test_the_ir_has_one_function_per_segment_and_no_call_but_the_c_librarys() ->
         "sin", "cos", "tan", "asin", "acos", "atan", "exp", "log", "tanh", "atan2", "pow"))}
     code = compile_tape(tape)
     assert code is not None and np.all(code.addresses != 0)
+
+
+def test_a_model_whose_tapes_cannot_be_compiled_runs_the_reference(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from tests.test_model import WING_ROCK, wing_rock_record
+
+    expected = Model(**WING_ROCK)
+    bound = expected.bind(wing_rock_record())
+    want = expected.run(expected.theta(), bound, expected.initial_state(bound)).Y
+    monkeypatch.setattr("hp115id.model.backend.compile_tape", lambda tape: None)
+    model = Model(**WING_ROCK)
+    got = model.run(model.theta(), bound, model.initial_state(bound)).Y
+    assert not model.backend.machine_code and not model.backend.native
+    _same(got, want)

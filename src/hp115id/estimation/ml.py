@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.fft import irfft, next_fast_len, rfft
+from scipy.fft import next_fast_len, rfft
 from tqdm import tqdm
 
 from hp115id.errors import ParameterError
@@ -126,8 +126,13 @@ def _normal_equations(sens: Sequence[FloatArray], res: Sequence[FloatArray],
 
 def colored_information(sensitivities: Sequence[FloatArray], residuals: Sequence[FloatArray],
                         Rinv: FloatArray) -> FloatArray:
-    """``sum_o S_o^T T(r_o) S_o / R_o^2`` over records (Morelli-Klein middle factor); the
-    symmetric Toeplitz products by one batched FFT of every output's circulant embedding."""
+    """``sum_o S_o^T T(r_o) S_o / R_o^2`` over records (Morelli-Klein middle factor).
+
+    ``T(r_o)`` is the leading block of the symmetric circulant ``C`` whose first column is
+    ``r_o`` and its mirror, zero-padded to a length ``L >= 2N - 1``; for columns padded with
+    zeros ``x' T y = x' C y = (1/L) sum_k conj(X_k) Lambda_k Y_k`` (Parseval), ``Lambda`` the
+    real spectrum of ``C``: one real FFT of the sensitivities and one complex product, the
+    half spectrum's interior bins counted twice."""
     n = sensitivities[0].shape[0]
     middle = np.zeros((n, n))
     for S, v in zip(sensitivities, residuals, strict=True):
@@ -137,10 +142,14 @@ def colored_information(sensitivities: Sequence[FloatArray], residuals: Sequence
         circulant = np.zeros((v.shape[0], size))
         circulant[:, :count] = r
         circulant[:, size - count + 1:] = r[:, :0:-1]
-        spectrum = rfft(circulant, axis=-1)                         # (n_out, F)
-        TS = irfft(rfft(S, size, axis=-1) * spectrum[None], size,
-                   axis=-1)[:, :, :count]                           # (n, n_out, N)
-        middle += np.einsum("iok,o,jok->ij", S, Rinv**2, TS, optimize=True)
+        spectrum = rfft(circulant, axis=-1).real                    # (n_out, F)
+        twice = np.full(spectrum.shape[1], 2.0)
+        twice[0] = 1.0
+        if size % 2 == 0:
+            twice[-1] = 1.0
+        weights = (spectrum * twice[None] * (Rinv**2)[:, None]).ravel() / size
+        spectra = rfft(S, size, axis=-1).reshape(n, -1)             # (n, n_out F)
+        middle += ((spectra.conj() * weights[None]) @ spectra.T).real
     return middle
 
 

@@ -5,8 +5,9 @@ Python functions), compiled with their exact Jacobians, integrated with their se
 - :mod:`~hp115id.model.spec`: the ``[models.NAME]`` section of a nonlinear model;
 - :mod:`~hp115id.model.graph`, :mod:`~hp115id.model.build`: the equations as one graph, their
   derivatives, the tape;
-- :mod:`~hp115id.model.kernels`: the compiled tape interpreter and RK4 with sensitivities;
-  :mod:`~hp115id.model.integrate` its numpy reference;
+- :mod:`~hp115id.model.native`: a model's tape as machine code (llvmlite);
+  :mod:`~hp115id.model.kernels`: RK4 with sensitivities and the filters' passes on it;
+  :mod:`~hp115id.model.integrate` their numpy reference;
 - :mod:`~hp115id.model.backend`, :mod:`~hp115id.model.functions`: evaluating a model written
   as equations or given as functions;
 - :mod:`~hp115id.model.model`: :class:`Model`, what the rest of hp115id uses.

@@ -69,32 +69,38 @@ class ExpressionBackend(ReferenceFilters):
         self._programs: dict[str, tuple[IntArray, FloatArray]] = {}
         self._machine_code: list[NativeTape] = []
 
-    def _args(self, which: str) -> tuple[IntArray, FloatArray]:
-        """``(program, template)`` of ``f`` or ``h`` for the compiled kernels, with the
-        tape's segments in machine code (:mod:`hp115id.model.native`) unless ``native`` is
-        False or llvmlite cannot; made on first use, once per process."""
-        found = self._programs.get(which)
-        if found is None:
-            function = self.equations.f if which == "f" else self.equations.h
-            code = compile_tape(function.tape) if self.native else None
-            if code is not None:
-                self._machine_code.append(code)
-            found = function.kernel_args(None if code is None else code.addresses)
-            self._programs[which] = found
-        return found
+    def _kernel(self, kernel: str, where: str) -> str:
+        """``"compiled"`` (the numba kernels on the model's tapes in machine code,
+        :mod:`hp115id.model.native`, compiled here on first use, once per process) or
+        ``"reference"`` (numpy): as asked, and the reference where ``native`` is False or
+        llvmlite cannot compile the tapes (the kernels run machine code only)."""
+        if check_kernel(kernel, where) == "reference" or not self.native:
+            return "reference"
+        for which, function in (("f", self.equations.f), ("h", self.equations.h)):
+            if which in self._programs:
+                continue
+            code = compile_tape(function.tape)
+            if code is None:
+                self.native = False
+                return "reference"
+            self._machine_code.append(code)
+            self._programs[which] = function.kernel_args(code.addresses)
+        return "compiled"
 
     @property
     def _f_args(self) -> tuple[IntArray, FloatArray]:
-        return self._args("f")
+        """``(program, template)`` of ``f`` for the kernels (after :meth:`_kernel`)."""
+        return self._programs["f"]
 
     @property
     def _h_args(self) -> tuple[IntArray, FloatArray]:
-        return self._args("h")
+        return self._programs["h"]
 
     @property
     def machine_code(self) -> bool:
-        """Whether the compiled kernels run this model's tapes as machine code (after the
-        first compiled evaluation; False before it and where llvmlite cannot)."""
+        """Whether this model's tapes have been compiled to machine code in this process
+        (on its first compiled evaluation; False before it, with ``native = False``, and
+        where llvmlite cannot, when the numpy reference runs instead)."""
         return len(self._machine_code) == 2
 
     def __getstate__(self) -> dict[str, Any]:
@@ -121,9 +127,9 @@ class ExpressionBackend(ReferenceFilters):
                 for s, e in self.equations.initial.items()}
 
     # ------------------------------------------------------------------ evaluation
-    def _registers(self, function: TapeFunction, args: tuple[Any, Any], x: FloatArray,
-                   u: FloatArray, t: float, theta: FloatArray, konst: FloatArray,
-                   level: int, kernel: str) -> FloatArray:
+    def _registers(self, which: str, function: TapeFunction, x: FloatArray, u: FloatArray,
+                   t: float, theta: FloatArray, konst: FloatArray, level: int, kernel: str
+                   ) -> FloatArray:
         tape = function.tape
         stop = tape.stops[level]
         if kernel == "reference":
@@ -134,8 +140,9 @@ class ExpressionBackend(ReferenceFilters):
         ready("point")
         reg = np.empty(tape.size)
         c = kernel_array
-        point_kernel(args[0], args[1], len(self.states), len(self.inputs), c(x), c(u), float(t),
-                     c(theta), c(konst), stop, reg)
+        program, template = self._programs[which]
+        point_kernel(program, template, len(self.states), len(self.inputs), c(x), c(u),
+                     float(t), c(theta), c(konst), stop, reg)
         return reg
 
     def point(self, x: FloatArray, u: FloatArray, t: float, theta: FloatArray,
@@ -146,13 +153,13 @@ class ExpressionBackend(ReferenceFilters):
         n, m, ny, k = (len(self.states), len(self.inputs), len(self.outputs),
                        len(self.parameters))
         level = 2 if jacobians else 0
+        kernel = self._kernel(kernel, "point")
         parts: dict[str, FloatArray | None] = {}
-        for name, function, args, rows in (("f", self.equations.f, self._f_args, n),
-                                            ("h", self.equations.h, self._h_args, ny)):
+        for name, function, rows in (("f", self.equations.f, n), ("h", self.equations.h, ny)):
             if name not in which:
                 parts[name] = np.zeros(rows)
                 continue
-            reg = self._registers(function, args, x, u, t, theta, konst, level, kernel)
+            reg = self._registers(name, function, x, u, t, theta, konst, level, kernel)
             parts[name] = reg[function.tape.roots[0]]
             if jacobians:
                 parts[f"{name}x"] = function.jx.dense(reg, (rows, n))
@@ -166,7 +173,7 @@ class ExpressionBackend(ReferenceFilters):
                  ) -> Simulation:
         """A record integrated (see :func:`~hp115id.model.kernels.simulate_kernel`)."""
         n, ny = len(self.states), len(self.outputs)
-        if check_kernel(kernel, "simulate") == "reference":
+        if self._kernel(kernel, "simulate") == "reference":
             def at(x: FloatArray, uu: FloatArray, tt: float, which: str, jac: bool) -> Point:
                 return self.point(x, uu, tt, theta, konst, jac, which, "reference")
 
@@ -192,7 +199,7 @@ class ExpressionBackend(ReferenceFilters):
             ) -> FilterPass:
         """The augmented-state EKF over a record (:func:`~hp115id.model.kernels.
         ekf_kernel`, or its numpy reference)."""
-        if check_kernel(kernel, "ekf") == "reference":
+        if self._kernel(kernel, "ekf") == "reference":
             return super().ekf(theta, konst, free, t, u, z, substeps, zoh, xa0, P0, Qd, R)
         from hp115id.model.kernels import ekf_kernel, ready
 
@@ -215,7 +222,7 @@ class ExpressionBackend(ReferenceFilters):
                          t1: float, substeps: int, zoh: bool, kernel: str = "compiled"
                          ) -> tuple[FloatArray, IntArray]:
         """Augmented points over one interval, compiled unless ``kernel="reference"``."""
-        if check_kernel(kernel, "ukf") == "reference":
+        if self._kernel(kernel, "ukf") == "reference":
             return super().propagate_points(theta, konst, free, sigmas, u0, u1, t0, t1,
                                             substeps, zoh)
         from hp115id.model.kernels import propagate_points_kernel, ready
@@ -234,7 +241,7 @@ class ExpressionBackend(ReferenceFilters):
                        sigmas: FloatArray, u: FloatArray, t: float, kernel: str = "compiled"
                        ) -> tuple[FloatArray, IntArray]:
         """The augmented points' outputs, compiled unless ``kernel="reference"``."""
-        if check_kernel(kernel, "ukf") == "reference":
+        if self._kernel(kernel, "ukf") == "reference":
             return super().measure_points(theta, konst, free, sigmas, u, t)
         from hp115id.model.kernels import measure_points_kernel, ready
 

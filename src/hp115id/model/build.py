@@ -35,7 +35,7 @@ MAX_NODES = 2_000_000
 #: Length of a program's header (:meth:`TapeFunction.program`).
 HEADER = 16
 #: Where in a program's header the addresses of its compiled segments start
-#: (:mod:`hp115id.model.native`; 0 where a segment is interpreted).
+#: (:mod:`hp115id.model.native`; the kernels run only programs that have them).
 NATIVE_AT = 12
 
 

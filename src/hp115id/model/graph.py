@@ -13,9 +13,9 @@ functions take the derivative of the branch they are on: ``d|a| = sign(a) da``, 
 comparison's derivative is 0.
 
 :meth:`Graph.tape` orders the nodes that some roots need into a :class:`Tape`: flat integer
-arrays that :mod:`hp115id.model.kernels` interprets in compiled code (one loop over
-instructions, no Python per operation), and :func:`run_tape` interprets in numpy (the
-reference). The roots come in groups, and the tape is laid out group by group, so running
+arrays that :mod:`hp115id.model.native` compiles to machine code for the kernels of
+:mod:`hp115id.model.kernels`, and :func:`run_tape` interprets in numpy (the reference).
+The roots come in groups, and the tape is laid out group by group, so running
 its first ``stops[0]`` instructions gives the first group (the equations) without their
 Jacobians.
 
@@ -397,7 +397,7 @@ _NUMPY_BINARY: dict[str, Callable[[FloatArray, FloatArray], FloatArray]] = {
 def run_tape(tape: Tape, leaves: FloatArray, stop: int | None = None) -> FloatArray:
     """The registers (size, ...) after the first ``stop`` instructions (default all), in
     numpy: ``leaves`` (n_leaves, ...) may carry trailing batch dimensions. The reference
-    of the compiled interpreter."""
+    of the tape's machine code (:mod:`hp115id.model.native`)."""
     leaves = np.asarray(leaves, dtype=float)
     shape = leaves.shape[1:]
     reg = np.empty((tape.size, *shape))

@@ -1,18 +1,21 @@
-"""Compiled kernels for models written as equations: the tape interpreter, RK4 integration of
-a record with the exact sensitivities of the discrete solution, and point evaluations.
+"""Compiled kernels for models written as equations: RK4 integration of a record with the
+exact sensitivities of the discrete solution, the filters' passes, and point evaluations.
 
 A model function travels as a program (one int64 array,
 :meth:`hp115id.model.build.TapeFunction.program`: a header ``[count, first, prologue,
-stop_value, stop_jacobian, n_roots, n_jx, n_jp, roots_at, jx_at, jp_at, 0]``, then the op
-codes, the operand registers ``a``, ``b``, ``c``, the roots' registers, the Jacobians' rows,
-columns and registers) and a template register file (the numbers in place). Registers hold
-the leaves in the order states (``n``), inputs (``m``), parameters, constants, time. The
-interpreter is compiled once for every model (the model is data to it), so a new model costs
-no compilation. The tape's prologue (what depends on the parameters and constants only) runs
-once whenever the parameters are set, the rest at every stage. The interpreter and the
-register loads are inlined into :func:`_evaluate` (one copy: twice as fast as a call per
-evaluation, which made numba count references to every array it passed); inlining more
-multiplies the first compilation (about 33 s for the simulation alone against 9 s).
+stop_value, stop_jacobian, n_roots, n_jx, n_jp, roots_at, jx_at, jp_at, 0, segment
+addresses x 4]``, then the op codes, the operand registers ``a``, ``b``, ``c``, the roots'
+registers, the Jacobians' rows, columns and registers) and a template register file (the
+numbers in place). Registers hold the leaves in the order states (``n``), inputs (``m``),
+parameters, constants, time. The tape itself runs as the model's machine code
+(:mod:`hp115id.model.native`: four straight-line functions, one per segment, called through
+their addresses in the header), so these kernels are compiled once for every model and a new
+model costs only its tapes' compilation by llvmlite (tens of milliseconds). The tape's
+prologue (what depends on the parameters and constants only) runs once whenever the
+parameters are set, the rest at every stage. Until 2026-12 the tape was interpreted here (a
+branch on each op code, about 2.5 ns an instruction, and the interpreter inlined into every
+kernel: a third of their compilation); the numpy interpreter :func:`hp115id.model.graph.
+run_tape` stays as the reference, and what runs where llvmlite cannot compile.
 
 Integration (:func:`simulate_kernel`): classical RK4 over each sample interval, split into
 ``substeps`` steps, with the inputs linear between samples (FVSysID's ``ruku4``: the input at
@@ -40,98 +43,23 @@ from numpy.typing import NDArray
 
 from hp115id.kernel_cache import compiled
 from hp115id.kernel_ops import copy_1d, copy_2d
-from hp115id.model.build import HEADER, NATIVE_AT
-from hp115id.model.native import SEGMENTS, call_native
+from hp115id.model.build import NATIVE_AT
+from hp115id.model.native import call_native
 
 FloatArray = NDArray[np.float64]
 
 
-@njit(cache=True)
-def _run_native(P: Any, start: int, stop: int, reg: FloatArray) -> None:  # pragma: no cover
-    """The compiled segments of ``P`` that instructions ``start`` to ``stop`` cover (those
-    are whole segments: the kernels run the prologue, the values, the Jacobians)."""
-    bounds = (0, P[2], P[3], P[4], P[0])
-    for s in range(SEGMENTS):
-        if start <= bounds[s] and bounds[s + 1] <= stop and bounds[s] < bounds[s + 1]:
-            call_native(P[NATIVE_AT + s], reg)
-
-
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, inline="always")
 def run_tape(P: Any, start: int, stop: int, reg: FloatArray) -> None:  # pragma: no cover
-    """Execute instructions ``start`` to ``stop`` of program ``P`` into the register file
-    ``reg`` (the layout of :meth:`hp115id.model.build.TapeFunction.program`): by its
-    compiled segments where it has them (:mod:`hp115id.model.native`), else interpreted."""
-    if P[NATIVE_AT] != 0:
-        _run_native(P, start, stop, reg)
-        return
-    count, first = P[0], P[1]
-    base = HEADER
-    for j in range(start, stop):
-        o = P[base + j]
-        x = reg[P[base + count + j]]
-        bj = P[base + 2 * count + j]
-        cj = P[base + 3 * count + j]
-        if o == 2:
-            r = x * reg[bj]
-        elif o == 0:
-            r = x + reg[bj]
-        elif o == 1:
-            r = x - reg[bj]
-        elif o == 3:
-            r = x / reg[bj]
-        elif o == 4:
-            r = -x
-        elif o == 5:
-            r = x * x
-        elif o == 6:
-            r = x ** reg[bj]
-        elif o == 7:
-            r = math.sin(x)
-        elif o == 8:
-            r = math.cos(x)
-        elif o == 9:
-            r = math.tan(x)
-        elif o == 10:
-            r = math.asin(x) if -1.0 <= x <= 1.0 else math.nan
-        elif o == 11:
-            r = math.acos(x) if -1.0 <= x <= 1.0 else math.nan
-        elif o == 12:
-            r = math.atan(x)
-        elif o == 13:
-            r = math.atan2(x, reg[bj])
-        elif o == 14:
-            r = math.sqrt(x) if x >= 0.0 else math.nan
-        elif o == 15:
-            r = math.exp(x)
-        elif o == 16:
-            r = math.log(x) if x > 0.0 else (-math.inf if x == 0.0 else math.nan)
-        elif o == 17:
-            r = math.tanh(x)
-        elif o == 18:
-            r = abs(x)
-        elif o == 19:
-            r = 1.0 if x > 0.0 else (-1.0 if x < 0.0 else x)
-        elif o == 20:
-            y = reg[bj]
-            r = x if x <= y else (y if y < x else math.nan)
-        elif o == 21:
-            y = reg[bj]
-            r = x if x >= y else (y if y > x else math.nan)
-        elif o == 22:
-            r = reg[bj] if x != 0.0 else reg[cj]
-        elif o == 23:
-            r = 1.0 if x < reg[bj] else 0.0
-        elif o == 24:
-            r = 1.0 if x <= reg[bj] else 0.0
-        elif o == 25:
-            r = 1.0 if x > reg[bj] else 0.0
-        elif o == 26:
-            r = 1.0 if x >= reg[bj] else 0.0
-        elif o == 27:
-            r = 1.0 if x == reg[bj] else 0.0
-        else:
-            r = 1.0 if x != reg[bj] else 0.0
-        reg[first + j] = r
+    """The compiled segments of ``P`` that instructions ``start`` to ``stop`` cover."""
+    if start <= 0 and P[2] <= stop:
+        call_native(P[NATIVE_AT], reg)
+    if start <= P[2] and P[3] <= stop:
+        call_native(P[NATIVE_AT + 1], reg)
+    if start <= P[3] and P[4] <= stop:
+        call_native(P[NATIVE_AT + 2], reg)
+    if start <= P[4] and P[0] <= stop:
+        call_native(P[NATIVE_AT + 3], reg)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -512,9 +440,11 @@ def point_kernel(F: Any, TF: FloatArray, n: int, m: int, x: FloatArray, u: Float
     run_tape(F, 0, stop, reg)
 
 
-def _example() -> tuple[Any, Any, int, FloatArray, FloatArray, FloatArray, Any]:
-    """A one-state model's tapes and arrays of the types the wrappers pass."""
+def _example() -> tuple[Any, Any, int, FloatArray, FloatArray, FloatArray, Any, Any]:
+    """A one-state model's programs and arrays of the types the wrappers pass, and its
+    machine code (which the caller keeps while it calls the kernels)."""
     from hp115id.model.build import compile_equations
+    from hp115id.model.native import compile_tape
     from hp115id.model.spec import NonlinearModelSpec
 
     spec = NonlinearModelSpec.model_validate({"states": ["x"], "inputs": ["u"],
@@ -522,12 +452,16 @@ def _example() -> tuple[Any, Any, int, FloatArray, FloatArray, FloatArray, Any]:
                                               "outputs": {"y": "x"}})
     eq = compile_equations(spec, "warm-up")
     konst = np.zeros(len(eq.constants))
-    return (eq.f.kernel_args(), eq.h.kernel_args(), eq.f.tape.size, konst,
-            np.array([0.0, 0.1]), np.zeros((2, 1)), np.zeros(1, dtype=np.int64))
+    codes = [compile_tape(eq.f.tape), compile_tape(eq.h.tape)]
+    if codes[0] is None or codes[1] is None:
+        raise RuntimeError("llvmlite cannot compile a model's tapes on this machine")
+    return (eq.f.kernel_args(codes[0].addresses), eq.h.kernel_args(codes[1].addresses),
+            eq.f.tape.size, konst, np.array([0.0, 0.1]), np.zeros((2, 1)),
+            np.zeros(1, dtype=np.int64), codes)
 
 
 def _warm_simulate() -> None:
-    F, H, _, konst, t, u, pcol = _example()
+    F, H, _, konst, t, u, pcol, _code = _example()
     status = np.zeros(3, dtype=np.int64)
     for q in (0, 2):
         simulate_kernel(F[0], F[1], H[0], H[1], 1, 1, np.zeros(1), konst, t, u, np.zeros(1),
@@ -537,13 +471,13 @@ def _warm_simulate() -> None:
 
 
 def _warm_point() -> None:
-    F, _, size, konst, *_ = _example()
+    F, _, size, konst, _t, _u, _p, _code = _example()
     point_kernel(F[0], F[1], 1, 1, np.zeros(1), np.zeros(1), 0.0, np.zeros(1), konst, 1,
                  np.empty(size))
 
 
 def _warm_points() -> None:
-    F, H, _, konst, _, _, pcol = _example()
+    F, H, _, konst, _t, _u, pcol, _code = _example()
     status = np.zeros(3, dtype=np.int64)
     sig = np.zeros((3, 2))
     propagate_points_kernel(F[0], F[1], 1, 1, np.zeros(1), konst, pcol, sig, np.zeros(1),
@@ -553,7 +487,7 @@ def _warm_points() -> None:
 
 
 def _warm_ekf() -> None:
-    F, H, _, konst, t, u, pcol = _example()
+    F, H, _, konst, t, u, pcol, _code = _example()
     status = np.zeros(3, dtype=np.int64)
     na = 2
     ekf_kernel(F[0], F[1], H[0], H[1], 1, 1, np.zeros(1), konst, pcol, t, u,

@@ -1,27 +1,25 @@
 """A tape compiled to machine code (LLVM, through llvmlite, which numba is built on).
 
-The compiled kernels (:mod:`hp115id.model.kernels`) interpret a model's tape: one loop over
-its instructions, each a branch on the op code and a load and a store through the register
-file, about 2.5 ns an instruction on this machine. The same instructions written out as one
-straight-line LLVM function run five to ten times as fast, and cost a few tens of
-milliseconds to compile for each model, against seconds for numba to compile a kernel
-specialised to one model (which would also defeat numba's cache of the kernels, shared by
-every model).
+The compiled kernels (:mod:`hp115id.model.kernels`) run a model's tape as straight-line
+machine code: :func:`compile_tape` writes each segment of the tape (the prologue, the values,
+the Jacobians in the states and parameters, the Jacobians in the inputs: the ranges the
+kernels run) as a function ``void segment(double *registers)`` and compiles it, a few tens of
+milliseconds for each model. The kernels call a segment through :func:`call_native` (a numba
+intrinsic: an indirect call of an address they receive as data, the program's header), so
+they are compiled once for every model and stay in numba's cache. An interpreter of the tape
+in the kernels (a branch on each op code) cost about 2.5 ns an instruction, three to five
+times the machine code, and a third of the kernels' compilation; a kernel specialised to each
+model would cost numba seconds to compile for every model.
 
-:func:`compile_tape` writes each segment of a tape (the prologue, the values, the Jacobians in
-the states and parameters, the Jacobians in the inputs: the ranges the kernels run) as a
-function ``void segment(double *registers)`` doing exactly the interpreter's operations in its
-order, with its answers to the edge cases (``asin`` outside [-1, 1], ``sqrt`` and ``log`` of
-negatives, ``min``/``max`` of a NaN), so the two agree to the last bit (tested). The kernels
-call a segment through :func:`call_native` (a numba intrinsic: an indirect call of an address
-they receive as data, so the kernels compile once for every model and stay cached) wherever
-the program carries the segment's address (:meth:`hp115id.model.build.TapeFunction.program`),
-and interpret it where it does not (address 0: llvmlite could not compile it, or the caller
-asked for the interpreter).
+The functions do exactly the operations of the numpy reference
+(:func:`hp115id.model.graph.run_tape`) in its order, with its answers to the edge cases
+(``asin`` outside [-1, 1], ``sqrt`` and ``log`` of negatives, ``min``/``max`` of a NaN,
+``where`` of a NaN), and call the C library's functions (as numba's ``math`` does); the tests
+compare the two at every operation's domain edges.
 
 An address is valid only in the process that compiled it: a program with addresses is never
 written anywhere, and :class:`hp115id.model.backend.ExpressionBackend` compiles its tapes
-again when it is unpickled.
+again when it is unpickled; where llvmlite cannot compile them the model runs the reference.
 """
 
 from __future__ import annotations
@@ -117,7 +115,7 @@ class _Segment:
         return self._emit(f"call double @{function}({listed})")
 
     def instruction(self, op: str, x: str, y: str, z: str) -> str:
-        """The IR of one instruction on operands ``x, y, z`` (as the interpreter does it)."""
+        """The IR of one instruction on operands ``x, y, z`` (as the numpy reference does it)."""
         nan, one = _literal(math.nan), _literal(1.0)
         if op in _BINARY:
             return self._emit(f"{_BINARY[op]} double {x}, {y}")
@@ -197,7 +195,7 @@ class NativeTape:
 
 def _libm_symbols(llvm: Any) -> None:
     """The C library's functions under the names the IR calls (the ones numba's ``math``
-    functions call too, so the compiled segments and the interpreter agree)."""
+    functions call too, so the compiled segments and numba agree)."""
     library = ctypes.CDLL(ctypes.util.find_library("m") or "libm.so.6")
     for name in (*_LIBM_UNARY, *_LIBM_BINARY):
         address = ctypes.cast(getattr(library, name), ctypes.c_void_p).value
@@ -223,5 +221,5 @@ def compile_tape(tape: Any) -> NativeTape | None:
         addresses = np.array([engine.get_function_address(f"segment{s}")
                               for s in range(SEGMENTS)], dtype=np.int64)
     except Exception:  # any failure (an llvmlite without a native target) leaves the
-        return None    # interpreter in charge
+        return None    # numpy reference in charge
     return NativeTape(addresses, engine)
