@@ -301,3 +301,21 @@ def test_ekf_prediction_with_ramped_inputs_is_rk4(kernel: str) -> None:
         predicted.append(x)
     np.testing.assert_allclose(-est.innovations_.T, np.array(predicted), rtol=1e-9,
                                atol=1e-12)
+
+
+def test_the_kernels_eigenvalue_floor_is_numpys() -> None:
+    """The linear EKF kernel raises a covariance's eigenvalues to a floor by Jacobi rotations
+    (no LAPACK in the kernel): the same matrix as numpy's eigh, for sizes 1 to 13."""
+    from hp115id.estimation.ekf_kernel import _floor_eigenvalues
+
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 3, 5, 8, 13):
+        for _ in range(10):
+            a = rng.normal(size=(n, n))
+            p = a + a.T
+            p[0, 0] -= 3.0
+            values, vectors = np.linalg.eigh(p)
+            expected = (vectors * np.maximum(values, 1e-3)) @ vectors.T
+            got = p.copy()
+            _floor_eigenvalues(got, 1e-3)
+            np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12 * np.abs(p).max())

@@ -25,6 +25,7 @@ Signals are ``(x, w, x[power_state] ** power_exp)`` with w the inputs and the co
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -222,15 +223,52 @@ def _positive_definite(p: FloatArray, low: FloatArray) -> bool:  # pragma: no co
 
 
 @njit(cache=True)
+def _rotate(a: FloatArray, v: FloatArray, i: int, j: int) -> None:  # pragma: no cover
+    """One Jacobi rotation zeroing ``a[i, j]`` (``a <- J' a J``, ``v <- v J``)."""
+    n = a.shape[0]
+    theta = (a[j, j] - a[i, i]) / (2.0 * a[i, j])
+    t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+    c = 1.0 / math.sqrt(t * t + 1.0)
+    s = t * c
+    for k in range(n):
+        ki, kj = a[k, i], a[k, j]
+        a[k, i], a[k, j] = c * ki - s * kj, s * ki + c * kj
+    for k in range(n):
+        ik, jk = a[i, k], a[j, k]
+        a[i, k], a[j, k] = c * ik - s * jk, s * ik + c * jk
+    for k in range(n):
+        ki, kj = v[k, i], v[k, j]
+        v[k, i], v[k, j] = c * ki - s * kj, s * ki + c * kj
+
+
+@njit(cache=True)
 def _floor_eigenvalues(p: FloatArray, floor: float) -> None:  # pragma: no cover - compiled
-    """``p`` (symmetric) with its eigenvalues raised to at least ``floor``, in place."""
-    values, vectors = np.linalg.eigh(p)
+    """``p`` (symmetric) with its eigenvalues raised to at least ``floor``, in place. The
+    eigenvalues by cyclic Jacobi rotations, not ``np.linalg.eigh``: numba compiles its LAPACK
+    binding (about a second) in every process that compiles the kernel, for a step that runs
+    only when a covariance has lost its positive definiteness."""
     n = p.shape[0]
+    a, v = p.copy(), np.zeros((n, n))
+    for i in range(n):
+        v[i, i] = 1.0
+    for _ in range(100):
+        off, total = 0.0, 0.0
+        for i in range(n):
+            for j in range(n):
+                total += a[i, j] * a[i, j]
+                if i != j:
+                    off += a[i, j] * a[i, j]
+        if off <= 1e-32 * total:
+            break
+        for i in range(n - 1):
+            for j in range(i + 1, n):
+                if a[i, j] != 0.0:
+                    _rotate(a, v, i, j)
     for i in range(n):
         for j in range(n):
             acc = 0.0
             for k in range(n):
-                acc += vectors[i, k] * max(values[k], floor) * vectors[j, k]
+                acc += v[i, k] * max(a[k, k], floor) * v[j, k]
             p[i, j] = acc
 
 
@@ -379,7 +417,9 @@ def ekf_pass_kernel(x: FloatArray, p: FloatArray, q: FloatArray, r: FloatArray,
             for j in range(ny):
                 s_cov[i, j] = hpht[i, j] + r[i, j]
         if not _invert(s_cov, s_inv):
-            s_inv[:] = np.nan
+            for i in range(ny):
+                for j in range(ny):
+                    s_inv[i, j] = np.nan
         _small_product(pht, s_inv, gain)  # K = P H' S^-1
         for i in range(ny):
             acc = z[step, i]

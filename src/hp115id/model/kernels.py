@@ -42,7 +42,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from hp115id.kernel_cache import compiled
-from hp115id.kernel_ops import copy_1d, copy_2d
+from hp115id.kernel_ops import copy_1d, copy_2d, matmul, matmul_bt
 from hp115id.model.build import NATIVE_AT
 from hp115id.model.native import call_native
 
@@ -271,8 +271,12 @@ def _gain(P: FloatArray, Hm: FloatArray, R: FloatArray, K: FloatArray,
     """``K = P H' (H P H' + R)^-1`` by Cholesky of the innovation covariance ``Sm``
     (filled); False when it is not positive definite."""
     na, ny = P.shape[0], Hm.shape[0]
-    PH = P @ Hm.T
-    copy_2d(Sm, Hm @ PH + R)
+    PH = np.empty((na, ny))
+    matmul_bt(P, Hm, PH)
+    matmul(Hm, PH, Sm)
+    for i in range(ny):
+        for j in range(ny):
+            Sm[i, j] += R[i, j]
     L = np.zeros((ny, ny))
     for i in range(ny):
         for j in range(i + 1):
@@ -336,7 +340,7 @@ def ekf_kernel(F: Any, TF: FloatArray, H: Any, TH: FloatArray, n: int, m: int,
     work = _work(n, m, na)
     y, Hm = np.empty(ny), np.empty((ny, na))
     K, Sm = np.empty((na, ny)), np.empty((ny, ny))
-    eye = np.eye(na)
+    left, right, KR = np.empty((na, na)), np.empty((na, na)), np.empty((na, ny))
     # a runtime bool, not the literal True: the callees then share simulate_kernel's
     # compiled (and cached) specialisation instead of compiling one for Literal[bool]
     with_sens = na >= 0
@@ -357,7 +361,8 @@ def ekf_kernel(F: Any, TF: FloatArray, H: Any, TH: FloatArray, n: int, m: int,
                 return
             copy_2d(Phi[:n, :], S)
             dt = t[k] - t[k - 1]
-            P = Phi @ P @ Phi.T
+            matmul(Phi, P, left)
+            matmul_bt(left, Phi, P)
             for i in range(na):
                 P[i, i] += Qd[i] * dt
             copy_1d(xa[:n], x)
@@ -370,10 +375,23 @@ def ekf_kernel(F: Any, TF: FloatArray, H: Any, TH: FloatArray, n: int, m: int,
             return
         for o in range(ny):
             innovations[k, o] = z[k, o] - y[o]
-        xa += K @ innovations[k]
-        IKH = eye - K @ Hm
-        P = IKH @ P @ IKH.T + K @ R @ K.T
-        P = 0.5 * (P + P.T)
+        for i in range(na):
+            for o in range(ny):
+                xa[i] += K[i, o] * innovations[k, o]
+        # Joseph form: P = (I - K H) P (I - K H)' + K R K', then symmetrised
+        matmul(K, Hm, left)
+        for i in range(na):
+            for j in range(na):
+                left[i, j] = (1.0 if i == j else 0.0) - left[i, j]
+        matmul(left, P, right)
+        matmul_bt(right, left, P)
+        matmul(K, R, KR)
+        matmul_bt(KR, K, right)
+        for i in range(na):
+            for j in range(i + 1):
+                value = 0.5 * (P[i, j] + P[j, i] + right[i, j] + right[j, i])
+                P[i, j] = value
+                P[j, i] = value
         for i in range(na):
             if P[i, i] < 1e-300:
                 P[i, i] = 1e-300
