@@ -32,6 +32,21 @@ from hp115id.estimation.state_space import StateSpaceModel
 FloatArray = NDArray[np.float64]
 
 
+class _SigmaPoints(MerweScaledSigmaPoints):
+    """filterpy's Merwe points, the ``2 n`` of them formed at once (filterpy forms them one
+    by one in a Python loop, and takes scipy's Cholesky: the same LAPACK factor, with more
+    checks around it; the points are the same)."""
+
+    def sigma_points(self, x: Any, P: Any) -> FloatArray:
+        x, P = np.asarray(x, dtype=float).ravel(), np.atleast_2d(P)
+        n = self.n
+        if x.size != n:
+            raise ValueError(f"expected size(x) {n}, but size is {x.size}")
+        lambda_ = self.alpha**2 * (n + self.kappa) - n
+        U = np.linalg.cholesky((lambda_ + n) * P).T  # the upper factor, as filterpy's
+        return np.vstack([x[None], x[None] + U, x[None] - U])
+
+
 class AugmentedStateUKF(UnscentedKalmanFilter):
     """filterpy's UKF on ``(x, theta_free)`` of a state-space model.
 
@@ -52,7 +67,7 @@ class AugmentedStateUKF(UnscentedKalmanFilter):
 
     def __init__(self, model: StateSpaceModel, free: Sequence[int], theta: FloatArray) -> None:
         n, k = len(model.states), len(free)
-        points = MerweScaledSigmaPoints(n + k, alpha=1.0, beta=2.0, kappa=0.0)
+        points = _SigmaPoints(n + k, alpha=1.0, beta=2.0, kappa=0.0)
         super().__init__(dim_x=n + k, dim_z=len(model.outputs), dt=1.0, hx=self._hx,
                          fx=self._fx, points=points)
         self.model, self.n = model, n
