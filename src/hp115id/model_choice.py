@@ -6,11 +6,14 @@ their limit cycles. Here the records made with the coupled equations (the bundle
 (``pipelines/hp115_coupled_model.toml``, a nonlinear :class:`hp115id.Model`) and with the
 paper's Eqs. (1a)-(1e) (:func:`hp115id.estimation.hp115_model.hp115_spec`). Each estimates
 n1, n3, l1 and the initial sideslip by output error (RK4 with the exact sensitivities for the
-model file, the integrating-factor RK4 for the paper's), started from the augmented-state
-EKF's estimates on the same model: on a 300-s oscillation output error's cost is so sharp in
-the frequency (l1 sets it through the inertia coupling) that it must start within about a per
-cent, where the filter, sequential, needs no such luck. Both start from the same round
-numbers (the model file's ``start``), never from the truth.
+model file, the integrating-factor RK4 for the paper's). On a 300-s oscillation output
+error's cost is so sharp in the frequency (l1 sets it through the inertia coupling) that it
+must start within about a per cent: the paper's model starts from the augmented-state EKF's
+estimates on it (the filter, sequential, needs no such luck), and the model file from the
+paper's model's output-error estimates (a continuation from the simpler model, whose fit
+matches the records' frequency: on every bundled record it reaches the optimum the model
+file's own EKF led to, within 1e-4 standard errors, without the EKF's compilation). Both
+start from the same round numbers (the model file's ``start``), never from the truth.
 
 The answer: the records support the model that made them. The coupled model finds n1, n3 and
 l1 within two of its standard errors on every record; the paper's model, to make the same
@@ -120,20 +123,29 @@ class ModelSupport(Result):
                 f"{worst.get('paper', float('nan')):.1f})")
 
 
-def _fit(model: Any, frame: pd.DataFrame, start: Mapping[str, float],
-         measurement_sd: Mapping[str, float], linear_spec: bool) -> Any:
-    """The EKF on the three parameters, then output error from its estimates."""
+def _fit_paper(spec: Any, frame: pd.DataFrame, start: Mapping[str, float],
+               measurement_sd: Mapping[str, float]) -> Any:
+    """The paper's model: the EKF on the three parameters, then output error from its
+    estimates."""
     from hp115id.estimation.ekf import ExtendedKalmanEstimator
-    from hp115id.estimation.model_kalman import ModelExtendedKalman
     from hp115id.estimation.output_error import StateSpaceOutputError
 
     prior = {"n1": 0.02, "n3": 1.0, "l1": 0.1}
-    filters = ExtendedKalmanEstimator if linear_spec else ModelExtendedKalman
-    ekf = filters(model, list(PARAMETERS), dict(start), prior, dict(measurement_sd)
-                  ).fit(frame)
-    begun = {**start, **ekf.params_}
+    ekf = ExtendedKalmanEstimator(spec, list(PARAMETERS), dict(start), prior,
+                                  dict(measurement_sd)).fit(frame)
+    return StateSpaceOutputError(spec, [*PARAMETERS, "beta0"], (), {**start, **ekf.params_},
+                                 hold="zoh").fit(frame)
+
+
+def _fit_coupled(model: Any, frame: pd.DataFrame, start: Mapping[str, float],
+                 paper: Any) -> Any:
+    """The model file: output error from the paper's model's estimates of the three
+    parameters (the module docstring says why)."""
+    from hp115id.estimation.output_error import StateSpaceOutputError
+
+    begun = {**start, **{name: paper.params_[name] for name in PARAMETERS}}
     return StateSpaceOutputError(model, [*PARAMETERS, "beta0"], (), begun,
-                                 hold="zoh" if linear_spec else "linear").fit(frame)
+                                 hold="linear").fit(frame)
 
 
 def model_support(aircraft: Aircraft, records: Sequence[str | Path], model_file: str | Path,
@@ -175,9 +187,9 @@ def model_support(aircraft: Aircraft, records: Sequence[str | Path], model_file:
         truth = {"n1": float(fc.n[0]), "n3": float(fc.n[1]), "l1": float(fc.l[0])}
         sd = {o: float(meta["noise_std"][o]) for o in OUTPUTS}
         side = {"side_scale": aircraft.variant(str(meta["variant"])).side_force_scale}
-        for label, model, linear in (("coupled", coupled, False),
-                                     ("paper", hp115_spec(fc), True)):
-            fitted = _fit(model, frame, {**start, **({} if linear else side)}, sd, linear)
+        paper = _fit_paper(hp115_spec(fc), frame, start, sd)
+        for label, fitted in (("coupled", _fit_coupled(coupled, frame, {**start, **side}, paper)),
+                              ("paper", paper)):
             assert fitted.fit_ is not None
             for name in PARAMETERS:
                 value, se = fitted.params_[name], fitted.stderr_[name]
