@@ -9,7 +9,9 @@ import shutil
 import subprocess
 from html.parser import HTMLParser
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pytest
 
 from hp115id.app.pipeline_tasks import run_stage_task
@@ -327,3 +329,28 @@ def test_figure_text_stays_text_in_the_svg(tmp_path: Path) -> None:
     assert "sideslip β [deg]" in text and "<text" in text
     assert 'id="DejaVuSans-' not in text and png.stat().st_size > 0  # no glyph paths
     assert plt.rcParams["svg.fonttype"] == before
+
+
+def test_long_lines_are_simplified_in_the_svg_only(tmp_path: Path) -> None:
+    """A record's thousands of samples per line are simplified to half a point in the SVG
+    (smaller files, quicker PDFs); the PNG and the global rc settings are as matplotlib's."""
+    import matplotlib.pyplot as plt
+
+    from hp115id.report.figures import save_figure
+
+    before = plt.rcParams["path.simplify_threshold"]
+    t = np.linspace(0.0, 30.0, 3000)
+    noisy = np.sin(t) + 0.05 * np.random.default_rng(0).normal(size=t.size)
+
+    def figure() -> Any:
+        fig, ax = plt.subplots(figsize=(7, 3))
+        ax.plot(t, noisy)
+        ax.set_xlabel("time [s]")
+        return fig
+
+    default = tmp_path / "default.svg"
+    figure().savefig(default, format="svg", dpi=130, bbox_inches="tight")
+    svg = next(p for p in save_figure(figure(), tmp_path / "f") if p.suffix == ".svg")
+    assert svg.stat().st_size < 0.8 * default.stat().st_size
+    assert plt.rcParams["path.simplify_threshold"] == before
+    plt.close("all")
