@@ -21,7 +21,7 @@ if TYPE_CHECKING:
 #: matplotlib settings of the SVG files: text as text, and lines simplified to half a point
 #: (0.18 mm; matplotlib's default is a ninth): a flight record's thousands of samples per line
 #: come out a third smaller, and the PDF reports, which draw the SVGs, print a third faster.
-SVG_STYLE = {"svg.fonttype": "none", "path.simplify_threshold": 0.5}
+SVG_STYLE: dict[Any, Any] = {"svg.fonttype": "none", "path.simplify_threshold": 0.5}
 
 
 def save_figure(fig: Figure, stem: str | Path) -> list[Path]:
@@ -30,7 +30,7 @@ def save_figure(fig: Figure, stem: str | Path) -> list[Path]:
     written = []
     for ext in ("png", "svg"):
         target = stem.with_suffix(f".{ext}")
-        style = SVG_STYLE if ext == "svg" else {}
+        style: dict[Any, Any] | None = SVG_STYLE if ext == "svg" else None
         with atomic_write(target, "wb") as handle, plt.rc_context(style):
             fig.savefig(handle, format=ext, dpi=130, bbox_inches="tight",
                         metadata={"Date": None} if ext == "svg" else None)
