@@ -32,8 +32,9 @@ def copy_2d(dst: Any, src: Any) -> None:  # pragma: no cover - compiled
 
 @njit(cache=True)
 def matmul(a: Any, b: Any, out: Any) -> None:  # pragma: no cover - compiled
-    """``out = a @ b`` (2-D; ``out`` another array than ``a`` and ``b``). Loops, not ``@``:
-    numba compiles its BLAS binding for ``@`` (most of a second) in every kernel using it."""
+    """``out = a @ b`` (2-D; ``out`` another array than ``a`` and ``b``; ``b`` may be a
+    transposed view, ``matmul(a, b.T, out)``). Loops, not ``@``: numba compiles its BLAS
+    binding for ``@`` (most of a second) in every kernel using it."""
     for i in range(a.shape[0]):
         for j in range(b.shape[1]):
             acc = 0.0
@@ -41,13 +42,3 @@ def matmul(a: Any, b: Any, out: Any) -> None:  # pragma: no cover - compiled
                 acc += a[i, k] * b[k, j]
             out[i, j] = acc
 
-
-@njit(cache=True)
-def matmul_bt(a: Any, b: Any, out: Any) -> None:  # pragma: no cover - compiled
-    """``out = a @ b.T`` (2-D; ``out`` another array than ``a`` and ``b``)."""
-    for i in range(a.shape[0]):
-        for j in range(b.shape[0]):
-            acc = 0.0
-            for k in range(a.shape[1]):
-                acc += a[i, k] * b[j, k]
-            out[i, j] = acc

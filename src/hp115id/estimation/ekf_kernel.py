@@ -33,7 +33,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from hp115id.kernel_cache import compiled
-from hp115id.kernel_ops import copy_1d, copy_2d
+from hp115id.kernel_ops import copy_1d, copy_2d, matmul
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -111,17 +111,6 @@ def _input_terms(c: FloatArray, n: int, w: FloatArray, out: FloatArray
         for j in range(w.shape[0]):
             acc += c[i, n + j] * w[j]
         out[i] = acc
-
-
-@njit(cache=True, fastmath=FAST)
-def _small_product(a: FloatArray, b: FloatArray, out: FloatArray
-                   ) -> None:  # pragma: no cover - compiled
-    for i in range(a.shape[0]):
-        for j in range(b.shape[1]):
-            acc = 0.0
-            for q in range(a.shape[1]):
-                acc += a[i, q] * b[q, j]
-            out[i, j] = acc
 
 
 @njit(cache=True, fastmath=FAST)
@@ -412,7 +401,7 @@ def ekf_pass_kernel(x: FloatArray, p: FloatArray, q: FloatArray, r: FloatArray,
         for j in range(ny):
             for i in range(na):
                 pht[i, j] = pht_rows[j, i]
-        _small_product(h, pht, hpht)  # H P H'
+        matmul(h, pht, hpht)  # H P H'
         for i in range(ny):
             for j in range(ny):
                 s_cov[i, j] = hpht[i, j] + r[i, j]
@@ -420,7 +409,7 @@ def ekf_pass_kernel(x: FloatArray, p: FloatArray, q: FloatArray, r: FloatArray,
             for i in range(ny):
                 for j in range(ny):
                     s_inv[i, j] = np.nan
-        _small_product(pht, s_inv, gain)  # K = P H' S^-1
+        matmul(pht, s_inv, gain)  # K = P H' S^-1
         for i in range(ny):
             acc = z[step, i]
             for j in range(ns):

@@ -42,7 +42,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from hp115id.kernel_cache import compiled
-from hp115id.kernel_ops import copy_1d, copy_2d, matmul, matmul_bt
+from hp115id.kernel_ops import copy_1d, copy_2d, matmul
 from hp115id.model.build import NATIVE_AT
 from hp115id.model.native import call_native
 
@@ -272,7 +272,7 @@ def _gain(P: FloatArray, Hm: FloatArray, R: FloatArray, K: FloatArray,
     (filled); False when it is not positive definite."""
     na, ny = P.shape[0], Hm.shape[0]
     PH = np.empty((na, ny))
-    matmul_bt(P, Hm, PH)
+    matmul(P, Hm.T, PH)
     matmul(Hm, PH, Sm)
     for i in range(ny):
         for j in range(ny):
@@ -362,7 +362,7 @@ def ekf_kernel(F: Any, TF: FloatArray, H: Any, TH: FloatArray, n: int, m: int,
             copy_2d(Phi[:n, :], S)
             dt = t[k] - t[k - 1]
             matmul(Phi, P, left)
-            matmul_bt(left, Phi, P)
+            matmul(left, Phi.T, P)
             for i in range(na):
                 P[i, i] += Qd[i] * dt
             copy_1d(xa[:n], x)
@@ -384,9 +384,9 @@ def ekf_kernel(F: Any, TF: FloatArray, H: Any, TH: FloatArray, n: int, m: int,
             for j in range(na):
                 left[i, j] = (1.0 if i == j else 0.0) - left[i, j]
         matmul(left, P, right)
-        matmul_bt(right, left, P)
+        matmul(right, left.T, P)
         matmul(K, R, KR)
-        matmul_bt(KR, K, right)
+        matmul(KR, K.T, right)
         for i in range(na):
             for j in range(i + 1):
                 value = 0.5 * (P[i, j] + P[j, i] + right[i, j] + right[j, i])
