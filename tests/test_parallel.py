@@ -102,3 +102,20 @@ def test_backend_options_and_a_missing_dask(monkeypatch: pytest.MonkeyPatch) -> 
     with pytest.raises(ParameterError, match=r"pip install 'hp115id\[distributed\]'"), \
             DaskBackend("local"):
         pass
+
+
+def test_parallel_runs_ask_for_one_blas_thread_unless_told(monkeypatch: pytest.MonkeyPatch
+                                                             ) -> None:
+    """With --jobs workers filling the cores, each worker's BLAS is asked for one thread; a
+    count the user set stays."""
+    import os
+
+    from hp115id.pipeline_scheduler import BLAS_THREADS, single_threaded_blas
+
+    for name in BLAS_THREADS:  # set, then deleted: restored as it was after the test
+        monkeypatch.setenv(name, "placeholder")
+        monkeypatch.delenv(name)
+    monkeypatch.setenv("OMP_NUM_THREADS", "4")
+    single_threaded_blas()
+    assert os.environ["OPENBLAS_NUM_THREADS"] == "1" and os.environ["MKL_NUM_THREADS"] == "1"
+    assert os.environ["OMP_NUM_THREADS"] == "4"

@@ -18,12 +18,16 @@ from __future__ import annotations
 
 import importlib
 import multiprocessing
+import os
 from collections.abc import Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from hp115id.pipeline import Pipeline, Stage, StageReport, TaskRunner
+
+#: The BLAS libraries' thread counts (read when numpy and scipy load their OpenBLAS).
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 #: Imported by the parent before it forks, so that no worker imports them again.
 PRELOAD = ("numpy", "scipy.integrate", "scipy.optimize", "scipy.signal", "scipy.linalg",
@@ -38,6 +42,16 @@ def preload() -> None:
             importlib.import_module(name)
         except ImportError:
             continue
+
+
+def single_threaded_blas() -> None:
+    """One BLAS thread in each process, unless the environment says otherwise: with
+    ``--jobs`` workers already filling the cores, numpy's and scipy's OpenBLAS each start a
+    thread per core in every worker and those threads compete for the same cores (a fresh
+    ``make all`` took 58-64 s with them, 55-56 s without). Effective only before numpy is
+    imported (the command line calls it first); a process that has numpy keeps its BLAS."""
+    for name in BLAS_THREADS:
+        os.environ.setdefault(name, "1")
 
 
 def _run_in_worker(pipe: Pipeline, name: str, run_task: TaskRunner,

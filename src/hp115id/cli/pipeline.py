@@ -31,7 +31,12 @@ def run(
     quiet: QuietOpt = False,
 ) -> None:
     """Run every out-of-date stage of a pipeline (what `make all` does), then print one line
-    per stage: what ran, how long, where the output is."""
+    per stage: what ran, how long, where the output is. With more than one job each worker's
+    BLAS runs one thread (unless OPENBLAS_NUM_THREADS or OMP_NUM_THREADS says otherwise)."""
+    if jobs > 1:
+        from hp115id.pipeline_scheduler import single_threaded_blas
+
+        single_threaded_blas()
     outcome = pipeline_tasks.run(config, stage, force, makefile, list_stages, summary, quiet,
                                  jobs)
     quiet_run = quiet and not (makefile or list_stages or summary)
