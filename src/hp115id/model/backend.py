@@ -54,7 +54,19 @@ class Backend(Protocol):
 
 
 class ExpressionBackend(ReferenceFilters):
-    """A model written as equations (:class:`~hp115id.model.build.Equations`)."""
+    """A model written as equations (:class:`~hp115id.model.build.Equations`).
+
+    Parameters
+    ----------
+    equations : Equations
+        The compiled equations (tapes and Jacobians).
+    start : mapping
+        Start values of the parameters.
+    native : bool
+        Run the compiled kernels on the tapes in machine code (:mod:`hp115id.model.native`,
+        compiled on the first compiled evaluation in a process); False runs the numpy
+        reference wherever the compiled kernels were asked for.
+    """
 
     exact_derivatives = True
 
