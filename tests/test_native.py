@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from hp115id.model import Model
-from hp115id.model.native import compile_tape, tape_ir
+from hp115id.model.native import NativeUnavailable, compile_tape, tape_ir
 
 ONE_EACH = {"add": "a + b", "sub": "a - b", "mul": "a*b", "div": "a/b", "neg": "-a",
             "square": "a**2", "pow": "a**b", "sin": "sin(a)", "cos": "cos(a)",
@@ -101,7 +101,7 @@ def test_the_ir_has_one_function_per_segment_and_no_call_but_the_c_librarys() ->
     assert called <= {"llvm.fabs.f64", "llvm.sqrt.f64", *(f"hp115id_{f}" for f in (
         "sin", "cos", "tan", "asin", "acos", "atan", "exp", "log", "tanh", "atan2", "pow"))}
     code = compile_tape(tape)
-    assert code is not None and np.all(code.addresses != 0)
+    assert np.all(code.addresses != 0)
 
 
 def test_a_model_whose_tapes_cannot_be_compiled_runs_the_reference(
@@ -111,8 +111,24 @@ def test_a_model_whose_tapes_cannot_be_compiled_runs_the_reference(
     expected = Model(**WING_ROCK)
     bound = expected.bind(wing_rock_record())
     want = expected.run(expected.theta(), bound, expected.initial_state(bound)).Y
-    monkeypatch.setattr("hp115id.model.backend.compile_tape", lambda tape: None)
+
+    def unavailable(tape: object) -> None:
+        raise NativeUnavailable("RuntimeError: no native target")
+
+    monkeypatch.setattr("hp115id.model.backend.compile_tape", unavailable)
     model = Model(**WING_ROCK)
-    got = model.run(model.theta(), bound, model.initial_state(bound)).Y
+    with pytest.warns(RuntimeWarning, match="could not be compiled to machine code "
+                      r"\(RuntimeError: no native target\); the numpy reference runs"):
+        got = model.run(model.theta(), bound, model.initial_state(bound)).Y
     assert not model.backend.machine_code and not model.backend.native
     _same(got, want)
+
+
+def test_a_program_without_its_machine_code_is_refused() -> None:
+    """The kernels run nothing but the segments' machine code: a program without their
+    addresses would call address 0."""
+    tape_function = _pair(True).backend.equations.f
+    with pytest.raises(ValueError, match="needs the addresses of its 4 compiled segments"):
+        tape_function.program(np.zeros(4, dtype=np.int64))
+    with pytest.raises(ValueError, match="needs the addresses"):
+        tape_function.program(np.ones(3, dtype=np.int64))

@@ -47,9 +47,10 @@ def preload() -> None:
 def single_threaded_blas() -> None:
     """One BLAS thread in each process, unless the environment says otherwise: with
     ``--jobs`` workers already filling the cores, numpy's and scipy's OpenBLAS each start a
-    thread per core in every worker and those threads compete for the same cores (a fresh
-    ``make all`` took 58-64 s with them, 55-56 s without). Effective only before numpy is
-    imported (the command line calls it first); a process that has numpy keeps its BLAS."""
+    thread per core in every worker and those threads compete for the same cores (five fresh
+    ``make all`` runs of one commit interleaved with as many at two threads: 62.0 s mean
+    against 69.5 s, on a noisy machine). Effective only before numpy is imported (the command
+    line calls it first); a process that has numpy keeps its BLAS."""
     for name in BLAS_THREADS:
         os.environ.setdefault(name, "1")
 

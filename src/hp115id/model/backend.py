@@ -7,6 +7,7 @@ sensitivities; :class:`hp115id.model.Model` and the estimators use only that.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from typing import Any, Protocol
 
@@ -19,7 +20,7 @@ from hp115id.model.evaluate import evaluate_number
 from hp115id.model.filters import FilterPass, ReferenceFilters
 from hp115id.model.graph import run_tape
 from hp115id.model.integrate import Point, Simulation, integrate
-from hp115id.model.native import NativeTape, compile_tape
+from hp115id.model.native import NativeTape, NativeUnavailable, compile_tape
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -91,8 +92,12 @@ class ExpressionBackend(ReferenceFilters):
         for which, function in (("f", self.equations.f), ("h", self.equations.h)):
             if which in self._programs:
                 continue
-            code = compile_tape(function.tape)
-            if code is None:
+            try:
+                code = compile_tape(function.tape)
+            except NativeUnavailable as exc:
+                warnings.warn(f"model {self.name}: its equations could not be compiled to "
+                              f"machine code ({exc}); the numpy reference runs instead, tens "
+                              "of times slower", RuntimeWarning, stacklevel=3)
                 self.native = False
                 return "reference"
             self._machine_code.append(code)

@@ -35,7 +35,8 @@ MAX_NODES = 2_000_000
 #: Length of a program's header (:meth:`TapeFunction.program`).
 HEADER = 16
 #: Where in a program's header the addresses of its compiled segments start
-#: (:mod:`hp115id.model.native`; the kernels run only programs that have them).
+#: (:mod:`hp115id.model.native`; the kernels run only programs that have them), one per
+#: segment to the header's end.
 NATIVE_AT = 12
 
 
@@ -75,29 +76,32 @@ class TapeFunction:
         reg[self.tape.n_leaves:self.tape.first] = self.tape.numbers
         return reg
 
-    def program(self, native: IntArray | None = None) -> IntArray:
+    def program(self, native: IntArray) -> IntArray:
         """The function as one integer array, what the compiled kernels take
-        (:mod:`hp115id.model.kernels`, which names its layout): a header of counts and
-        offsets (and ``native``, the addresses of the tape's segments compiled by
-        :func:`hp115id.model.native.compile_tape`, valid in this process only), then the op
-        codes, the three operand registers, the roots' registers and the Jacobians' entries.
-        One array, not sixteen: numba counts references to every array a call passes, and
-        that, not the arithmetic, was most of a call's cost."""
+        (:mod:`hp115id.model.kernels`, which names its layout): a header of counts, offsets
+        and ``native``, the addresses of the tape's segments in machine code
+        (:func:`hp115id.model.native.compile_tape`, valid in this process only: the kernels
+        run nothing else), then the roots' registers and the Jacobians' entries. One array,
+        not sixteen: numba counts references to every array a call passes, and that, not
+        the arithmetic, was most of a call's cost."""
+        native = np.asarray(native, dtype=np.int64)
+        if native.shape != (HEADER - NATIVE_AT,) or not np.all(native != 0):
+            raise ValueError(f"a program needs the addresses of its {HEADER - NATIVE_AT} "
+                             f"compiled segments, not {native!r}")
         t = self.tape
-        count, roots = len(t.op), t.roots[0]
+        roots = t.roots[0]
         header = np.zeros(HEADER, dtype=np.int64)
-        body = [t.op, t.a, t.b, t.c, roots, self.jx.rows, self.jx.cols, self.jx.regs,
-                self.jp.rows, self.jp.cols, self.jp.regs]
-        header[:8] = (count, t.first, t.prologue, t.stops[0], t.stops[1], len(roots),
+        body = [roots, self.jx.rows, self.jx.cols, self.jx.regs, self.jp.rows, self.jp.cols,
+                self.jp.regs]
+        header[:8] = (len(t.op), t.first, t.prologue, t.stops[0], t.stops[1], len(roots),
                       len(self.jx.rows), len(self.jp.rows))
-        header[8] = HEADER + 4 * count                      # the roots
+        header[8] = HEADER                                  # the roots
         header[9] = header[8] + len(roots)                  # jx rows, cols, regs
         header[10] = header[9] + 3 * len(self.jx.rows)      # jp rows, cols, regs
-        if native is not None:
-            header[NATIVE_AT:NATIVE_AT + len(native)] = native
+        header[NATIVE_AT:] = native
         return np.concatenate([header, *(np.asarray(b, dtype=np.int64) for b in body)])
 
-    def kernel_args(self, native: IntArray | None = None) -> tuple[IntArray, FloatArray]:
+    def kernel_args(self, native: IntArray) -> tuple[IntArray, FloatArray]:
         """``(program, template)``: what the compiled kernels take."""
         return self.program(native), self.template()
 

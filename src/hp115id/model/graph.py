@@ -54,6 +54,8 @@ _UNARY_FLOAT: dict[str, Callable[[float], float]] = {
     "tanh": math.tanh, "abs": abs, "sign": lambda v: float(np.sign(v)),
     "neg": lambda v: -v, "square": lambda v: v * v,
 }
+#: The ops of one operand (the others take two, ``where`` three).
+UNARY_OPS = frozenset(_UNARY_FLOAT)
 _BINARY_FLOAT: dict[str, Callable[[float, float], float]] = {
     "add": lambda a, b: a + b, "sub": lambda a, b: a - b, "mul": lambda a, b: a * b,
     "div": lambda a, b: a / b, "pow": lambda a, b: a**b, "atan2": math.atan2,

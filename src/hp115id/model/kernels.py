@@ -4,18 +4,18 @@ exact sensitivities of the discrete solution, the filters' passes, and point eva
 A model function travels as a program (one int64 array,
 :meth:`hp115id.model.build.TapeFunction.program`: a header ``[count, first, prologue,
 stop_value, stop_jacobian, n_roots, n_jx, n_jp, roots_at, jx_at, jp_at, 0, segment
-addresses x 4]``, then the op codes, the operand registers ``a``, ``b``, ``c``, the roots'
-registers, the Jacobians' rows, columns and registers) and a template register file (the
-numbers in place). Registers hold the leaves in the order states (``n``), inputs (``m``),
-parameters, constants, time. The tape itself runs as the model's machine code
-(:mod:`hp115id.model.native`: four straight-line functions, one per segment, called through
-their addresses in the header), so these kernels are compiled once for every model and a new
-model costs only its tapes' compilation by llvmlite (tens of milliseconds). The tape's
-prologue (what depends on the parameters and constants only) runs once whenever the
-parameters are set, the rest at every stage. Until 2026-12 the tape was interpreted here (a
-branch on each op code, about 2.5 ns an instruction, and the interpreter inlined into every
-kernel: a third of their compilation); the numpy interpreter :func:`hp115id.model.graph.
-run_tape` stays as the reference, and what runs where llvmlite cannot compile.
+addresses x 4]``, then the roots' registers and the Jacobians' rows, columns and registers)
+and a template register file (the numbers in place). Registers hold the leaves in the order
+states (``n``), inputs (``m``), parameters, constants, time. The tape itself runs as the
+model's machine code (:mod:`hp115id.model.native`: four straight-line functions, one per
+segment, called through their addresses in the header), so these kernels are compiled once
+for every model and a new model costs only its tapes' compilation by llvmlite (tens of
+milliseconds). The tape's prologue (what depends on the parameters and constants only) runs
+once whenever the parameters are set, the rest at every stage. Until 2026-12 the tape was
+interpreted here (a branch on each op code, about 2.5 ns an instruction, and the interpreter
+inlined into every kernel: a third of their compilation); the numpy interpreter
+:func:`hp115id.model.graph.run_tape` stays as the reference, which runs where llvmlite
+cannot compile.
 
 Integration (:func:`simulate_kernel`): classical RK4 over each sample interval, split into
 ``substeps`` steps, with the inputs linear between samples (FVSysID's ``ruku4``: the input at
@@ -50,8 +50,11 @@ FloatArray = NDArray[np.float64]
 
 
 @njit(cache=True, inline="always")
-def run_tape(P: Any, start: int, stop: int, reg: FloatArray) -> None:  # pragma: no cover
-    """The compiled segments of ``P`` that instructions ``start`` to ``stop`` cover."""
+def _run_segments(P: Any, start: int, stop: int,
+                  reg: FloatArray) -> None:  # pragma: no cover - compiled
+    """The compiled segments of ``P`` that instructions ``start`` to ``stop`` cover (the
+    prologue ``[0, P[2])``, the values to ``P[3]``, the Jacobians in states and parameters to
+    ``P[4]``, in inputs to ``P[0]``; an empty segment's function does nothing)."""
     if start <= 0 and P[2] <= stop:
         call_native(P[NATIVE_AT], reg)
     if start <= P[2] and P[3] <= stop:
@@ -188,7 +191,7 @@ def _work(n: int, m: int, q: int) -> Any:  # pragma: no cover - compiled
 @njit(cache=True, error_model="numpy")
 def _prologue(P: Any, reg: FloatArray) -> None:  # pragma: no cover - compiled
     """The instructions of the parameters and constants only."""
-    run_tape(P, 0, P[2], reg)
+    _run_segments(P, 0, P[2], reg)
 
 
 @njit(cache=True, error_model="numpy")
@@ -475,7 +478,7 @@ def point_kernel(F: Any, TF: FloatArray, n: int, m: int, x: FloatArray, u: Float
     copy_1d(reg[base_p:base_k], theta)
     copy_1d(reg[base_k:base_k + nk], konst)
     _load(reg, x, u, t, n, m, base_k + nk)
-    run_tape(F, 0, stop, reg)
+    _run_segments(F, 0, stop, reg)
 
 
 def _example() -> tuple[Any, Any, int, FloatArray, FloatArray, FloatArray, Any, Any]:
@@ -491,8 +494,6 @@ def _example() -> tuple[Any, Any, int, FloatArray, FloatArray, FloatArray, Any, 
     eq = compile_equations(spec, "warm-up")
     konst = np.zeros(len(eq.constants))
     codes = [compile_tape(eq.f.tape), compile_tape(eq.h.tape)]
-    if codes[0] is None or codes[1] is None:
-        raise RuntimeError("llvmlite cannot compile a model's tapes on this machine")
     return (eq.f.kernel_args(codes[0].addresses), eq.h.kernel_args(codes[1].addresses),
             eq.f.tape.size, konst, np.array([0.0, 0.1]), np.zeros((2, 1)),
             np.zeros(1, dtype=np.int64), codes)
@@ -534,7 +535,7 @@ def _warm_ekf() -> None:
 
 
 #: kernel group -> its warm-up (each compiled on first use: a record's simulation needs
-#: only the first, about 7 s of the first compilation on this machine; all four about 19 s)
+#: only the first, about 4.5 s of the first compilation on this machine; all four about 11 s)
 WARM_UPS = {"simulate": _warm_simulate, "point": _warm_point, "points": _warm_points,
             "ekf": _warm_ekf}
 

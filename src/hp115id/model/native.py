@@ -19,7 +19,8 @@ compare the two at every operation's domain edges.
 
 An address is valid only in the process that compiled it: a program with addresses is never
 written anywhere, and :class:`hp115id.model.backend.ExpressionBackend` compiles its tapes
-again when it is unpickled; where llvmlite cannot compile them the model runs the reference.
+again when it is unpickled; where llvmlite cannot compile them the model warns once and runs
+the reference.
 """
 
 from __future__ import annotations
@@ -41,10 +42,15 @@ SEGMENTS = 4
 _BINARY = {"add": "fadd", "sub": "fsub", "mul": "fmul", "div": "fdiv"}
 _COMPARE = {"<": "olt", "<=": "ole", ">": "ogt", ">=": "oge", "==": "oeq", "!=": "une"}
 _INTRINSIC = {"abs": "llvm.fabs.f64", "sqrt": "llvm.sqrt.f64"}
-_LIBM_UNARY = ("sin", "cos", "tan", "asin", "acos", "atan", "exp", "log", "tanh")
+#: the C library's functions the IR calls: directly, or (asin, acos, log) inside the
+#: reference's domain test
+_GUARDED = ("asin", "acos", "log")
+_LIBM_UNARY = ("sin", "cos", "tan", "atan", "exp", "tanh", *_GUARDED)
 _LIBM_BINARY = ("atan2", "pow")
-_UNARY = ("neg", "square", "sin", "cos", "tan", "asin", "acos", "atan", "sqrt", "exp", "log",
-          "tanh", "abs", "sign")
+
+
+class NativeUnavailable(RuntimeError):
+    """llvmlite cannot compile a tape on this machine (the reason is the message)."""
 
 
 def _call_native(typingctx: Any, address: Any, registers: Any) -> Any:  # pragma: no cover
@@ -125,7 +131,7 @@ class _Segment:
             return self._emit(f"fmul double {x}, {x}")
         if op == "abs":
             return self._call(_INTRINSIC[op], x)
-        if op in ("sin", "cos", "tan", "atan", "exp", "tanh"):
+        if op in _LIBM_UNARY and op not in _GUARDED:
             return self._call(f"hp115id_{op}", x)
         if op in _LIBM_BINARY:
             return self._call(f"hp115id_{op}", x, y)
@@ -154,12 +160,14 @@ class _Segment:
             return self._select(self._compare(_COMPARE[op], x, y), one, _literal(0.0))
         raise AssertionError(f"no native form for {op}")
 
-    def text(self, ops: tuple[str, ...]) -> str:
+    def text(self) -> str:
+        from hp115id.model.graph import OPS, UNARY_OPS
+
         tape = self.tape
         for j in range(self.start, self.stop):
-            op = ops[int(tape.op[j])]
+            op = OPS[int(tape.op[j])]
             x = self.operand(int(tape.a[j]))
-            y = self.operand(int(tape.b[j])) if op not in _UNARY else ""
+            y = self.operand(int(tape.b[j])) if op not in UNARY_OPS else ""
             z = self.operand(int(tape.c[j])) if op == "where" else ""
             value = self.instruction(op, x, y, z)
             register = tape.first + j
@@ -173,13 +181,11 @@ class _Segment:
 
 def tape_ir(tape: Any) -> str:
     """The LLVM IR module of a tape's :data:`SEGMENTS` segments (``segment0`` ..)."""
-    from hp115id.model.graph import OPS
-
     bounds = (0, tape.prologue, *tape.stops)
     declarations = [f"declare double @{f}(double)" for f in
                     (*_INTRINSIC.values(), *(f"hp115id_{g}" for g in _LIBM_UNARY))]
     declarations += [f"declare double @hp115id_{g}(double, double)" for g in _LIBM_BINARY]
-    functions = [_Segment(tape, bounds[s], bounds[s + 1], f"segment{s}").text(OPS)
+    functions = [_Segment(tape, bounds[s], bounds[s + 1], f"segment{s}").text()
                  for s in range(SEGMENTS)]
     return "\n".join(declarations) + "\n\n" + "\n".join(functions)
 
@@ -202,15 +208,18 @@ def _libm_symbols(llvm: Any) -> None:
         llvm.add_symbol(f"hp115id_{name}", address)
 
 
-def compile_tape(tape: Any) -> NativeTape | None:
-    """The tape compiled (see the module docstring), or None where llvmlite cannot."""
+def compile_tape(tape: Any) -> NativeTape:
+    """The tape compiled (see the module docstring); :class:`NativeUnavailable` where
+    llvmlite cannot (no native target, no C library, LLVM refusing the module). A fault in
+    writing the IR is not caught: it is a bug here, not the machine's."""
+    text = tape_ir(tape)
     try:
         import llvmlite.binding as llvm
 
         llvm.initialize_native_target()
         llvm.initialize_native_asmprinter()
         _libm_symbols(llvm)
-        module = llvm.parse_assembly(tape_ir(tape))
+        module = llvm.parse_assembly(text)
         module.verify()
         target = llvm.Target.from_default_triple()
         machine = target.create_target_machine(cpu=llvm.get_host_cpu_name(),
@@ -220,6 +229,6 @@ def compile_tape(tape: Any) -> NativeTape | None:
         engine.finalize_object()
         addresses = np.array([engine.get_function_address(f"segment{s}")
                               for s in range(SEGMENTS)], dtype=np.int64)
-    except Exception:  # any failure (an llvmlite without a native target) leaves the
-        return None    # numpy reference in charge
+    except (ImportError, OSError, RuntimeError, AttributeError) as exc:
+        raise NativeUnavailable(f"{type(exc).__name__}: {exc}") from exc
     return NativeTape(addresses, engine)

@@ -19,8 +19,8 @@ if TYPE_CHECKING:
 
 
 #: matplotlib settings of the SVG files: text as text, and lines simplified to half a point
-#: (0.18 mm; matplotlib's default is a ninth): a flight record's thousands of samples per line
-#: come out a third smaller, and the PDF reports, which draw the SVGs, print a third faster.
+#: (0.18 mm; matplotlib's default is a ninth): a figure of noisy 1500-sample lines came out a
+#: third smaller, and WeasyPrint, which draws the SVGs into the PDF reports, 30 % quicker.
 SVG_STYLE: dict[Any, Any] = {"svg.fonttype": "none", "path.simplify_threshold": 0.5}
 
 
