@@ -338,7 +338,7 @@ class _RunningTransform:
         c0, ck = self._column(0), self._column(k)
         omega = self.omega_sum - 0.75 * dt * dt * (np.outer(c0, c0) + np.outer(ck, ck))
         x = self.eqs.states
-        end = x[:, k:k + 1] * last - x[:, :1]
+        end = np.asarray(x[:, k:k + 1] * last - x[:, :1], dtype=np.complex128)
         return self.eqs.regression(S_all[:n_sig], end, S_all[n_sig:], omega)
 
 
