@@ -39,6 +39,12 @@ from numba.extending import intrinsic
 #: Segments of a tape, as the kernels run them: [0, prologue), [prologue, stops[0]),
 #: [stops[0], stops[1]), [stops[1], stops[2]).
 SEGMENTS = 4
+#: LLVM's code generation level for the segments. They are straight-line code already in
+#: their final form (no IR passes run), so level 1 runs them as fast as 2 (the coupled HP 115
+#: model's simulation with sensitivities, 6001 samples: 75.3-75.6 ms at 1, 75.8-77.9 ms at
+#: 2, 81.5-82.0 ms at 0) and generates them in 0.24 s instead of 0.56 s (its coupling-study
+#: form: about 170 defines).
+CODEGEN_OPT = 1
 _BINARY = {"add": "fadd", "sub": "fsub", "mul": "fmul", "div": "fdiv"}
 _COMPARE = {"<": "olt", "<=": "ole", ">": "ogt", ">=": "oge", "==": "oeq", "!=": "une"}
 _INTRINSIC = {"abs": "llvm.fabs.f64", "sqrt": "llvm.sqrt.f64"}
@@ -224,7 +230,7 @@ def compile_tape(tape: Any) -> NativeTape:
         target = llvm.Target.from_default_triple()
         machine = target.create_target_machine(cpu=llvm.get_host_cpu_name(),
                                                features=llvm.get_host_cpu_features().flatten(),
-                                               opt=2)
+                                               opt=CODEGEN_OPT)
         engine = llvm.create_mcjit_compiler(module, machine)
         engine.finalize_object()
         addresses = np.array([engine.get_function_address(f"segment{s}")
