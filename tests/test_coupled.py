@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from hp115id.aircraft import Aircraft
-from hp115id.coupled import CoupledDynamics, Longitudinal, simulate_coupled
+from hp115id.coupled import COUPLED_STATES, CoupledDynamics, Longitudinal, simulate_coupled
 from hp115id.coupling_effects import COUPLING_CASES, CouplingStudy
 from hp115id.errors import ParameterError
 from hp115id.limitcycle.lateral import predict_exact
@@ -136,17 +136,46 @@ def test_coupling_study_command_writes_its_table_figure_and_result(
     assert code == 2 and "--duration must be >= 180 s" in err
 
 
-def test_the_study_tolerance_leaves_the_motion_as_the_records_tolerance_has_it(
+def test_flown_as_a_model_the_motion_is_the_integrators_at_the_records_tolerance(
         hp115: Aircraft) -> None:
-    """The coupling study integrates at rtol 1e-6 (RTOL) where the records use 1e-8: over
+    """The coupling study flies the equations as a compiled model (RK4, SUBSTEPS steps per
+    0.1 s) where the records use DOP853 at rtol 1e-8 on the Python right-hand side: over
     200 s of the all-effects case at 21 deg the sideslip differs by under 1e-5 of its
     amplitude, what the study's three-digit ratios can never show."""
-    from hp115id.coupling_effects import RTOL
+    dynamics = CoupledDynamics(hp115, 21 * DEG, "flight")
+    flown = dynamics.fly(200.0, 0.1, beta0_rad=0.06)
+    integrated = simulate_coupled(hp115, 21 * DEG, "flight", 200.0, 0.1,
+                                  beta0_rad=0.06).truth
+    assert list(flown.columns) == ["time", *COUPLED_STATES]
+    np.testing.assert_array_equal(flown.time, integrated.time)
+    beta = integrated.beta.to_numpy()
+    assert np.max(np.abs(flown.beta.to_numpy() - beta)) < 1e-5 * np.max(np.abs(beta))
+    np.testing.assert_allclose(flown.alpha, integrated.alpha, rtol=0, atol=1e-6)
 
-    runs = [simulate_coupled(hp115, 21 * DEG, "flight", 200.0, 0.1, beta0_rad=0.06,
-                             rtol=rtol, atol=1e-2 * rtol).truth for rtol in (1e-8, RTOL)]
-    beta = [r.beta.to_numpy() for r in runs]
-    assert np.max(np.abs(beta[1] - beta[0])) < 1e-5 * np.max(np.abs(beta[0]))
+
+@pytest.mark.parametrize("case", list(COUPLING_CASES))
+def test_the_compiled_model_is_the_right_hand_side(hp115: Aircraft, case: str) -> None:
+    """:meth:`CoupledDynamics.as_model` evaluates :meth:`CoupledDynamics.rhs` (the
+    reference) to rounding, with every effect on or off, inputs included, at states far
+    from the trim (40 deg of bank, a quaternion off unit length)."""
+    dynamics = CoupledDynamics(hp115, 21 * DEG, "flight", Longitudinal(**COUPLING_CASES[case]))
+    model = dynamics.as_model()
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        x = dynamics.initial_state(0.0)
+        x[:6] += rng.normal(0, [0.15, 0.3, 0.2, 3.0, 0.05, 0.1])
+        quaternion = rng.normal(0, 1, 4)
+        x[6:] = quaternion / np.linalg.norm(quaternion) * (1 + rng.normal(0, 1e-3))
+        u = rng.normal(0, 0.05, 2)
+        expected = dynamics.rhs(0.0, x, tuple(u))
+        derivative, outputs = model.evaluate(x, u)
+        np.testing.assert_allclose(derivative, expected, rtol=1e-12, atol=1e-14)
+        np.testing.assert_array_equal(outputs, x)
+
+
+def test_flying_out_of_the_tabulated_alpha_is_an_error(hp115: Aircraft) -> None:
+    with pytest.raises(ParameterError, match="alpha left the model's range"):
+        CoupledDynamics(hp115, 21 * DEG, "flight").fly(100.0, 0.1, beta0_rad=0.5)
 
 
 def test_a_variants_larger_lift_trims_slower_and_the_coupled_trim_still_holds(

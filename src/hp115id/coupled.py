@@ -26,6 +26,12 @@ longitudinal motion (short period and phugoid): :func:`hp115id.simulate.simulate
 separates their limit cycles is the finite-amplitude kinematics and the coupling.
 :func:`hp115id.coupling_effects.coupling_study` adds the effects one at a time.
 
+Two forms of the same equations: :meth:`CoupledDynamics.rhs` in Python floats (the reference,
+integrated by DOP853 at rtol 1e-8 for the records: :func:`simulate_coupled`) and
+:meth:`CoupledDynamics.as_model`, the same operations as an :class:`hp115id.Model` compiled to
+machine code, which :meth:`CoupledDynamics.fly` integrates by RK4 in milliseconds (the coupling
+study's long runs). Their right-hand sides agree to rounding (tested).
+
 WHICH NUMBERS ARE OURS: the paper gives neither the pitching moment nor I_y nor the drag. The
 short period is set by its frequency and damping (:class:`Longitudinal`, defaults 0.5 Hz and
 0.5) from which ``M_alpha`` and ``M_q`` follow with the lift slope; ``I_y = I_z - I_x`` (the
@@ -40,7 +46,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -61,6 +67,9 @@ from hp115id.simulate import (
     with_measurement_noise,
 )
 
+if TYPE_CHECKING:
+    from hp115id.model import Model
+
 FloatArray = NDArray[np.float64]
 
 #: The coupled model's states, in order (rad, rad/s; e0..e3 the attitude quaternion).
@@ -70,6 +79,10 @@ _ALPHA_BAND_RAD = math.radians(8.0)
 #: Degree of the polynomial in alpha that carries each lateral coefficient (the model's are
 #: polynomials of lower degree at constant speed, so the fit is exact to rounding).
 _ALPHA_DEGREE = 6
+#: RK4 steps per sample of :meth:`CoupledDynamics.fly`: at the study's 0.1 s, over 200 s
+#: of the all-effects case at 21 deg, the sideslip differs from DOP853's at rtol 1e-8 by
+#: 6e-6 of its amplitude (1e-4 with 4 steps), the steady amplitude by 2e-8.
+SUBSTEPS = 8
 
 
 @dataclass(frozen=True)
@@ -270,6 +283,98 @@ class CoupledDynamics:
         return (_odd(Yb, beta) + (Yp - alpha) * p + (Yr + 1.0) * r + B[0] * u[0]
                 + B[1] * u[1]) * V
 
+    def as_model(self, substeps: int = SUBSTEPS) -> Model:
+        """These equations as an :class:`hp115id.Model` (compiled to machine code, integrated
+        by RK4 with ``substeps`` steps per sample): the same operations as :meth:`rhs`, its
+        numbers as the model's constants, the inputs ``da`` and ``dr``, the states as outputs
+        (``beta`` as ``beta_out``...). :meth:`rhs` stays the reference (tested equal to the
+        model's right-hand side to rounding); the model flies long runs in milliseconds where
+        an adaptive integrator calling :meth:`rhs` takes seconds."""
+        from hp115id.model import Model
+
+        lon = self.longitudinal
+        k = self._n_terms
+        constants: dict[str, float | str] = {}
+        define: dict[str, float | str] = {}
+        if lon.aerodynamic_coupling:   # the table in alpha - alpha0 (Horner), scaled by V
+            define["d"] = f"alpha - {self.alpha0_rad!r}"
+            for j, column in enumerate(self._coef.T):
+                define[f"v{j}"] = _horner_expression(column.tolist(), "d")
+            define["ratio"] = f"V/{self.V!r}"
+        else:
+            constants.update({f"v{j}": c for j, c in enumerate(self._trim_row)})
+            constants["ratio"] = 1.0
+        define["r2"] = "ratio*ratio"
+        for i in range(k):
+            define.update({f"Yb{i}": f"ratio*v{i}", f"Lb{i}": f"r2*v{k + i}",
+                           f"Nb{i}": f"r2*v{2 * k + i}"})
+        b = 3 * k
+        define.update({"Yp": f"v{b}", "Yr": f"v{b + 1}", "Lp": f"ratio*v{b + 2}",
+                       "Lr": f"ratio*v{b + 3}", "Np": f"ratio*v{b + 4}",
+                       "Nr": f"ratio*v{b + 5}", "B0": f"ratio*v{b + 6}",
+                       "B1": f"ratio*v{b + 7}", **{f"B{i}": f"r2*v{b + 6 + i}"
+                                                   for i in range(2, 6)}})
+        k11, k12, k21, k22 = self._inertia_inv
+        constants.update({
+            "gravity": self.g, "Ix": self.Ix, "Iy": self.Iy, "Iz": self.Iz, "Ixz": self.Ixz,
+            "k11": k11, "k12": k12, "k21": k21, "k22": k22,
+            "gyro": 1.0 if lon.inertial_coupling else 0.0, "Malpha": self.M_alpha,
+            "Mq": self.M_q, "alpha0": self.alpha0_rad, "V0": self.V,
+            "lift_scale": self._lift_scale, "CL0": self._CL0, "CD0": lon.CD0,
+            "thrust": self._thrust})
+        define.update(_KINEMATICS)
+        define["CL"] = self._lift_expression(constants)
+        define.update(_FORCES)
+        equations = {state: equation.format(
+            Yb=_odd_expression([f"Yb{i}" for i in range(k)], "beta"),
+            Lb=_odd_expression([f"Lb{i}" for i in range(k)], "beta"),
+            Nb=_odd_expression([f"Nb{i}" for i in range(k)], "beta"))
+            for state, equation in _EQUATIONS.items()}
+        return Model(COUPLED_STATES, ("da", "dr"), {f"{s}_out": s for s in COUPLED_STATES},
+                     equations, constants=constants, define=define, substeps=substeps,
+                     name="coupled equations")
+
+    def _lift_expression(self, constants: dict[str, float | str]) -> str:
+        """C_L(alpha) as :meth:`hp115id.aircraft.LiftCurve.CL` computes it."""
+        if self._lift.model == "polynomial":
+            return _horner_expression(list(self._lift.coefficients), "alpha")
+        constants.update({"Kp": self._lift.Kp, "Kv": self._lift.Kv})
+        return "Kp*sa*ca*ca + Kv*sa*sa*ca"
+
+    def fly(self, duration_s: float, dt_s: float, beta0_rad: float = 0.0,
+            substeps: int = SUBSTEPS) -> pd.DataFrame:
+        """The motion without inputs from :meth:`initial_state` (``beta0_rad``), flown by
+        :meth:`as_model`: ``time`` and the states (:data:`COUPLED_STATES`) every ``dt_s``.
+
+        Raises
+        ------
+        ParameterError
+            Where alpha leaves the range the lateral coefficients are tabulated over (at a
+            sample: :meth:`rhs` checks every evaluation).
+        """
+        t = time_grid(duration_s, dt_s)
+        columns = {"time": t, "da": np.zeros_like(t), "dr": np.zeros_like(t),
+                   **{f"{s}_out": np.zeros_like(t) for s in COUPLED_STATES}}
+        model = self.as_model(substeps)
+        flown = model.simulate(None, pd.DataFrame(columns),
+                               x0=dict(zip(COUPLED_STATES,
+                                           self.initial_state(beta0_rad).tolist(),
+                                           strict=True))).frame
+        frame = pd.DataFrame({"time": t, **{s: flown[f"state_{s}"].to_numpy()
+                                            for s in COUPLED_STATES}})
+        if self.longitudinal.aerodynamic_coupling:
+            self._check_alpha(frame["alpha"].to_numpy())
+        return frame
+
+    def _check_alpha(self, alpha: FloatArray) -> None:
+        lo, hi = self.alpha_limits_rad
+        outside = (alpha < lo) | (alpha > hi)
+        if np.any(outside):
+            worst = float(alpha[outside][0])
+            raise ParameterError(f"alpha left the model's range in the coupled motion: "
+                                 f"{math.degrees(worst):.2f} deg outside "
+                                 f"[{math.degrees(lo):.2f}, {math.degrees(hi):.2f}] deg")
+
     def describe(self) -> dict[str, float | str]:
         """The numbers the coupled equations add (JSON-ready)."""
         return {"equations": "coupled", **asdict(self.longitudinal), "Iy_kgm2_used": self.Iy,
@@ -284,6 +389,55 @@ def _odd(coefficients: list[float], x: float) -> float:
     for c in reversed(coefficients):
         acc = acc * x2 + c
     return acc * x
+
+
+def _horner_expression(coefficients: list[float], x: str) -> str:
+    """``c0 + c1 x + ...`` as an expression, in Horner's order (as :meth:`_coefficients` and
+    :func:`hp115id.aircraft.eval_alpha_polynomial` evaluate it)."""
+    expression = repr(float(coefficients[-1]))
+    for c in coefficients[-2::-1]:
+        expression = f"({expression})*{x} + {float(c)!r}"
+    return expression
+
+
+def _odd_expression(names: list[str], x: str) -> str:
+    """:func:`_odd` as an expression of the named coefficients (``x2`` the square of x)."""
+    expression = names[-1]
+    for c in names[-2::-1]:
+        expression = f"({expression})*{x}2 + {c}"
+    return f"({expression})*{x}"
+
+
+#: :meth:`CoupledDynamics.rhs`'s kinematics, as defines of :meth:`CoupledDynamics.as_model`.
+_KINEMATICS = {
+    "norm2": "e0*e0 + e1*e1 + e2*e2 + e3*e3", "inv": "1/sqrt(norm2)",
+    "f0": "e0*inv", "f1": "e1*inv", "f2": "e2*inv", "f3": "e3*inv",
+    "dx": "2*(f1*f3 - f0*f2)", "dy": "2*(f2*f3 + f0*f1)",
+    "dz": "f0*f0 - f1*f1 - f2*f2 + f3*f3",
+    "sa": "sin(alpha)", "ca": "cos(alpha)", "sb": "sin(beta)", "cb": "cos(beta)",
+    "beta2": "beta*beta",
+    "roll": "gyro*((Iy - Iz)*q*r + Ixz*p*q)", "yaw": "gyro*((Ix - Iy)*p*q - Ixz*q*r)",
+}
+#: Its forces per unit weight (``CL`` defined before them).
+_FORCES = {
+    "per_weight": "(V/V0)**2/(lift_scale*CL0)",
+    "lift": "lift_scale*CL*per_weight",
+    "drag": "(CD0 + lift_scale*CL*tan(alpha))*per_weight - thrust",
+    "unit": "1 - norm2",
+}
+#: Its state equations ({Yb}, {Lb}, {Nb}: the odd polynomials in beta).
+_EQUATIONS = {
+    "beta": "{Yb} + Yp*p + Yr*r + B0*da + B1*dr + gravity/V*(-dx*ca*sb + dy*cb - dz*sa*sb)",
+    "p": "{Lb} + Lp*p + Lr*r + B2*da + B3*dr + k11*roll + k12*yaw",
+    "r": "{Nb} + Np*p + Nr*r + B4*da + B5*dr + k21*roll + k22*yaw",
+    "V": "gravity*(dx*ca*cb + dy*sb + dz*sa*cb - drag)",
+    "alpha": "q - tan(beta)*(p*ca + r*sa) + gravity/(V*cb)*(dz*ca - dx*sa - lift)",
+    "q": "Malpha*(alpha - alpha0) + Mq*q + gyro*((Iz - Ix)*p*r + Ixz*(r*r - p*p))/Iy",
+    "e0": "0.5*(-e1*p - e2*q - e3*r) + unit*e0",
+    "e1": "0.5*(e0*p + e2*r - e3*q) + unit*e1",
+    "e2": "0.5*(e0*q + e3*p - e1*r) + unit*e2",
+    "e3": "0.5*(e0*r + e1*q - e2*p) + unit*e3",
+}
 
 
 def euler_angles(e: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:

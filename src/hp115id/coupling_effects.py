@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from hp115id.aircraft import Aircraft
-from hp115id.coupled import Longitudinal, simulate_coupled
+from hp115id.coupled import CoupledDynamics, Longitudinal
 from hp115id.errors import ParameterError
 from hp115id.results import Result
 
@@ -25,12 +25,6 @@ COUPLING_CASES: dict[str, dict[str, Any]] = {
     "all effects, short period 0.3 Hz": {"short_period_hz": 0.3},
     "all effects, short period 1.0 Hz": {"short_period_hz": 1.0},
 }
-
-
-#: The integrator's relative tolerance of the study's runs: the steady amplitudes and
-#: frequencies then agree with those at 1e-8 (the records' tolerance) to 2e-6 relative, in
-#: two thirds of the time.
-RTOL = 1e-6
 
 
 @dataclass(frozen=True, repr=False)
@@ -109,7 +103,10 @@ def coupling_study(aircraft: Aircraft, alpha_rad: float, variant: str = "flight"
                    duration_s: float = 500.0, progress: bool = False) -> CouplingStudy:
     """Fly the coupled equations with their effects added one at a time (and two other short
     periods), each from 0.6 of the theory's amplitude until steady; the steady amplitude of
-    each against the exact orbit of the paper's equations.
+    each against the exact orbit of the paper's equations. Each case is flown as a compiled
+    model (:meth:`hp115id.coupled.CoupledDynamics.fly`, RK4 at 0.0125 s): its steady
+    amplitudes agree with DOP853's on the Python right-hand side at rtol 1e-8 to 1e-7, in a
+    tenth of the time.
 
     Parameters
     ----------
@@ -139,10 +136,8 @@ def coupling_study(aircraft: Aircraft, alpha_rad: float, variant: str = "flight"
     rows = []
     for label, changes in tqdm(COUPLING_CASES.items(), desc="coupling cases",
                                disable=not progress, leave=False):
-        rec = simulate_coupled(aircraft, alpha_rad, variant, duration_s, 0.1,
-                               beta0_rad=0.6 * cycle.sigma_s_rad,
-                               longitudinal=Longitudinal(**changes), rtol=RTOL,
-                               atol=1e-2 * RTOL).truth
+        rec = CoupledDynamics(aircraft, alpha_rad, variant, Longitudinal(**changes)).fly(
+            duration_s, 0.1, beta0_rad=0.6 * cycle.sigma_s_rad)
         last = rec[rec.time >= duration_s - 60.0]
         before = rec[(rec.time >= duration_s - 120.0) & (rec.time < duration_s - 60.0)]
         steady = steady_amplitude(last.time.to_numpy(), last.beta.to_numpy())
