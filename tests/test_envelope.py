@@ -80,3 +80,41 @@ def test_inflection_time_is_where_the_growth_law_reaches_sigma_i(nu: float) -> N
     second = np.gradient(np.gradient(curve, t), t)
     bend = t[np.argmin(np.abs(second[200:-200])) + 200]
     assert result.t_i == pytest.approx(bend, abs=2.0)
+
+
+@pytest.mark.parametrize("name", ["growth_flight_a20", "growth_simulator_a14",
+                                  "coupled_flight_a21"])
+def test_the_running_median_starts_the_fit_where_a_cross_validated_spline_did(
+        name: str) -> None:
+    """The fit's start (a running median of the envelope) leads to the optimum that a
+    smoothing spline with its smoothing chosen by cross-validation led to, to the least
+    squares' tolerance: the start only decides which optimum, not where it is."""
+    from scipy.interpolate import make_smoothing_spline
+
+    import hp115id
+    from hp115id.limitcycle import envelope
+    from hp115id.limitcycle.record import dominant_frequency_hz
+    from tests.conftest import ROOT
+
+    frame = hp115id.read_record(ROOT / "data" / "raw" / "hp115" / f"{name}.csv").frame
+    t, x = frame["time"].to_numpy(), frame["beta"].to_numpy()
+    points = envelope.extrema_envelope(t, x, 3 * dominant_frequency_hz(t, x))
+    times, amps = points.time_s, points.amplitude
+    pilot = envelope.pilot_envelope(amps)
+    spline = make_smoothing_spline(times, amps)(times)
+    assert np.max(np.abs(pilot - spline)) < 0.05 * np.max(amps)
+    ours = envelope._fit_richards(times, amps, envelope._initial_guess(times, pilot))
+    theirs = envelope._fit_richards(times, amps, envelope._initial_guess(times, spline))
+    np.testing.assert_allclose(ours, theirs, rtol=1e-6)
+
+
+@pytest.mark.parametrize("nu", [0.5, 2.0, 7.0])
+def test_the_richards_jacobian_is_its_derivative(nu: float) -> None:
+    from hp115id.limitcycle.envelope import richards, richards_jacobian
+
+    t = np.linspace(0.0, 400.0, 81)
+    q = np.array([0.2, 0.04, nu, 180.0])
+    steps = 1e-6 * np.abs(q)
+    numeric = np.column_stack([(richards(t, *(q + h)) - richards(t, *(q - h))) / (2 * h[i])
+                               for i, h in enumerate(np.diag(steps))])
+    np.testing.assert_allclose(richards_jacobian(t, *q), numeric, rtol=1e-6, atol=1e-10)

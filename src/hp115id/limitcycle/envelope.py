@@ -24,7 +24,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
-from scipy.interpolate import make_smoothing_spline
 from scipy.optimize import least_squares
 
 from hp115id.errors import ParameterError
@@ -34,6 +33,8 @@ FloatArray = NDArray[np.float64]
 SQRT3 = math.sqrt(3.0)
 #: Block length (envelope points) of the moving-block bootstrap.
 BLOCK = 6
+#: Envelope points in the running median that gives the fit its start (odd).
+PILOT_WIDTH = 9
 
 
 class ExtrapolationError(ParameterError):
@@ -237,9 +238,35 @@ def richards(t: FloatArray, sigma_s: float, k: float, nu: float, t0: float) -> F
     return np.asarray(sigma_s * (1.0 + np.exp(z)) ** (-1.0 / nu))
 
 
-def _initial_guess(times: FloatArray, amps: FloatArray) -> np.ndarray:
-    pilot = make_smoothing_spline(times, amps)
-    smooth = pilot(times)
+def richards_jacobian(t: FloatArray, sigma_s: float, k: float, nu: float, t0: float
+                      ) -> FloatArray:
+    """d :func:`richards` / d (sigma_s, k, nu, t0), shape (len(t), 4) (where the exponent
+    is clipped, its derivatives are taken as zero)."""
+    t = np.asarray(t, dtype=float)
+    raw = -k * (t - t0)
+    z = np.clip(raw, -700, 700)
+    base = 1.0 + np.exp(z)
+    shape = base ** (-1.0 / nu)                       # sigma / sigma_s
+    # d sigma / dz = -(sigma / nu) e^z / (1 + e^z), zero where z was clipped
+    dz = np.where(raw == z, -sigma_s * shape / nu * np.exp(z) / base, 0.0)
+    return np.column_stack([shape, dz * -(t - t0), sigma_s * shape * np.log(base) / nu**2,
+                            dz * k])
+
+
+def pilot_envelope(amps: FloatArray, width: int = PILOT_WIDTH) -> FloatArray:
+    """The envelope's running median over ``width`` points (the ends repeated): the start
+    of the fit only. (A smoothing spline with its smoothing chosen by generalised
+    cross-validation started the fit at the same optimum, to the fit's tolerance, in 50 to
+    200 times the time: 0.1-1.2 s a record, in Python loops.)"""
+    half = width // 2
+    padded = np.concatenate([np.full(half, amps[0]), amps, np.full(half, amps[-1])])
+    return np.asarray(np.median(np.lib.stride_tricks.sliding_window_view(padded, width),
+                                axis=1))
+
+
+def _initial_guess(times: FloatArray, smooth: FloatArray) -> np.ndarray:
+    """The fit's start from a smoothed envelope: its top, its early growth rate, the time it
+    passes top / sqrt(2)."""
     top = float(np.max(smooth))
     early = smooth < 0.3 * top
     if early.sum() >= 3:
@@ -256,7 +283,8 @@ def _fit_richards(times: FloatArray, amps: FloatArray, guess: np.ndarray) -> np.
     lower = [1e-12, 1e-8, 0.1, times[0] - 5 * span]
     upper = [np.inf, np.inf, 20.0, times[-1] + 5 * span]
     sol = least_squares(lambda q: richards(times, *q) - amps, np.clip(guess, lower, upper),
-                        bounds=(lower, upper), x_scale="jac", max_nfev=2000)
+                        jac=lambda q: richards_jacobian(times, *q), bounds=(lower, upper),
+                        x_scale="jac", max_nfev=2000)
     return np.asarray(sol.x)
 
 
@@ -265,7 +293,8 @@ def _estimate(times: FloatArray, amps: FloatArray, guess: np.ndarray | None = No
     if np.median(amps[-3:]) < 2.0 * np.median(amps[:3]):
         raise ExtrapolationError("the envelope does not grow (less than a factor of two from "
                                  "start to end): no growth to extrapolate")
-    params = _fit_richards(times, amps, _initial_guess(times, amps) if guess is None else guess)
+    start = _initial_guess(times, pilot_envelope(amps)) if guess is None else guess
+    params = _fit_richards(times, amps, start)
     sigma_s, k, nu, t0 = (float(v) for v in params)
     sigma_i = sigma_s * (1.0 + nu) ** (-1.0 / nu)
     t_i = t0 - math.log(nu) / k  # where sigma = sigma_i and sigma'' = 0
