@@ -228,3 +228,22 @@ def test_a_trial_model_without_an_oscillatory_dutch_roll_misses_its_facts() -> N
                 tolerance=3.0)
     residual = _residuals(model, [fact], ["n1[0]", "l1[1]"])(np.array([-0.0242, 0.199]))
     assert residual.tolist() == [1e3]
+
+
+@pytest.mark.parametrize("variant", ["flight", "simulator"])
+def test_the_neutral_damping_alpha_is_where_the_dutch_roll_real_part_is_zero(
+        hp115: Aircraft, variant: str) -> None:
+    """Brent's root of the real part against 60 bisections of the same bracket, and the
+    real part there is zero to rounding."""
+    from hp115id.calibration import neutral_damping_alpha_deg
+
+    def real_part(a: float) -> float:
+        return hp115.at(alpha_deg=a, variant=variant).modes().dutch_roll.eigenvalue.real
+
+    found = neutral_damping_alpha_deg(hp115, variant)
+    lo, hi = found - 1.0, found + 1.0
+    assert real_part(lo) < 0 < real_part(hi)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if real_part(mid) < 0 else (lo, mid)
+    assert found == pytest.approx(0.5 * (lo + hi), abs=2e-9)

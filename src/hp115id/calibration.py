@@ -175,8 +175,11 @@ def _variant_field(aircraft: Aircraft, name: str) -> tuple[str, str]:
 
 # ------------------------------------------------------------------ the facts' values
 def neutral_damping_alpha_deg(aircraft: Aircraft, variant: str) -> float:
-    """The alpha (deg) where the Dutch roll's real part crosses zero (bisection over the
-    model's alpha range); NaN when it does not cross."""
+    """The alpha (deg) where the Dutch roll's real part first crosses zero from below (on a
+    grid of 16 over the model's alpha range, then Brent's method to 1e-9 deg, about 8
+    evaluations where bisection took 30); NaN when it does not cross."""
+    from scipy.optimize import brentq
+
     lo, hi = aircraft.alpha_range.min_deg, aircraft.alpha_range.max_deg
 
     def real_part(a: float) -> float:
@@ -186,13 +189,8 @@ def neutral_damping_alpha_deg(aircraft: Aircraft, variant: str) -> float:
     values = [real_part(float(a)) for a in grid]
     for a0, a1, v0, v1 in zip(grid[:-1], grid[1:], values[:-1], values[1:], strict=True):
         if v0 < 0 <= v1:
-            for _ in range(30):
-                mid = 0.5 * (a0 + a1)
-                if real_part(mid) < 0:
-                    a0 = mid
-                else:
-                    a1 = mid
-            return float(0.5 * (a0 + a1))
+            return float(a1) if v1 == 0 else float(brentq(real_part, float(a0), float(a1),
+                                                         xtol=1e-9, rtol=1e-14))
     return math.nan
 
 
