@@ -214,3 +214,24 @@ def test_a_table_with_one_sideslip_magnitude_fits_only_the_linear_term(tmp_path:
     code, _, err = run(["fit-static", str(table), "--out", str(tmp_path / "f.json"),
                         "--degree", "3"], capsys)
     assert code == 2 and err.count("\n") == 1 and "alpha = 10 deg" in err
+
+
+def test_a_constrained_fit_solved_again_is_the_closed_form_each_time() -> None:
+    """One ConstrainedLeastSquares re-solved on twenty data sets (as the bootstrap does: the
+    problem formed once, new data each time) gives each set's own optimum: with n3 >= 0.2
+    active, n3 = 0.2 and n1 the weighted least squares of y - 0.2 beta^3 on beta."""
+    from hp115id.nonlinear.constraints import parse_constraint
+    from hp115id.nonlinear.fit import ConstrainedLeastSquares, design
+
+    names = ["n1", "n3"]
+    solver = ConstrainedLeastSquares(names, [parse_constraint("n3>=0.2", names)], 3)
+    X = design(BETA, 3)
+    rng = np.random.default_rng(3)
+    for seed in range(20):
+        y = synthetic([0.03, -0.1], 1e-3, seed)
+        w = rng.uniform(0.5, 2.0, len(y))
+        result = solver.solve(X, y, w)
+        rest = y - 0.2 * BETA**3
+        n1 = float(np.sum(w * BETA * rest) / np.sum(w * BETA**2))
+        np.testing.assert_allclose(result.coef, [n1, 0.2], rtol=1e-6, atol=1e-9)
+        assert result.active and "n3>=0.2 is active" in result.active[0]

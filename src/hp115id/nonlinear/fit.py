@@ -47,42 +47,69 @@ class SolveResult:
 def solve(X: FloatArray, y: FloatArray, w: FloatArray, names: list[str],
           constraints: list[Constraint], degree: int, context: str = "") -> SolveResult:
     """Constrained weighted least squares; ``context`` (e.g. "at alpha = 12 deg") goes into
-    messages."""
-    sw = np.sqrt(w)
-    solution, *_ = np.linalg.lstsq(X * sw[:, None], y * sw, rcond=None)
-    unconstrained = np.asarray(solution, dtype=np.float64)
-    violated = [c for c in constraints if not _holds(c, unconstrained, names, degree)]
-    equalities = [c for c in constraints if c.op == "=="]
-    if not violated and not equalities:
-        return SolveResult(unconstrained, [])
-    import cvxpy as cp
+    messages (:class:`ConstrainedLeastSquares` once)."""
+    return ConstrainedLeastSquares(names, constraints, degree).solve(X, y, w, context)
 
-    c_var = cp.Variable(X.shape[1])
-    cons = []
-    for con in constraints:
-        lhs = _expression(con, c_var, names, degree)
-        if con.op == ">=":
-            cons.append(lhs >= con.value)
-        elif con.op == "<=":
-            cons.append(lhs <= con.value)
-        else:
-            cons.append(lhs == con.value)
-    scale = float(np.max(np.abs(y * sw))) or 1.0
-    problem = cp.Problem(cp.Minimize(cp.sum_squares((X * sw[:, None]) @ c_var - y * sw) /
-                                     scale**2), cons)
-    try:
-        problem.solve(solver=cp.CLARABEL)
-    except cp.error.SolverError as exc:
-        raise ParameterError(f"constrained fit {context} failed in the solver: {exc}") from None
-    if problem.status in ("infeasible", "infeasible_inaccurate"):
-        listed = ", ".join(c.text for c in constraints)
-        raise ParameterError(f"constraints {listed} are infeasible together {context}".strip())
-    if problem.status not in ("optimal", "optimal_inaccurate") or c_var.value is None:
-        raise ParameterError(f"constrained fit {context} did not solve (status "
-                             f"{problem.status})")
-    active = [_describe_active(c, unconstrained, names, degree, context) for c in violated]
-    active += [f"{c.text} (equality) {context}".strip() for c in equalities if c not in violated]
-    return SolveResult(np.asarray(c_var.value, dtype=float), active)
+
+class ConstrainedLeastSquares:
+    """Weighted least squares of one odd polynomial under named constraints, solved again
+    and again (a bootstrap, cross-validation folds): the unconstrained solution where it
+    meets every constraint, else cvxpy (Clarabel) on a problem formed once per number of
+    points, its data cvxpy parameters (canonicalised once: a re-solve is the solver's time,
+    a few milliseconds, where forming the problem each time took about 14 ms)."""
+
+    def __init__(self, names: list[str], constraints: list[Constraint], degree: int) -> None:
+        self.names, self.constraints, self.degree = names, constraints, degree
+        self._problems: dict[int, tuple[Any, Any, Any, Any]] = {}
+
+    def solve(self, X: FloatArray, y: FloatArray, w: FloatArray, context: str = ""
+              ) -> SolveResult:
+        """The fit of ``y`` on the columns of ``X`` with weights ``w``."""
+        names, constraints, degree = self.names, self.constraints, self.degree
+        sw = np.sqrt(w)
+        solution, *_ = np.linalg.lstsq(X * sw[:, None], y * sw, rcond=None)
+        unconstrained = np.asarray(solution, dtype=np.float64)
+        violated = [c for c in constraints if not _holds(c, unconstrained, names, degree)]
+        equalities = [c for c in constraints if c.op == "=="]
+        if not violated and not equalities:
+            return SolveResult(unconstrained, [])
+        import cvxpy as cp
+
+        problem, c_var, A, b = self._problem(X.shape[0], X.shape[1])
+        scale = float(np.max(np.abs(y * sw))) or 1.0
+        A.value, b.value = X * sw[:, None] / scale, y * sw / scale
+        try:
+            problem.solve(solver=cp.CLARABEL)
+        except cp.error.SolverError as exc:
+            raise ParameterError(f"constrained fit {context} failed in the solver: "
+                                 f"{exc}") from None
+        if problem.status in ("infeasible", "infeasible_inaccurate"):
+            listed = ", ".join(c.text for c in constraints)
+            raise ParameterError(f"constraints {listed} are infeasible together "
+                                 f"{context}".strip())
+        if problem.status not in ("optimal", "optimal_inaccurate") or c_var.value is None:
+            raise ParameterError(f"constrained fit {context} did not solve (status "
+                                 f"{problem.status})")
+        active = [_describe_active(c, unconstrained, names, degree, context) for c in violated]
+        active += [f"{c.text} (equality) {context}".strip() for c in equalities
+                   if c not in violated]
+        return SolveResult(np.asarray(c_var.value, dtype=float), active)
+
+    def _problem(self, rows: int, columns: int) -> tuple[Any, Any, Any, Any]:
+        """``(problem, coefficients, A, b)``: minimise |A c - b|^2 under the constraints."""
+        if rows not in self._problems:
+            import cvxpy as cp
+
+            c_var = cp.Variable(columns)
+            A, b = cp.Parameter((rows, columns)), cp.Parameter(rows)
+            cons = []
+            for con in self.constraints:
+                lhs = _expression(con, c_var, self.names, self.degree)
+                cons.append(lhs >= con.value if con.op == ">=" else
+                            lhs <= con.value if con.op == "<=" else lhs == con.value)
+            self._problems[rows] = (cp.Problem(cp.Minimize(cp.sum_squares(A @ c_var - b)),
+                                               cons), c_var, A, b)
+        return self._problems[rows]
 
 
 def _expression(con: Constraint, c: Any, names: list[str], degree: int) -> Any:
@@ -223,7 +250,8 @@ class OddPolynomialFit:
         X = design(beta, degree)
         names = paper_names(self.coefficient, degree)
         cons = [parse_constraint(t, self._all_names()) for t in self.constraints]
-        coef = solve(X, y, w, names, cons, degree, self.context).coef
+        solver = ConstrainedLeastSquares(names, cons, degree)
+        coef = solver.solve(X, y, w, self.context).coef
         n, k = len(y), X.shape[1]
         rss = float(np.sum(w * (y - X @ coef) ** 2))
         loglik_term = n * math.log(max(rss, 1e-300) / n)
@@ -233,7 +261,7 @@ class OddPolynomialFit:
             train = np.setdiff1d(np.arange(n), test)
             if len(train) <= k:
                 continue
-            c = solve(X[train], y[train], w[train], names, cons, degree).coef
+            c = solver.solve(X[train], y[train], w[train]).coef
             errors.append((y[test] - X[test] @ c) ** 2)
         cv = float(np.sqrt(np.mean(np.concatenate(errors)))) if errors else math.nan
         return {"degree": degree, "aic": loglik_term + 2 * k, "bic": loglik_term +
@@ -253,12 +281,13 @@ class OddPolynomialFit:
             return {n: math.nan for n in names}
         draws = []
         X = design(beta, self.degree_)
+        solver = ConstrainedLeastSquares(names, cons, self.degree_)
         for _ in range(self.bootstrap):
             idx = rng.integers(0, len(y), len(y))
             if _magnitudes(beta[idx]) < X.shape[1] or len(idx) <= X.shape[1]:
                 continue
             try:
-                draws.append(solve(X[idx], y[idx], w[idx], names, cons, self.degree_).coef)
+                draws.append(solver.solve(X[idx], y[idx], w[idx]).coef)
             except ParameterError:
                 continue
         if len(draws) < 2:  # no resample determines the polynomial: no bootstrap sd
