@@ -60,7 +60,7 @@ class EquationError:
 
     def fit(self, record: pd.DataFrame) -> EquationError:
         """Estimate every model on one record (a frame of channels); returns ``self``."""
-        import statsmodels.api as sm
+        from statsmodels.regression.linear_model import OLS
 
         blocks, corrected_blocks = [], []
         for output, terms in self.models.items():
@@ -73,7 +73,7 @@ class EquationError:
                 raise ParameterError(f"equation error for {output}: regressors {names} are "
                                      "linearly dependent (no excitation or a duplicated "
                                      "regressor): unidentifiable")
-            result = sm.OLS(y, X).fit()
+            result = OLS(y, X).fit()
             residuals = np.asarray(result.resid, dtype=float)
             corrected_cov = colored_covariance(X, residuals)
             corrected = np.sqrt(np.diag(corrected_cov))

@@ -270,9 +270,9 @@ class OddPolynomialFit:
     @staticmethod
     def _ols_stderr(X: FloatArray, y: FloatArray, w: FloatArray, names: list[str]
                     ) -> dict[str, float]:
-        import statsmodels.api as sm
+        from statsmodels.regression.linear_model import WLS
 
-        result = sm.WLS(y, X, weights=w).fit()
+        result = WLS(y, X, weights=w).fit()
         return dict(zip(names, np.asarray(result.bse, dtype=float).tolist(), strict=True))
 
     def _bootstrap(self, beta: FloatArray, y: FloatArray, w: FloatArray, names: list[str],
