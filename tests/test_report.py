@@ -331,6 +331,47 @@ def test_figure_text_stays_text_in_the_svg(tmp_path: Path) -> None:
     assert plt.rcParams["svg.fonttype"] == before
 
 
+def test_both_files_share_one_tight_box_and_the_svgs_text_fits(tmp_path: Path) -> None:
+    """save_figure finds the tight box once, with unhinted text (which measures the same at
+    both resolutions): the PNG and the SVG are the same size in inches, and the SVG's box
+    holds what matplotlib's own tight search finds for an SVG, for titles whose hinted width
+    at 130 dpi is narrower (8 points) or wider (12 points) than at the SVG's 72 dpi."""
+    import re
+
+    import matplotlib.pyplot as plt
+    from PIL import Image
+
+    from hp115id.report.figures import DPI, save_figure
+
+    def points(path: Path) -> tuple[float, float]:
+        found = re.search(r'width="([\d.]+)pt" height="([\d.]+)pt"', path.read_text())
+        assert found is not None
+        return float(found.group(1)), float(found.group(2))
+
+    for size in (8, 12):
+        def figure(size: int = size) -> Any:
+            fig, axes = plt.subplots(2, 2, figsize=(9, 6))
+            for ax in axes.flat:
+                ax.plot([0, 1], [0, 1], label="a line")
+                ax.set_xlabel("frequency [Hz]")
+                ax.legend()
+            fig.suptitle("Fourier-domain fit: magnitudes of the transformed equations "
+                         "(regression) and outputs (output error) over 0.1-1.5 Hz (cf. "
+                         "SIDPAC example 7.1)", fontsize=size)
+            return fig
+
+        own_svg = tmp_path / f"own{size}.svg"
+        figure().savefig(own_svg, dpi=DPI, bbox_inches="tight")
+        png, svg = sorted(save_figure(figure(), tmp_path / f"f{size}"), key=lambda p: p.suffix)
+        width, height = points(svg)
+        pixels = Image.open(png).size
+        assert width == pytest.approx(72 * pixels[0] / DPI, abs=1.0)
+        assert height == pytest.approx(72 * pixels[1] / DPI, abs=1.0)
+        own_width, own_height = points(own_svg)
+        assert width >= own_width - 1.0 and height >= own_height - 1.0
+    plt.close("all")
+
+
 def test_long_lines_are_simplified_in_the_svg_only(tmp_path: Path) -> None:
     """A record's thousands of samples per line are simplified to half a point in the SVG
     (smaller files, quicker PDFs); the PNG and the global rc settings are as matplotlib's."""

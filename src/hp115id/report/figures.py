@@ -22,19 +22,32 @@ if TYPE_CHECKING:
 #: (0.18 mm; matplotlib's default is a ninth): a figure of noisy 1500-sample lines came out a
 #: third smaller, and WeasyPrint, which draws the SVGs into the PDF reports, 30 % quicker.
 SVG_STYLE: dict[Any, Any] = {"svg.fonttype": "none", "path.simplify_threshold": 0.5}
+#: Resolution of the PNG files (dots per inch).
+DPI = 130
+#: matplotlib settings of both files: text unhinted, so that it measures the same at the
+#: PNG's 130 dpi as at the SVG's 72 (hinted, a 10-point title of 100 characters measured 9 pt
+#: narrower at 130 dpi, one of 12 points 13 pt wider) and both files can share one box.
+FIGURE_STYLE: dict[Any, Any] = {"text.hinting": "none"}
 
 
 def save_figure(fig: Figure, stem: str | Path) -> list[Path]:
-    """Save ``fig`` as ``<stem>.png`` and ``<stem>.svg`` (written to temp files, renamed)."""
+    """Save ``fig`` as ``<stem>.png`` and ``<stem>.svg`` (written to temp files, renamed),
+    both cut to the figure's tight bounding box, found once (``bbox_inches="tight"`` lays
+    the figure out again for each file to find its box: a third of the saving's time)."""
     stem = Path(stem)
     written = []
-    for ext in ("png", "svg"):
-        target = stem.with_suffix(f".{ext}")
-        style: dict[Any, Any] | None = SVG_STYLE if ext == "svg" else None
-        with atomic_write(target, "wb") as handle, plt.rc_context(style):
-            fig.savefig(handle, format=ext, dpi=130, bbox_inches="tight",
-                        metadata={"Date": None} if ext == "svg" else None)
-        written.append(target)
+    with plt.rc_context(FIGURE_STYLE):
+        fig.set_dpi(DPI)
+        fig.draw_without_rendering()
+        tight = fig.get_tightbbox(fig.canvas.get_renderer()).padded(
+            plt.rcParams["savefig.pad_inches"])
+        for ext in ("png", "svg"):
+            target = stem.with_suffix(f".{ext}")
+            style: dict[Any, Any] | None = SVG_STYLE if ext == "svg" else None
+            with atomic_write(target, "wb") as handle, plt.rc_context(style):
+                fig.savefig(handle, format=ext, dpi=DPI, bbox_inches=tight,
+                            metadata={"Date": None} if ext == "svg" else None)
+            written.append(target)
     plt.close(fig)
     return written
 
