@@ -39,8 +39,7 @@ def save_figure(fig: Figure, stem: str | Path) -> list[Path]:
     with plt.rc_context(FIGURE_STYLE):
         fig.set_dpi(DPI)
         fig.draw_without_rendering()
-        tight = fig.get_tightbbox(fig.canvas.get_renderer()).padded(
-            plt.rcParams["savefig.pad_inches"])
+        tight = fig.get_tightbbox().padded(plt.rcParams["savefig.pad_inches"])
         for ext in ("png", "svg"):
             target = stem.with_suffix(f".{ext}")
             style: dict[Any, Any] | None = SVG_STYLE if ext == "svg" else None
