@@ -119,3 +119,22 @@ def test_parallel_runs_ask_for_one_blas_thread_unless_told(monkeypatch: pytest.M
     single_threaded_blas()
     assert os.environ["OPENBLAS_NUM_THREADS"] == "1" and os.environ["MKL_NUM_THREADS"] == "1"
     assert os.environ["OMP_NUM_THREADS"] == "4"
+
+
+def test_the_parent_imports_the_pdf_printer_only_for_a_report() -> None:
+    """Before forking, the parent imports WeasyPrint (quietly: no DeprecationWarning) when a
+    report will be printed, and not otherwise (a fresh process, so nothing else imported
+    it)."""
+    import subprocess
+    import sys
+
+    script = ("import sys, warnings\n"
+              "from hp115id.pipeline_scheduler import preload\n"
+              "preload(reports=False)\n"
+              "assert 'weasyprint' not in sys.modules\n"
+              "warnings.simplefilter('error', DeprecationWarning)\n"
+              "preload(reports=True)\n"
+              "assert 'weasyprint' in sys.modules\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          check=False)
+    assert done.returncode == 0, done.stderr

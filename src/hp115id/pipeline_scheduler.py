@@ -36,13 +36,19 @@ PRELOAD = ("numpy", "scipy.integrate", "scipy.optimize", "scipy.signal", "scipy.
            "hp115id.app")
 
 
-def preload() -> None:
-    """Import the heavy modules once (a module that is not installed is left out)."""
+def preload(reports: bool = False) -> None:
+    """Import the heavy modules once (a module that is not installed is left out), and
+    WeasyPrint when ``reports`` (a report stage will run: otherwise each worker printing one
+    would import it, on a fresh checkout compiling its byte code, 3.6 s, at the same time)."""
     for name in PRELOAD:
         try:
             importlib.import_module(name)
         except ImportError:
             continue
+    if reports:
+        from hp115id.report.render import load_printer
+
+        load_printer()
 
 
 def single_threaded_blas() -> None:
@@ -111,7 +117,8 @@ def run_parallel(runs: Sequence[tuple[Pipeline, Sequence[Stage]]], run_task: Tas
     # while this process imports the rest
     compiler = context.Process(target=compile_kernels, daemon=True)
     compiler.start()
-    preload()
+    preload(reports=any(stage.task == "report" for key, (_, stage) in stages.items()
+                        if settled[key] is None))
     with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
         while pending or running:
             progressed = False

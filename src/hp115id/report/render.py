@@ -66,14 +66,22 @@ def render_pdf(content: ReportContent, out: Path) -> int:
 
 def print_document(content: ReportContent) -> Any:
     """The laid-out print document (:class:`weasyprint.Document`), for writing or checking."""
+    return load_printer()(string=html_text(content, linked_figures=True),
+                          base_url=str(Path.cwd())).render()
+
+
+def load_printer() -> Any:
+    """WeasyPrint's ``HTML``, imported quietly (its notice that a future version needs
+    HarfBuzz-Subset, and its and fontTools' log below errors). About 1.6 s to import, 3.6 s
+    on a fresh checkout: the parallel pipeline imports it once before it forks its workers
+    when a report is among the stages (:func:`hp115id.pipeline_scheduler.preload`)."""
     import logging
     import warnings
 
-    with warnings.catch_warnings():  # its notice that a future version needs HarfBuzz-Subset
+    with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
         from weasyprint import HTML
 
-        logging.getLogger("weasyprint").setLevel(logging.ERROR)
-        logging.getLogger("fontTools").setLevel(logging.ERROR)
-        return HTML(string=html_text(content, linked_figures=True),
-                    base_url=str(Path.cwd())).render()
+    logging.getLogger("weasyprint").setLevel(logging.ERROR)
+    logging.getLogger("fontTools").setLevel(logging.ERROR)
+    return HTML
