@@ -21,6 +21,14 @@ import pandas as pd
 
 #: Units of the CSV's last (tenth) significant digit a regenerated value may differ by.
 LAST_DIGIT_UNITS = 4
+#: Difference allowed near zero, as a fraction of the column's largest value: an
+#: integration's rounding differences are absolute, on the scale of the motion, so a value
+#: crossing zero keeps no ten digits of its own. Between an AMD EPYC of 2026-12-23 and the
+#: machine that wrote the records, the 3-2-1-1's heading differed by 1.7e-12 of its largest
+#: value at a value of 2e-3 of it (7.6e-10 of the value), the coupled record's yaw rate by up
+#: to 2.8e-11 of its largest (7.2e-9 of the value, near zero); the floor was 1e-15, which
+#: failed there. Any change to a model or a specification moves values by 1e-8 and more.
+ZERO_CROSSING_FLOOR = 1e-10
 #: Relative difference allowed between two floats of the metadata.
 METADATA_RTOL = 1e-12
 
@@ -35,10 +43,10 @@ def record_differences(new_csv: Path, committed_csv: Path) -> list[str]:
     for name in old.columns:
         a, b = new[name].to_numpy(float), old[name].to_numpy(float)
         scale = float(np.max(np.abs(b))) if b.size else 0.0
-        # One unit of the tenth significant digit of each value, and a floor of one unit of the
-        # column's largest value's 16th digit for values that pass through zero.
+        # A few units of the tenth significant digit of each value, and for values that pass
+        # through zero a floor of ZERO_CROSSING_FLOOR of the column's largest value.
         unit = 10.0 ** (np.floor(np.log10(np.maximum(np.abs(b), 1e-300))) - 9)
-        allowed = LAST_DIGIT_UNITS * unit + 1e-15 * scale
+        allowed = LAST_DIGIT_UNITS * unit + ZERO_CROSSING_FLOOR * scale
         bad = np.abs(a - b) > allowed
         if bad.any():
             k = int(np.argmax(np.abs(a - b) - allowed))

@@ -105,8 +105,9 @@ def test_a_coupled_record_regenerates(hp115: Aircraft, tmp_path: Path,
 
 
 def test_regeneration_tolerates_the_last_digit_and_nothing_more(tmp_path: Path) -> None:
-    """What another processor changes (a unit of the tenth digit) passes; a real change, or
-    a changed metadata entry, fails with the column or key named."""
+    """What another processor changes (a unit of the tenth digit; near zero, a small
+    fraction of the column's largest value) passes; a real change, or a changed metadata
+    entry, fails with the column or key named."""
     committed = RAW / "maneuver_flight_a12_3211.csv"
     frame = pd.read_csv(committed)
     meta = json.loads(committed.with_suffix(".json").read_text())
@@ -122,6 +123,10 @@ def test_regeneration_tolerates_the_last_digit_and_nothing_more(tmp_path: Path) 
     last_digit[column] = [float(f"{v:.10g}") + 10.0 ** (np.floor(np.log10(abs(v))) - 9)
                           if v else v for v in frame[column]]
     assert_record_regenerates(written(last_digit, meta, "last_digit"), committed)
+    near_zero = frame.copy()   # a value near zero, moved by a fraction of the column's size
+    small = int(np.argmin(np.abs(frame[column].to_numpy()) + (frame[column] == 0) * 1e9))
+    near_zero.loc[small, column] += 5e-11 * np.max(np.abs(frame[column]))
+    assert_record_regenerates(written(near_zero, meta, "near_zero"), committed)
     moved = frame.copy()
     moved.loc[100, column] *= 1 + 1e-7
     assert record_differences(written(moved, meta, "moved"), committed)[0].startswith(column)
