@@ -361,7 +361,9 @@ def test_both_files_share_one_tight_box_and_the_svgs_text_fits(tmp_path: Path) -
             return fig
 
         own_svg = tmp_path / f"own{size}.svg"
-        figure().savefig(own_svg, dpi=DPI, bbox_inches="tight")
+        own = figure()
+        own.savefig(own_svg, dpi=DPI, bbox_inches="tight")
+        plt.close(own)
         png, svg = sorted(save_figure(figure(), tmp_path / f"f{size}"), key=lambda p: p.suffix)
         width, height = points(svg)
         pixels = Image.open(png).size
