@@ -218,9 +218,7 @@ class CoupledDynamics:
         if self.longitudinal.aerodynamic_coupling:
             lo, hi = self.alpha_limits_rad
             if not lo <= alpha <= hi:
-                raise ParameterError(f"alpha left the model's range in the coupled motion: "
-                                     f"{math.degrees(alpha):.2f} deg outside "
-                                     f"[{math.degrees(lo):.2f}, {math.degrees(hi):.2f}] deg")
+                raise self._outside_alpha(alpha)
             d = alpha - self.alpha0_rad
             acc = self._coef[-1]
             for row in self._coef[-2::-1]:   # Horner in alpha - alpha0
@@ -323,7 +321,8 @@ class CoupledDynamics:
             "lift_scale": self._lift_scale, "CL0": self._CL0, "CD0": lon.CD0,
             "thrust": self._thrust})
         define.update(_KINEMATICS)
-        define["CL"] = self._lift_expression(constants)
+        define["CL"], lift_constants = self._lift_expression()
+        constants.update(lift_constants)
         define.update(_FORCES)
         equations = {state: equation.format(
             Yb=_odd_expression([f"Yb{i}" for i in range(k)], "beta"),
@@ -334,12 +333,12 @@ class CoupledDynamics:
                      equations, constants=constants, define=define, substeps=substeps,
                      name="coupled equations")
 
-    def _lift_expression(self, constants: dict[str, float | str]) -> str:
-        """C_L(alpha) as :meth:`hp115id.aircraft.LiftCurve.CL` computes it."""
+    def _lift_expression(self) -> tuple[str, dict[str, float]]:
+        """C_L(alpha) as :meth:`hp115id.aircraft.LiftCurve.CL` computes it, and the
+        constants it names."""
         if self._lift.model == "polynomial":
-            return _horner_expression(list(self._lift.coefficients), "alpha")
-        constants.update({"Kp": self._lift.Kp, "Kv": self._lift.Kv})
-        return "Kp*sa*ca*ca + Kv*sa*sa*ca"
+            return _horner_expression(list(self._lift.coefficients), "alpha"), {}
+        return "Kp*sa*ca*ca + Kv*sa*sa*ca", {"Kp": self._lift.Kp, "Kv": self._lift.Kv}
 
     def fly(self, duration_s: float, dt_s: float, beta0_rad: float = 0.0,
             substeps: int = SUBSTEPS) -> pd.DataFrame:
@@ -367,13 +366,19 @@ class CoupledDynamics:
         return frame
 
     def _check_alpha(self, alpha: FloatArray) -> None:
+        """:meth:`_outside_alpha` for the first sample of ``alpha`` outside the table."""
         lo, hi = self.alpha_limits_rad
         outside = (alpha < lo) | (alpha > hi)
         if np.any(outside):
-            worst = float(alpha[outside][0])
-            raise ParameterError(f"alpha left the model's range in the coupled motion: "
-                                 f"{math.degrees(worst):.2f} deg outside "
-                                 f"[{math.degrees(lo):.2f}, {math.degrees(hi):.2f}] deg")
+            raise self._outside_alpha(float(alpha[outside][0]))
+
+    def _outside_alpha(self, alpha: float) -> ParameterError:
+        """The error for an alpha outside the range the lateral coefficients are tabulated
+        over (:meth:`rhs` at an evaluation, :meth:`fly` at a sample)."""
+        lo, hi = self.alpha_limits_rad
+        return ParameterError(f"alpha left the model's range in the coupled motion: "
+                              f"{math.degrees(alpha):.2f} deg outside "
+                              f"[{math.degrees(lo):.2f}, {math.degrees(hi):.2f}] deg")
 
     def describe(self) -> dict[str, float | str]:
         """The numbers the coupled equations add (JSON-ready)."""

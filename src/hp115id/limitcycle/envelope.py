@@ -234,8 +234,14 @@ def richards(t: FloatArray, sigma_s: float, k: float, nu: float, t0: float) -> F
     the growth law is from linear in sigma^2. Its inflection is at
     ``sigma_i = sigma_s (1 + nu)^(-1/nu)`` (``sigma_s / sqrt(3)`` for nu = 2).
     """
-    z = np.clip(-k * (np.asarray(t) - t0), -700, 700)
+    _, z = _richards_exponent(t, k, t0)
     return np.asarray(sigma_s * (1.0 + np.exp(z)) ** (-1.0 / nu))
+
+
+def _richards_exponent(t: FloatArray, k: float, t0: float) -> tuple[FloatArray, FloatArray]:
+    """``-k (t - t0)`` and the same clipped to [-700, 700] (where exp stays finite)."""
+    raw = -k * (np.asarray(t, dtype=float) - t0)
+    return raw, np.clip(raw, -700, 700)
 
 
 def richards_jacobian(t: FloatArray, sigma_s: float, k: float, nu: float, t0: float
@@ -243,8 +249,7 @@ def richards_jacobian(t: FloatArray, sigma_s: float, k: float, nu: float, t0: fl
     """d :func:`richards` / d (sigma_s, k, nu, t0), shape (len(t), 4) (where the exponent
     is clipped, its derivatives are taken as zero)."""
     t = np.asarray(t, dtype=float)
-    raw = -k * (t - t0)
-    z = np.clip(raw, -700, 700)
+    raw, z = _richards_exponent(t, k, t0)
     base = 1.0 + np.exp(z)
     shape = base ** (-1.0 / nu)                       # sigma / sigma_s
     # d sigma / dz = -(sigma / nu) e^z / (1 + e^z), zero where z was clipped
