@@ -7,12 +7,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from hp115id.errors import ParameterError
 from hp115id.estimation.gain_bound import (
     GainBound,
     fvsysid_gain_times_c,
     is_feasible,
     project_step,
 )
+from hp115id.estimation.ml import Problem, maximum_likelihood
 
 
 @pytest.mark.parametrize("q", [1e-3, 0.05, 2.0])
@@ -80,3 +82,35 @@ def test_a_bound_that_is_not_positive_is_refused(capsys: pytest.CaptureFixture[s
     spec, frame, _ = clean_record(alpha_deg=15.0)
     with pytest.raises(ParameterError, match="gain_bound must be a positive number"):
         FilterError(spec, ["n1"], ["r"], gain_bound=0.0).fit(frame)
+
+
+def test_an_intensity_without_information_is_conditioned_on_not_an_error() -> None:
+    """Unbounded, filter error's intensity on a measured state can grow until the filter
+    follows the measurement so closely that the likelihood no longer changes with it (Twin
+    Otter maneuver 17, the relaxed form: q_p^2 = 1.3e4, its information exactly 0). Such a
+    parameter is held where it is while the others are fitted (a zero diagonal made every
+    Levenberg-Marquardt step singular: the fit stopped at its start), and the covariance is
+    conditional on the parameters the caller names as undetermined (their se NaN), the
+    others' what the fit without them gives. A singular matrix the named parameters do not
+    explain still raises, naming the combination."""
+    t = np.linspace(0.0, 2.0, 200)
+    rng = np.random.default_rng(3)
+    z = (2.0 * np.sin(3 * t) + 0.01 * rng.standard_normal(t.size))[None]
+
+    def predict(thetas: np.ndarray) -> np.ndarray:   # the second parameter has no effect
+        return (thetas[:, :1] * np.sin(3 * t))[:, None, :]
+
+    problem = [Problem("r", z, predict)]
+    start, lo, hi = np.array([0.5, 7.0]), np.array([-np.inf, 0.0]), np.full(2, np.inf)
+    with pytest.raises(ParameterError, match="combination involves q_x"):
+        maximum_likelihood(problem, ["k", "q_x"], start, lo, hi)
+    with pytest.raises(ParameterError, match="combination involves q_x"):
+        maximum_likelihood(problem, ["k", "q_x"], start, lo, hi, undetermined=lambda _: [0])
+    fit = maximum_likelihood(problem, ["k", "q_x"], start, lo, hi, undetermined=lambda _: [1])
+    alone = maximum_likelihood(problem, ["k"], start[:1], lo[:1], hi[:1])
+    assert fit.converged and fit.theta[1] == 7.0
+    assert fit.theta[0] == pytest.approx(alone.theta[0], rel=1e-9)
+    assert fit.cov[0, 0] == pytest.approx(alone.cov[0, 0], rel=1e-9)
+    assert fit.cov_corrected[0, 0] == pytest.approx(alone.cov_corrected[0, 0], rel=1e-9)
+    assert np.isnan(fit.cov[1]).all() and np.isnan(fit.cov[:, 1]).all()
+    assert np.isnan(fit.cov_corrected[1, 1])

@@ -128,8 +128,11 @@ def test_turbulence_case_fourier_regression_agrees_with_filter_error() -> None:
 def test_turbulence_case_relaxed_filter_error_with_and_without_the_gain_bound() -> None:
     """The relaxed form holds the measurement sd at its second-difference value, near zero on
     this noise-free record. Unbounded, its intensities run away until the filter follows p
-    and r (said); held to diag(K C) <= 1 they stop at the bound, below the exact form's, and
-    the result says which states are there."""
+    and r (diag(K C) of the filter at 1, said), above the exact form's; held to diag(K C) <= 1
+    they stop at the bound, below the exact form's, and the result says which states are
+    there. Where a runaway stops is not determined (the likelihood is flat beyond the point
+    where the filter follows): 1.6 to above 1.9 on q_r measured on different processors, so
+    the test asks for the runaway's definition (the filter follows), not a multiple."""
     cfg = PipelineConfig.from_toml(ROOT / "pipelines" / "fvsysid_turbulence.toml")
     section = cfg.estimate.fem
     assert section is not None
@@ -145,7 +148,8 @@ def test_turbulence_case_relaxed_filter_error_with_and_without_the_gain_bound() 
     for state in ("p", "r"):
         assert bounded.extra["gain_bound"]["kc_fvsysid"][state] == pytest.approx(1.0, abs=1e-6)
         assert bounded.estimates[f"q_{state}"]["value"] < exact[f"q_{state}"]["value"]
-        assert free.estimates[f"q_{state}"]["value"] > 10 * exact[f"q_{state}"]["value"]
+        assert free.estimates[f"q_{state}"]["value"] > exact[f"q_{state}"]["value"]
+        assert free.extra["gain_bound"]["kc_filter"][state] > 0.99
     assert "follows the measured p, r" in " ".join(free.extra["warnings"])
     assert "stops at the gain bound" in " ".join(bounded.extra["warnings"])
 
@@ -182,7 +186,10 @@ def test_twin_otter_filter_error_by_the_exact_likelihood() -> None:
     none was fitted to, it predicts the sideslip, the yaw rate and ay better than the relaxed
     form held to the gain bound (measured 2.56 against 2.67 mrad, 3.32 against 3.55 mrad/s,
     0.0757 against 0.0781 m/s^2), and its intensities are determined where the bounded
-    form's sit on the bound."""
+    form's sit on the bound. The unbounded form runs until the filter follows p and r; on
+    some processors its q_p's information became exactly zero on the way (q_p^2 = 1.3e4)
+    and the fit ended in a singular information matrix: such a parameter is now held while
+    the others converge (tests/test_gain_bound.py)."""
     import hp115id
     from hp115id.estimation.run import load_record
 
@@ -205,6 +212,9 @@ def test_twin_otter_filter_error_by_the_exact_likelihood() -> None:
         for name in ("Cn_beta", "Cn_p", "Cn_r"):
             assert abs(e[name]["value"] - relaxed.estimates[name]["value"]) < 2 * e[name]["se"]
     assert bounded.extra["gain_bound"]["at_bound"] == ["p", "r"]
+    for state in ("p", "r"):   # unbounded, the filter follows them (said), wherever it stops
+        assert free.extra["gain_bound"]["kc_filter"][state] > 0.99
+    assert "follows the measured p, r" in " ".join(free.extra["warnings"])
     oe = cfg.estimate.oe
     assert oe is not None
     rms = hp115id.validate({"exact": exact, "bounded": bounded},

@@ -366,8 +366,14 @@ class FilterError:
                 return (*filtered.linearised(theta), q)
 
             bound = GainBound(linearised, r_sd, filtered.dt, float(self.gain_bound))
+        def followed_intensities(thetas: FloatArray) -> list[int]:
+            K, C = linearised_gains(filtered, *full(thetas[None]), r_sd)
+            followed = following_states(K[0] @ C[0], filtered.states)
+            return [len(names) + j for j, s in enumerate(self.process_noise) if s in followed]
+
         fit = maximum_likelihood([Problem("record", z, predict)], all_names, theta0, lo, hi,
-                                 "full", self.max_iter, self.progress, bound=bound)
+                                 "full", self.max_iter, self.progress, bound=bound,
+                                 undetermined=followed_intensities)
         self.fit_, self.outputs_, self.z_ = fit, filtered.outputs, z
         value = fit.theta.copy()
         value[len(names):] = np.sqrt(np.maximum(value[len(names):], 0.0))
@@ -382,6 +388,13 @@ class FilterError:
         K, C = linearised_gains(filtered, theta, q, r_sd)
         KC = K[0] @ C[0]
         self.warnings_ = _followed(KC, filtered.states)
+        unknown = [n for n, sd in self.stderr_.items() if math.isnan(sd)]
+        if unknown:
+            self.warnings_.append(
+                f"filter error: the information matrix is singular in {', '.join(unknown)} "
+                "(the filter follows the measurement so closely that the likelihood no longer "
+                "changes with them): the covariance is conditional on them, their standard "
+                "errors NaN")
         self.bound_ = _bound_report(bound, fit.theta, KC, filtered.states)
         self.warnings_ += _at_bound(self.bound_)
         return self

@@ -156,8 +156,10 @@ def colored_information(sensitivities: Sequence[FloatArray], residuals: Sequence
 def _bounded_solve(A: FloatArray, g: FloatArray, theta: FloatArray, lo: FloatArray,
                    hi: FloatArray) -> FloatArray:
     """The step ``A^-1 g`` with the parameters that sit on a bound and would step beyond it
-    held there (bounded-variable Gauss-Newton: the others' step solved without them)."""
-    free = np.ones(len(g), dtype=bool)
+    held there (bounded-variable Gauss-Newton: the others' step solved without them), and
+    those the records carry no information on (a zero diagonal: an intensity the filter no
+    longer feels) held where they are instead of making every step singular."""
+    free = np.diag(A) > 0
     step = np.zeros(len(g))
     for _ in range(len(g)):
         step[:] = 0.0
@@ -213,7 +215,9 @@ def maximum_likelihood(problems: Sequence[Problem], names: Sequence[str], theta0
                        lo: FloatArray, hi: FloatArray, noise_rule: str = "full",
                        max_iter: int = 40, progress: bool = False,
                        noise_cov: FloatArray | None = None,
-                       bound: GainBound | None = None) -> MLFit:
+                       bound: GainBound | None = None,
+                       undetermined: Callable[[FloatArray], Sequence[int]] | None = None
+                       ) -> MLFit:
     """Fit ``theta`` to every problem at once.
 
     Parameters
@@ -232,6 +236,12 @@ def maximum_likelihood(problems: Sequence[Problem], names: Sequence[str], theta0
         Fixed output variances (the noise covariance is then not estimated).
     bound : GainBound, optional
         A constraint every step is projected onto (filter error's ``diag(K C) <= 1``).
+    undetermined : callable, optional
+        ``undetermined(theta)``: the indices of parameters the caller knows carry no
+        information at ``theta`` (filter error's intensities of states the filter follows).
+        Consulted only when the information matrix at the estimate is singular: the
+        covariance is then conditional on those parameters, their rows and columns NaN. A
+        matrix still singular without them raises as it would without the argument.
     """
     if noise_rule not in NOISE_RULES:
         raise ParameterError(f"noise_rule must be one of {NOISE_RULES}, not {noise_rule!r}")
@@ -290,11 +300,31 @@ def maximum_likelihood(problems: Sequence[Problem], names: Sequence[str], theta0
     sens, res = _sensitivities(problems, theta, steps)
     M, _ = _normal_equations(sens, res, Rinv)
     sims += (len(theta) + 1) * len(problems)
-    _check_identifiable(M, names)
-    cov = np.asarray(np.linalg.inv(M), dtype=float)
-    cov_corrected = cov @ colored_information(sens, res, Rinv) @ cov
+    cov, cov_corrected = _covariances(M, colored_information(sens, res, Rinv), names,
+                                      [] if undetermined is None else undetermined(theta))
     return MLFit(theta, cov, cov_corrected, R, res, iteration, converged, sims, history,
                  updates, start_residuals)
+
+
+def _covariances(M: FloatArray, middle: FloatArray, names: Sequence[str],
+                 undetermined: Sequence[int]) -> tuple[FloatArray, FloatArray]:
+    """The conventional and corrected covariances from the information ``M`` and the
+    Morelli-Klein middle factor; where ``M`` is singular and ``undetermined`` names
+    parameters, conditional on those (their rows and columns NaN)."""
+    try:
+        _check_identifiable(M, names)
+        keep = np.arange(len(names))
+    except ParameterError:
+        keep = np.setdiff1d(np.arange(len(names)), np.asarray(undetermined, dtype=int))
+        if len(keep) == len(names):
+            raise
+        _check_identifiable(M[np.ix_(keep, keep)], [names[int(i)] for i in keep])
+    cov = np.full(M.shape, np.nan)
+    corrected = np.full(M.shape, np.nan)
+    block = np.ix_(keep, keep)
+    cov[block] = np.linalg.inv(M[block])
+    corrected[block] = cov[block] @ middle[block] @ cov[block]
+    return cov, corrected
 
 
 def _pinv(M: FloatArray) -> FloatArray:
