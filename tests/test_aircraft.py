@@ -116,3 +116,28 @@ def test_unknown_rotary_name(tmp_path: Path) -> None:
     path.write_text(text)
     with pytest.raises(InputFileError, match=r"rotary.*missing \['nr'\]"):
         Aircraft.from_toml(path)
+
+
+def test_many_scaled_copies_at_once_are_the_scaled_copies(hp115: Aircraft) -> None:
+    """``at_many_scaled``: copy ``d`` at its own alphas is ``scaled(factors_d).at_many``
+    to rounding (the factors multiply the evaluated derivatives, not the coefficients), the
+    derivatives without a factor untouched; names are checked as ``scaled`` checks them."""
+    alphas = np.radians([[15.0, 21.0, 25.0], [16.0, 22.0, 30.0]])
+    factors = {"n3": np.array([1.1, 0.9]), "lp": np.array([0.95, 1.02]), "yv": np.array([1.0,
+                                                                                      1.3])}
+    batch = hp115.at_many_scaled(alphas, factors, "flight")
+    for d in range(2):
+        copy = hp115.scaled({k: float(v[d]) for k, v in factors.items()})
+        one = copy.at_many(alphas[d], "flight")
+        cols = slice(3 * d, 3 * d + 3)
+        for key in ("y", "l", "n"):
+            np.testing.assert_allclose(getattr(batch, key)[:, cols], getattr(one, key),
+                                       rtol=1e-14, atol=0)
+        for key in ("yp", "yr", "lp", "lr", "np", "nr", "V", "g1", "g2"):
+            np.testing.assert_allclose(getattr(batch, key)[cols], getattr(one, key),
+                                       rtol=1e-14, atol=0)
+    assert not np.array_equal(batch.n[1, :3], hp115.at_many(alphas[0], "flight").n[1])
+    with pytest.raises(ParameterError, match="unknown derivative 'n9x'"):
+        hp115.at_many_scaled(alphas, {"n9x": np.ones(2)})
+    with pytest.raises(ParameterError, match="n7: the model's n\\(beta\\) has no beta\\^7"):
+        hp115.at_many_scaled(alphas, {"n7": np.ones(2)})

@@ -18,6 +18,7 @@ from hp115id.parallel import (
     rng_from,
     run_tasks,
     spawn_seeds,
+    with_batch,
 )
 
 
@@ -30,6 +31,20 @@ def noisy_square(task: dict[str, Any]) -> dict[str, Any]:
             handle.write(f"{task['x']}\n")
     rng = rng_from(task["seed"])
     return {"y": task["x"] ** 2 + float(rng.standard_normal()), "draws": rng.random(3).tolist()}
+
+
+def squares(chunk: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """:func:`batched_square` of a whole chunk (logs the chunk's size; fails as a whole when
+    one task would)."""
+    with open(chunk[0]["log"], "a", encoding="utf-8") as handle:
+        handle.write(f"batch {len(chunk)}\n")
+    return [noisy_square({**task, "log": None}) for task in chunk]
+
+
+@with_batch(squares)
+def batched_square(task: dict[str, Any]) -> dict[str, Any]:
+    """:func:`noisy_square` with a batched form."""
+    return noisy_square(task)
 
 
 def tasks(n: int = 24, **extra: Any) -> list[dict[str, Any]]:
@@ -138,3 +153,22 @@ def test_the_parent_imports_the_pdf_printer_only_for_a_report() -> None:
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                           check=False)
     assert done.returncode == 0, done.stderr
+
+
+def test_a_batched_task_function_runs_once_per_chunk_and_falls_back_on_a_failure(
+        tmp_path: Path) -> None:
+    """A task function with a batched form (:func:`with_batch`) is called once per chunk,
+    with the same results as task by task; a chunk whose batch raises is run task by task,
+    so the one failing task is reported by its index and the others of its chunk complete."""
+    log = tmp_path / "log.txt"
+    work = tasks(10, log=str(log))
+    plain = run_tasks(noisy_square, tasks(10), chunk_size=4)
+    batched = run_tasks(batched_square, work, chunk_size=4)
+    assert json.dumps(batched.results) == json.dumps(plain.results)
+    assert log.read_text().split("\n")[:-1] == ["batch 4", "batch 4", "batch 2"]
+    log.unlink()
+    work[5]["fail"] = True
+    failing = run_tasks(batched_square, work, chunk_size=4)
+    assert [f.index for f in failing.failures] == [5]
+    assert "bad x=5" in failing.failures[0].error
+    assert failing.results[4] == plain.results[4] and failing.results[6] == plain.results[6]

@@ -12,13 +12,18 @@ import pytest
 
 from hp115id.aircraft import Aircraft
 from hp115id.errors import ParameterError
-from hp115id.modes_over_alpha import divergence_alpha_fast, divergence_alpha_rad
-from hp115id.parallel import JoblibBackend
+from hp115id.modes_over_alpha import (
+    divergence_alpha_fast,
+    divergence_alpha_many,
+    divergence_alpha_rad,
+)
+from hp115id.parallel import JoblibBackend, run_tasks
 from hp115id.uncertainty import (
     RelativeCovariance,
     UncertaintyStudy,
     from_estimate,
     limit_cycle_draw,
+    limit_cycle_draws,
     predict_cycles,
 )
 from tests.conftest import HP115_TOML
@@ -60,6 +65,40 @@ def test_fast_divergence_angle_is_brents(hp115: Aircraft) -> None:
         brent = divergence_alpha_rad(hp115, variant)
         assert fast is not None and brent is not None
         assert math.degrees(abs(fast - brent)) < 1e-3
+
+
+def test_divergence_angles_of_many_copies_at_once_are_each_copys(hp115: Aircraft) -> None:
+    """``divergence_alpha_many`` (two batched eigenvalue computations for every copy) gives
+    ``divergence_alpha_fast`` of each scaled copy to 1e-9 rad, NaN for a copy whose
+    Dutch roll stays damped over the whole range (n_r twenty times the model's)."""
+    factors = {"lp": np.array([1.0, 0.97, 1.03, 1.0]), "nr": np.array([1.0, 1.02, 0.98, 20.0])}
+    many = divergence_alpha_many(hp115, "flight", factors)
+    for d in range(4):
+        one = divergence_alpha_fast(hp115.scaled({k: float(v[d]) for k, v in factors.items()}),
+                                    "flight")
+        if d == 3:
+            assert one is None and math.isnan(many[d])
+        else:
+            assert one is not None and many[d] == pytest.approx(one, abs=1e-9)
+    assert len(set(many[:3].tolist())) == 3
+
+
+def test_a_chunk_of_draws_at_once_is_each_draw() -> None:
+    """The batched draws (``limit_cycle_draws``: one averaging and two eigenvalue batches per
+    chunk) give what each draw gives alone, by either method, the nominal task included; a
+    chunk of tasks from different studies is computed study by study."""
+    for method, alphas in (("approx", [19.0, 22.0, 26.0]), ("exact", [23.0])):
+        study = UncertaintyStudy(HP115_TOML, "flight", small(), alphas, method, seed=5)
+        work = study.tasks(6)
+        alone = [limit_cycle_draw(task) for task in work]
+        assert json.dumps(limit_cycle_draws(work)) == json.dumps(alone)
+        assert alone[0]["eps"] == [0.0] * len(NAMES)
+    other = UncertaintyStudy(HP115_TOML, "simulator", small(), [13.0], seed=5).tasks(2)
+    mixed = [work[1], other[1], work[2]]
+    assert json.dumps(limit_cycle_draws(mixed)) == json.dumps(
+        [limit_cycle_draw(task) for task in mixed])
+    chunked = run_tasks(limit_cycle_draw, work, chunk_size=4)
+    assert json.dumps(chunked.results) == json.dumps(alone)
 
 
 def test_monte_carlo_matches_the_delta_method_away_from_onset() -> None:

@@ -19,6 +19,7 @@ Conventions (the seed paper's, see ``README.md``)
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -219,22 +220,62 @@ class Aircraft(_Strict):
         rotary = {k: list(v) for k, v in self.rotary.items()}
         side = {k: [list(c) for c in getattr(self.sideslip, k)] for k in SIDESLIP_KEYS}
         for raw, factor in factors.items():
-            if raw in rotary:
-                rotary[raw] = [factor * c for c in rotary[raw]]
-                continue
-            entry = sideslip_entry(raw)
-            if entry is not None:
-                key, k = entry
-                if k >= len(side[key]):
-                    raise ParameterError(f"{raw}: the model's {key}(beta) has no "
-                                         f"beta^{2 * k + 1} term (it has "
-                                         f"{2 * len(side[key]) - 1} as highest)")
+            key, k = self._scaled_entry(raw)
+            if k is None:
+                rotary[key] = [factor * c for c in rotary[key]]
+            else:
                 side[key][k] = [factor * c for c in side[key][k]]
-                continue
-            raise ParameterError(f"unknown derivative {raw!r} (sideslip y1, l1, n1, n3, ...; "
-                                 f"rotary {', '.join(ROTARY_NAMES)})")
         return self.model_copy(update={"rotary": rotary,
                                        "sideslip": SideslipPolynomials(**side)})
+
+    def at_many_scaled(self, alphas_rad: np.ndarray, factors: Mapping[str, np.ndarray],
+                       variant: str = "flight") -> FlightCondition:
+        """:meth:`at_many` of many :meth:`scaled` copies at once (a Monte Carlo chunk).
+
+        Parameters
+        ----------
+        alphas_rad : ndarray
+            Shape (D, A): the alphas of copy ``d`` in row ``d``.
+        factors : mapping
+            Derivative name (as :meth:`scaled` takes) -> its factor for every copy, (D,).
+        variant : str
+            Model variant.
+
+        Returns
+        -------
+        FlightCondition
+            The batch condition over the ``D * A`` entries, copy by copy (``y, l, n`` of
+            shape (K, D * A)); the factors multiply the evaluated derivatives, which equals
+            :meth:`scaled`'s multiplied coefficients to rounding.
+        """
+        alphas = np.atleast_2d(np.asarray(alphas_rad, dtype=float))
+        condition = self.at_many(alphas.ravel(), variant)
+        changes: dict[str, np.ndarray] = {k: np.array(getattr(condition, k), dtype=float)
+                                          for k in (*SIDESLIP_KEYS, *ROTARY_NAMES)}
+        for raw, factor in factors.items():
+            key, k = self._scaled_entry(raw)
+            per_entry = np.repeat(np.asarray(factor, dtype=float), alphas.shape[1])
+            if k is None:
+                changes[key] = changes[key] * per_entry
+            else:
+                changes[key][k] = changes[key][k] * per_entry
+        return condition.replace(**changes)
+
+    def _scaled_entry(self, raw: str) -> tuple[str, int | None]:
+        """Where :meth:`scaled` applies the factor of ``raw``: ``(rotary name, None)`` or
+        ``(sideslip key, entry)``; a name the model does not have is an error naming it."""
+        if raw in self.rotary:
+            return raw, None
+        entry = sideslip_entry(raw)
+        if entry is None:
+            raise ParameterError(f"unknown derivative {raw!r} (sideslip y1, l1, n1, n3, ...; "
+                                 f"rotary {', '.join(ROTARY_NAMES)})")
+        key, k = entry
+        terms = len(getattr(self.sideslip, key))
+        if k >= terms:
+            raise ParameterError(f"{raw}: the model's {key}(beta) has no beta^{2 * k + 1} "
+                                 f"term (it has {2 * terms - 1} as highest)")
+        return key, k
 
     def check_alpha(self, alpha_rad: float) -> None:
         """Raise :class:`ModelError` if ``alpha_rad`` is outside the model's range."""

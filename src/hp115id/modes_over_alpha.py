@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -106,8 +107,13 @@ def dutch_roll_real_parts(aircraft: Aircraft, variant: str, alphas_rad: NDArray[
                           ) -> NDArray[np.float64]:
     """Real part of the Dutch-roll eigenvalue (the complex pair of largest frequency) at
     every alpha, from one batched eigenvalue computation."""
-    d = LateralDynamics.from_condition(aircraft.at_many(alphas_rad, variant))
-    M = len(alphas_rad)
+    return _dutch_roll_real(LateralDynamics.from_condition(aircraft.at_many(alphas_rad,
+                                                                            variant)))
+
+
+def _dutch_roll_real(d: LateralDynamics) -> NDArray[np.float64]:
+    """:func:`dutch_roll_real_parts` of a batch of conditions."""
+    M = len(np.atleast_1d(d.Yp))
     A = np.zeros((M, 5, 5))
     A[:, 0, :] = np.stack([d.Yb[0], d.Yp, d.Yr, d.Gphi * np.ones(M), d.Gpsi * np.ones(M)], 1)
     A[:, 1, :3] = np.stack([d.Lb[0], d.Lp, d.Lr], 1)
@@ -124,20 +130,43 @@ def divergence_alpha_fast(aircraft: Aircraft, variant: str, step_deg: float = 0.
     """:func:`divergence_alpha_rad` from batched eigenvalues: a 1-deg grid brackets the first
     upward crossing, a ``step_deg`` grid inside the bracket locates it by linear
     interpolation (for Monte Carlo: hundreds per second; agrees with Brent's method to about
-    1e-4 deg, tested)."""
+    1e-4 deg, tested). :func:`divergence_alpha_many` of the one aircraft."""
+    value = float(divergence_alpha_many(aircraft, variant, {}, step_deg)[0])
+    return None if math.isnan(value) else value
+
+
+def divergence_alpha_many(aircraft: Aircraft, variant: str,
+                          factors: Mapping[str, NDArray[np.float64]], step_deg: float = 0.05
+                          ) -> NDArray[np.float64]:
+    """:func:`divergence_alpha_fast` of every copy :meth:`Aircraft.at_many_scaled` makes
+    with ``factors`` (name -> (D,); none: the aircraft itself), in two batched eigenvalue
+    computations: the divergence alpha (rad) of each copy, NaN where there is none."""
+    copies = len(next(iter(factors.values()))) if factors else 1
     lo = math.radians(aircraft.alpha_range.min_deg)
     hi = math.radians(aircraft.alpha_range.max_deg)
     coarse = np.linspace(lo, hi, max(2, int(math.degrees(hi - lo)) + 1))
-    crossing = _first_upward_crossing(coarse, dutch_roll_real_parts(aircraft, variant, coarse))
-    if crossing is None:
-        return None
-    fine = np.linspace(coarse[crossing], coarse[crossing + 1],
-                       max(2, int(math.degrees(coarse[1] - coarse[0]) / step_deg) + 1))
-    real = dutch_roll_real_parts(aircraft, variant, fine)
-    i = _first_upward_crossing(fine, real)
-    if i is None:  # the coarse bracket was at a grid node
-        return float(fine[-1] if real[-1] >= 0 else fine[0])
-    return float(fine[i] + (fine[i + 1] - fine[i]) * (-real[i]) / (real[i + 1] - real[i]))
+    real = _dutch_roll_real(LateralDynamics.from_condition(aircraft.at_many_scaled(
+        np.tile(coarse, (copies, 1)), factors, variant))).reshape(copies, -1)
+    up = (real[:, :-1] < 0) & (real[:, 1:] >= 0)
+    found = np.nonzero(up.any(axis=1))[0]
+    result = np.full(copies, np.nan)
+    if not len(found):
+        return result
+    bracket = np.argmax(up[found], axis=1)
+    points = max(2, int(math.degrees(coarse[1] - coarse[0]) / step_deg) + 1)
+    fine = np.linspace(coarse[bracket], coarse[bracket + 1], points, axis=1)  # (F, points)
+    fine_real = _dutch_roll_real(LateralDynamics.from_condition(aircraft.at_many_scaled(
+        fine, {k: np.asarray(v)[found] for k, v in factors.items()}, variant))
+        ).reshape(len(found), -1)
+    for row, copy in enumerate(found):
+        grid, values = fine[row], fine_real[row]
+        i = _first_upward_crossing(grid, values)
+        if i is None:  # the coarse bracket was at a grid node
+            result[copy] = grid[-1] if values[-1] >= 0 else grid[0]
+        else:
+            result[copy] = grid[i] + (grid[i + 1] - grid[i]) * (-values[i]) / (
+                values[i + 1] - values[i])
+    return result
 
 
 def _first_upward_crossing(grid: NDArray[np.float64], values: NDArray[np.float64]

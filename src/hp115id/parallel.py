@@ -10,7 +10,9 @@ Every sweep and Monte Carlo in hp115id goes through :func:`run_tasks`:
   killed sweep restarts where it stopped: tasks already in the store are not run again (the
   store's first line fingerprints the task list, so a different sweep is refused);
 - a task that raises is reported by its index and its parameters (:class:`TaskFailure`), and
-  the others complete.
+  the others complete;
+- a task function may have a batched form (:func:`with_batch`) that computes a whole chunk
+  at once (the Monte Carlo draws: one vectorised evaluation per chunk).
 
 Randomness: :func:`spawn_seeds` gives each task its own child of one
 ``numpy.random.SeedSequence``, so results are bit-identical for a given seed whatever the
@@ -77,8 +79,29 @@ def rng_from(seed: Sequence[int]) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(seed[0], spawn_key=tuple(seed[1:])))
 
 
+def with_batch(batch: Callable[[Sequence[Task]], list[dict[str, Any]]]
+               ) -> Callable[[TaskFunction], TaskFunction]:
+    """Declare that ``batch`` computes a chunk of the decorated task function's tasks at
+    once (its results, in order, equal to the function's on each): :func:`run_chunk` then
+    calls it once per chunk."""
+    def attach(fn: TaskFunction) -> TaskFunction:
+        fn.batch = batch  # type: ignore[attr-defined]
+        return fn
+    return attach
+
+
 def run_chunk(fn: TaskFunction, chunk: list[tuple[int, Task]]) -> ChunkResult:
-    """Apply ``fn`` to each task of a chunk; a failure is caught and returned, not raised."""
+    """Apply ``fn`` to each task of a chunk (its :func:`with_batch` form to the whole chunk
+    when it has one); a failure is caught and returned, not raised: where the batch raises,
+    the tasks are run one by one, so the failure is reported by its task."""
+    batch = getattr(fn, "batch", None)
+    if batch is not None and len(chunk) > 1:
+        try:
+            values = batch([task for _, task in chunk])
+            return [(index, True, value)
+                    for (index, _), value in zip(chunk, values, strict=True)]
+        except Exception:  # one by one below: each failure by its task
+            pass
     out: ChunkResult = []
     for index, task in chunk:
         try:

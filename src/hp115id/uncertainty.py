@@ -39,9 +39,9 @@ from hp115id.aircraft import Aircraft
 from hp115id.dynamics import LateralDynamics
 from hp115id.errors import InputFileError, ParameterError
 from hp115id.io import atomic_write, sha256_of
-from hp115id.limitcycle.batch import average_many, quartic_over_alpha
-from hp115id.modes_over_alpha import divergence_alpha_fast
-from hp115id.parallel import MapResult, rng_from, run_tasks, spawn_seeds
+from hp115id.limitcycle.batch import average_many
+from hp115id.modes_over_alpha import divergence_alpha_fast, divergence_alpha_many
+from hp115id.parallel import MapResult, rng_from, run_tasks, spawn_seeds, with_batch
 from hp115id.results import Result, figure_of
 
 FloatArray = NDArray[np.float64]
@@ -165,27 +165,52 @@ def _aircraft_of(path: str, sha256: str) -> Aircraft:
 def predict_cycles(aircraft: Aircraft, variant: str, alphas_deg: Sequence[float],
                    method: str) -> dict[str, list[Any]]:
     """Stable-cycle sigma_s (rad), omega_s (rad/s) and existence at each alpha."""
+    return predict_cycles_many(aircraft, variant, alphas_deg, method, {})[0]
+
+
+def predict_cycles_many(aircraft: Aircraft, variant: str, alphas_deg: Sequence[float],
+                        method: str, factors: Mapping[str, FloatArray]
+                        ) -> list[dict[str, list[Any]]]:
+    """:func:`predict_cycles` of every copy of ``aircraft`` scaled by ``factors`` (name ->
+    (D,), as :meth:`Aircraft.at_many_scaled`; none: the aircraft itself), the averaging of
+    all of them in one batch."""
+    copies = len(next(iter(factors.values()))) if factors else 1
     alphas = np.radians(np.asarray(alphas_deg, dtype=float))
+    condition = aircraft.at_many_scaled(np.tile(alphas, (copies, 1)), factors, variant)
+    quartics = np.moveaxis(LateralDynamics.from_condition(condition).quartic(), -1, 0)
+    batch = average_many(quartics, np.tile(alphas, copies))
+    sigmas = batch.sigma_s.reshape(copies, -1)
+    omegas = batch.omega_s.reshape(copies, -1)
+    stables = batch.stable.reshape(copies, -1)
     if method == "approx":
-        batch = average_many(quartic_over_alpha(aircraft, variant, alphas), alphas)
-        found = np.isfinite(batch.sigma_s) & batch.stable
-        return {"sigma_s_rad": np.where(found, batch.sigma_s, np.nan).tolist(),
-                "omega_s": np.where(found, batch.omega_s, np.nan).tolist(),
-                "exists": found.tolist()}
+        found = np.isfinite(sigmas) & stables
+        return [{"sigma_s_rad": np.where(ok, sigma, np.nan).tolist(),
+                 "omega_s": np.where(ok, omega, np.nan).tolist(), "exists": ok.tolist()}
+                for sigma, omega, ok in zip(sigmas, omegas, found, strict=True)]
+    out = []
+    for d in range(copies):
+        copy = aircraft.scaled({k: float(v[d]) for k, v in factors.items()})
+        out.append(_exact_cycles(copy, variant, alphas, sigmas[d], omegas[d], stables[d]))
+    return out
+
+
+def _exact_cycles(aircraft: Aircraft, variant: str, alphas: FloatArray, sigma_guess: FloatArray,
+                  omega_guess: FloatArray, stable_guess: NDArray[np.bool_]
+                  ) -> dict[str, list[Any]]:
+    """The stable exact orbit at each alpha. The vectorised averaging's smallest cycle is the
+    start; when it is stable and shooting from it finds a stable orbit, that is the stable
+    cycle predict_exact would return (cycles come by increasing amplitude). Otherwise every
+    averaging cycle is tried."""
     from hp115id.limitcycle.exact import ShootingError
     from hp115id.limitcycle.lateral import exact_orbit, predict_exact
 
-    # The vectorised averaging's smallest cycle is the start; when it is stable and shooting
-    # from it finds a stable orbit, that is the stable cycle predict_exact would return
-    # (cycles come by increasing amplitude). Otherwise every averaging cycle is tried.
-    guesses = average_many(quartic_over_alpha(aircraft, variant, alphas), alphas)
     sigma, omega, exists = [], [], []
     for i, alpha in enumerate(alphas):
         dyn = LateralDynamics.from_condition(aircraft.at(float(alpha), variant))
         stable = None
-        if np.isfinite(guesses.sigma_s[i]) and guesses.stable[i]:
+        if np.isfinite(sigma_guess[i]) and stable_guess[i]:
             try:
-                cycle = exact_orbit(dyn, float(guesses.sigma_s[i]), float(guesses.omega_s[i]),
+                cycle = exact_orbit(dyn, float(sigma_guess[i]), float(omega_guess[i]),
                                     stable_guess=True)
                 stable = cycle if cycle.stable else None
             except ShootingError:
@@ -198,23 +223,36 @@ def predict_cycles(aircraft: Aircraft, variant: str, alphas_deg: Sequence[float]
     return {"sigma_s_rad": sigma, "omega_s": omega, "exists": exists}
 
 
+def limit_cycle_draws(tasks: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """:func:`limit_cycle_draw` of tasks of one study (the same aircraft, variant, alphas,
+    method and names; otherwise one by one), their averaging and eigenvalues batched: a
+    chunk of draws costs about what one did (the per-draw cost was Python's, 3 ms)."""
+    first = tasks[0]
+    shared = ("aircraft", "aircraft_sha256", "variant", "alphas_deg", "method", "names")
+    if any(task.get(key) != first.get(key) for task in tasks[1:] for key in shared):
+        return [limit_cycle_draws([task])[0] for task in tasks]
+    names = first["names"]
+    eps = np.array([np.zeros(len(names)) if task.get("nominal") else
+                    np.asarray(task["sqrt_cov"], dtype=float)
+                    @ rng_from(task["seed"]).standard_normal(len(task["sqrt_cov"][0]))
+                    for task in tasks]).reshape(len(tasks), len(names))
+    factors = {name: 1 + eps[:, j] for j, name in enumerate(names)}
+    aircraft = cached_aircraft(first["aircraft"], first.get("aircraft_sha256"))
+    cycles = predict_cycles_many(aircraft, first["variant"], first["alphas_deg"],
+                                 first["method"], factors)
+    divergence = divergence_alpha_many(aircraft, first["variant"], factors)
+    return [{**cycle, "divergence_alpha_deg": math.degrees(div) if np.isfinite(div)
+             else math.nan, "eps": row.tolist()}
+            for cycle, div, row in zip(cycles, divergence, eps, strict=True)]
+
+
+@with_batch(limit_cycle_draws)
 def limit_cycle_draw(task: dict[str, Any]) -> dict[str, Any]:
     """One Monte Carlo draw: relative factors from the task's own seed, then the cycles
-    (``sigma_s_rad``, ``omega_s``, ``exists`` per alpha, ``divergence_alpha_deg``, ``eps``)."""
-    names = task["names"]
-    if task.get("nominal"):
-        eps = np.zeros(len(names))
-    else:
-        L = np.asarray(task["sqrt_cov"], dtype=float)
-        eps = L @ rng_from(task["seed"]).standard_normal(L.shape[1])
-    factors = dict(zip(names, (1 + eps).tolist(), strict=True))
-    aircraft = cached_aircraft(task["aircraft"], task.get("aircraft_sha256")).scaled(factors)
-    out: dict[str, Any] = dict(predict_cycles(aircraft, task["variant"], task["alphas_deg"],
-                                              task["method"]))
-    divergence = divergence_alpha_fast(aircraft, task["variant"])
-    out["divergence_alpha_deg"] = math.nan if divergence is None else math.degrees(divergence)
-    out["eps"] = eps.tolist()
-    return out
+    (``sigma_s_rad``, ``omega_s``, ``exists`` per alpha, ``divergence_alpha_deg``, ``eps``).
+    :func:`limit_cycle_draws` of the one task, so a draw is the same number whatever chunk
+    it is computed in."""
+    return limit_cycle_draws([task])[0]
 
 
 # ---------------------------------------------------------------- the study
@@ -277,7 +315,7 @@ class UncertaintyStudy:
             progress: bool = False, chunk_size: int | None = None) -> UncertaintyStudy:
         """Run the draws (resuming from ``store`` if it holds some); returns ``self``."""
         tasks = self.tasks(draws)
-        size = chunk_size or (50 if self.method == "approx" else 4)
+        size = chunk_size or (50 if self.method == "approx" else 20)
         self.result_ = run_tasks(limit_cycle_draw, tasks, backend, size, store, progress,
                                  desc=f"uncertainty ({self.method})",
                                  name=f"uncertainty-{self.method}")
