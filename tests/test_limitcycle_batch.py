@@ -47,3 +47,28 @@ def test_batch_with_quintic_and_unstable_cycles() -> None:
         else:
             assert np.isnan(cycles.sigma_s[i])
     assert (~cycles.stable[np.isfinite(cycles.sigma_s)]).any()  # the small unstable cycles
+
+
+def test_first_orbits_of_a_batch_are_exact_orbits_first_attempts(hp115: Aircraft) -> None:
+    """``first_orbits`` (the averaging orbit's phasors and the shooting for every condition
+    in one compiled call) finds at each alpha the orbit ``exact_orbit`` finds from the same
+    averaging guess (amplitude, frequency and stability to 1e-9), and None where there is
+    no guess to start from (NaN)."""
+    from hp115id.limitcycle.lateral import exact_orbit, first_orbits
+
+    alphas = np.radians([20.0, 22.0, 25.0, 28.0])
+    guesses = average_many(quartic_over_alpha(hp115, "flight", alphas), alphas)
+    sigma = np.append(guesses.sigma_s, np.nan)
+    omega = np.append(guesses.omega_s, np.nan)
+    batch = LateralDynamics.from_condition(hp115.at_many(np.append(alphas, alphas[0]),
+                                                         "flight"))
+    orbits = first_orbits(batch, sigma, omega)
+    assert orbits[-1] is None
+    for i, a in enumerate(alphas):
+        orbit = orbits[i]
+        assert orbit is not None
+        one = exact_orbit(LateralDynamics.from_condition(hp115.at(float(a), "flight")),
+                          float(sigma[i]), float(omega[i]))
+        assert abs(orbit.harmonic(0)) == pytest.approx(one.sigma_s_rad, rel=1e-9)
+        assert orbit.omega == pytest.approx(one.omega_s, rel=1e-9)
+        assert orbit.stable == one.stable

@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from hp115id.aircraft import Aircraft
+from hp115id.aircraft import Aircraft, FlightCondition
 from hp115id.dynamics import LateralDynamics
 from hp115id.errors import InputFileError, ParameterError
 from hp115id.io import atomic_write, sha256_of
@@ -187,40 +187,67 @@ def predict_cycles_many(aircraft: Aircraft, variant: str, alphas_deg: Sequence[f
         return [{"sigma_s_rad": np.where(ok, sigma, np.nan).tolist(),
                  "omega_s": np.where(ok, omega, np.nan).tolist(), "exists": ok.tolist()}
                 for sigma, omega, ok in zip(sigmas, omegas, found, strict=True)]
-    out = []
+    return _exact_cycles(aircraft, variant, alphas, condition, factors, sigmas, omegas,
+                         stables)
+
+
+def _exact_cycles(aircraft: Aircraft, variant: str, alphas: FloatArray,
+                  condition: FlightCondition, factors: Mapping[str, FloatArray],
+                  sigmas: FloatArray, omegas: FloatArray, stables: NDArray[np.bool_]
+                  ) -> list[dict[str, list[Any]]]:
+    """The stable exact orbit of every copy at each alpha. The vectorised averaging's
+    smallest cycle is the start; when it is stable and shooting from it finds a stable
+    orbit, that is the stable cycle predict_exact would return (cycles come by increasing
+    amplitude): those first attempts run as one batch (:func:`first_orbits`). Otherwise the
+    copy's own condition is tried as :func:`exact_orbit` does (relaxing the start), then
+    every averaging cycle (:func:`predict_exact`)."""
+    from hp115id.limitcycle.lateral import first_orbits
+
+    copies, count = sigmas.shape
+    guessed = np.isfinite(sigmas) & stables
+    orbits = first_orbits(LateralDynamics.from_condition(condition),
+                          np.where(guessed, sigmas, np.nan).ravel(),
+                          np.where(guessed, omegas, np.nan).ravel())
+    out: list[dict[str, list[Any]]] = []
     for d in range(copies):
-        copy = aircraft.scaled({k: float(v[d]) for k, v in factors.items()})
-        out.append(_exact_cycles(copy, variant, alphas, sigmas[d], omegas[d], stables[d]))
+        copy: Aircraft | None = None
+        sigma: list[float] = []
+        omega: list[float] = []
+        exists: list[bool] = []
+        for i, alpha in enumerate(alphas):
+            orbit = orbits[d * count + i]
+            found: tuple[float, float] | None
+            if orbit is not None and orbit.stable:
+                found = (abs(orbit.harmonic(0)), orbit.omega)
+            else:
+                copy = copy or aircraft.scaled({k: float(v[d]) for k, v in factors.items()})
+                found = _stable_cycle(copy, variant, float(alpha), float(sigmas[d, i]),
+                                      float(omegas[d, i]), bool(guessed[d, i]) and orbit is None)
+            exists.append(found is not None)
+            sigma.append(found[0] if found else math.nan)
+            omega.append(found[1] if found else math.nan)
+        out.append({"sigma_s_rad": sigma, "omega_s": omega, "exists": exists})
     return out
 
 
-def _exact_cycles(aircraft: Aircraft, variant: str, alphas: FloatArray, sigma_guess: FloatArray,
-                  omega_guess: FloatArray, stable_guess: NDArray[np.bool_]
-                  ) -> dict[str, list[Any]]:
-    """The stable exact orbit at each alpha. The vectorised averaging's smallest cycle is the
-    start; when it is stable and shooting from it finds a stable orbit, that is the stable
-    cycle predict_exact would return (cycles come by increasing amplitude). Otherwise every
-    averaging cycle is tried."""
+def _stable_cycle(aircraft: Aircraft, variant: str, alpha_rad: float, sigma_guess: float,
+                  omega_guess: float, relax: bool) -> tuple[float, float] | None:
+    """``(sigma_s, omega_s)`` of the stable exact orbit at one condition: from the averaging
+    guess with its start relaxed onto the orbit when ``relax`` (the batch's first attempt
+    failed), else (or if that is not stable) from every averaging cycle."""
     from hp115id.limitcycle.exact import ShootingError
     from hp115id.limitcycle.lateral import exact_orbit, predict_exact
 
-    sigma, omega, exists = [], [], []
-    for i, alpha in enumerate(alphas):
-        dyn = LateralDynamics.from_condition(aircraft.at(float(alpha), variant))
-        stable = None
-        if np.isfinite(sigma_guess[i]) and stable_guess[i]:
-            try:
-                cycle = exact_orbit(dyn, float(sigma_guess[i]), float(omega_guess[i]),
-                                    stable_guess=True)
-                stable = cycle if cycle.stable else None
-            except ShootingError:
-                stable = None
-        if stable is None:
-            stable = predict_exact(dyn).stable
-        exists.append(stable is not None)
-        sigma.append(stable.sigma_s_rad if stable else math.nan)
-        omega.append(stable.omega_s if stable else math.nan)
-    return {"sigma_s_rad": sigma, "omega_s": omega, "exists": exists}
+    dyn = LateralDynamics.from_condition(aircraft.at(alpha_rad, variant))
+    if relax:
+        try:
+            cycle = exact_orbit(dyn, sigma_guess, omega_guess, stable_guess=True)
+            if cycle.stable:
+                return cycle.sigma_s_rad, cycle.omega_s
+        except ShootingError:
+            pass
+    stable = predict_exact(dyn).stable
+    return None if stable is None else (stable.sigma_s_rad, stable.omega_s)
 
 
 def limit_cycle_draws(tasks: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:

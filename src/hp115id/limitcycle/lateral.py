@@ -310,6 +310,53 @@ def exact_orbit(dyn: LateralDynamics, sigma_guess: float, omega_guess: float,
     return cycle_from_orbit(orbit)
 
 
+def first_orbits(dyn: LateralDynamics, sigma_guess: np.ndarray, omega_guess: np.ndarray,
+                 samples: int = 256) -> list[PeriodicOrbit | None]:
+    """:func:`exact_orbit`'s first attempt for a batch of conditions in one compiled call.
+
+    Parameters
+    ----------
+    dyn : LateralDynamics
+        A batch (from a batch condition, :meth:`hp115id.aircraft.Aircraft.at_many_scaled`):
+        every derivative an array over N conditions.
+    sigma_guess, omega_guess : ndarray, shape (N,)
+        The averaging's cycle at each (NaN where there is none: that orbit is None).
+    samples : int
+        Points of each orbit over one period.
+
+    Returns
+    -------
+    list
+        Per condition the orbit Newton finds from the averaging orbit, ``None`` where
+        :func:`exact_orbit` would go on (relaxing the start onto the orbit) or give up:
+        shooting failed, or it fell onto the trim point.
+    """
+    from hp115id.limitcycle import kernels
+
+    sigma = np.asarray(sigma_guess, dtype=float)
+    omega = np.asarray(omega_guess, dtype=float)
+    terms = len(dyn.Yb)
+    gains = np.array([harmonic_gain(n) for n in range(terms)])
+    weights = gains[:, None] * sigma[None, :] ** (2 * np.arange(terms))[:, None]
+    Lb, Nb = np.sum(dyn.Lb * weights, axis=0), np.sum(dyn.Nb * weights, axis=0)
+    s = 1j * omega
+    with np.errstate(invalid="ignore"):  # a NaN guess: no start, that orbit is None
+        det = (s - dyn.Lp) * (s - dyn.Nr) - dyn.Lr * dyn.Np   # phasors' 2x2 solve
+        p = (Lb * (s - dyn.Nr) + dyn.Lr * Nb) / det
+        r = ((s - dyn.Lp) * Nb + dyn.Np * Lb) / det
+        chi = (dyn.condition.g1 * p - dyn.condition.g2 * r) / s
+    z0 = sigma[:, None] * np.stack([np.zeros_like(sigma), p.imag, r.imag, chi.imag], axis=1)
+    coef = np.stack([np.asarray(dyn.Yb).T, np.asarray(dyn.Lb).T, np.asarray(dyn.Nb).T],
+                    axis=1)
+    count = len(sigma)
+    rates = np.stack([np.broadcast_to(np.asarray(v, dtype=float), (count,)) for v in (
+        dyn.Yp, dyn.Yr, dyn.Lp, dyn.Lr, dyn.Np, dyn.Nr, 1.0 / dyn.condition.V,
+        dyn.condition.g1, dyn.condition.g2)], axis=1)
+    orbits = kernels.shoot_many(z0, 2 * math.pi / omega, coef, rates, samples)
+    return [None if orbit is None or orbit.peak(0) < 1e-3 * sigma[i] else orbit
+            for i, orbit in enumerate(orbits)]
+
+
 def cycle_from_orbit(orbit: PeriodicOrbit) -> LateralCycle:
     """First harmonics, peak and Floquet multipliers of a reduced-state orbit."""
     b1 = orbit.harmonic(0)
