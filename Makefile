@@ -27,13 +27,29 @@ UVPIP   := $(UV) pip install --quiet --python $(BIN)/python
 # nothing would be kept and every process would compile its imports again.
 unexport PYTHONDONTWRITEBYTECODE
 
-# The venv is made without pip (ensurepip takes seconds) and the system's pip puts uv into
-# it; where there is no system pip, the venv's own is bootstrapped instead.
+# The venv is made without pip (ensurepip takes seconds). uv itself is the one on PATH if
+# there is one; else it is installed once per machine into UV_TOOL, beside uv's own package
+# cache (~/.cache, which every fresh clone relies on already), and linked into the venv:
+# pip took 3-4 s to install it into every fresh clone's venv. Where UV_TOOL cannot be
+# written, the system's pip puts uv into the venv as before, and where there is no system
+# pip, the venv's own is bootstrapped.
+UV_TOOL ?= $(or $(XDG_CACHE_HOME),$(HOME)/.cache)/hp115id/uv-tool
+
 $(UV):
 	@test -x $(BIN)/python || $(PYTHON) -m venv --without-pip $(VENV)
-	@$(PYTHON) -m pip --python $(BIN)/python install --quiet --disable-pip-version-check uv \
-	  2> /dev/null || { $(BIN)/python -m ensurepip --default-pip > /dev/null \
-	  && $(BIN)/python -m pip install --quiet --disable-pip-version-check uv; }
+	@found=$$(command -v uv 2> /dev/null || true); \
+	if [ -z "$$found" ] && [ ! -x "$(UV_TOOL)/bin/uv" ]; then \
+	  mkdir -p "$$(dirname "$(UV_TOOL)")" 2> /dev/null; \
+	  tmp=$$(mktemp -d "$(UV_TOOL).XXXXXX" 2> /dev/null) \
+	  && $(PYTHON) -m pip install --quiet --disable-pip-version-check --target "$$tmp" uv \
+	    > /dev/null 2>&1 && test -x "$$tmp/bin/uv" \
+	  && { mv -T "$$tmp" "$(UV_TOOL)" 2> /dev/null || rm -rf "$$tmp"; }; \
+	fi; \
+	if [ -z "$$found" ] && [ -x "$(UV_TOOL)/bin/uv" ]; then found="$(UV_TOOL)/bin/uv"; fi; \
+	if [ -n "$$found" ]; then ln -sf "$$found" $(UV); \
+	else $(PYTHON) -m pip --python $(BIN)/python install --quiet --disable-pip-version-check \
+	  uv 2> /dev/null || { $(BIN)/python -m ensurepip --default-pip > /dev/null \
+	  && $(BIN)/python -m pip install --quiet --disable-pip-version-check uv; }; fi
 
 $(STAMP): pyproject.toml | $(UV)
 	$(UVPIP) -e .
