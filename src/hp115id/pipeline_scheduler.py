@@ -68,19 +68,22 @@ def _run_in_worker(pipe: Pipeline, name: str, run_task: TaskRunner,
 
 
 def compile_kernels() -> None:
-    """Compile (or load) every numba kernel, the longest first, each under its module's lock
+    """Compile (or load) every numba kernel, each under its module's lock
     (:mod:`hp115id.kernel_cache`): run in a process of its own at the start of a parallel run,
     so the stages that need a kernel find it compiled, or wait for it, instead of each
-    compiling it when it gets there."""
+    compiling it when it gets there. The nonlinear models' kernels come first: the coupling
+    study and the orbits of the paper's model need them a few seconds in, and while the EKF's
+    (the longest, 10-14 s) came first both workers could be waiting at once (one for each),
+    a core idle; the derivatives stage, which waits for the EKF's, leaves the other worker
+    running the stages that need neither."""
     from hp115id.estimation import ekf_kernel, simulation_kernels
     from hp115id.kernel_cache import compiled
     from hp115id.limitcycle import kernels
-
-    for module in (ekf_kernel, kernels, simulation_kernels):
-        compiled(module.__file__ or "", module._warm_up)
     from hp115id.model import kernels as model_kernels
 
     model_kernels.ready("simulate")  # nonlinear models' records (the other groups on demand)
+    for module in (ekf_kernel, kernels, simulation_kernels):
+        compiled(module.__file__ or "", module._warm_up)
 
 
 def producers(pipe: Pipeline) -> dict[str, set[str]]:
