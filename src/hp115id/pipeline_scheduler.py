@@ -32,8 +32,8 @@ BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 #: Imported by the parent before it forks, so that no worker imports them again.
 PRELOAD = ("numpy", "scipy.integrate", "scipy.optimize", "scipy.signal", "scipy.linalg",
            "pandas", "matplotlib.pyplot", "cvxpy",
-           "statsmodels.regression.linear_model", "numba", "tqdm",
-           "hp115id.app")
+           "statsmodels.regression.linear_model", "numba", "tqdm", "filterpy.kalman",
+           "hp115id.app", "hp115id.api")
 
 
 def preload(reports: bool = False) -> None:
