@@ -220,7 +220,8 @@ def _exact_cycles(aircraft: Aircraft, variant: str, alphas: FloatArray,
             if orbit is not None and orbit.stable:
                 found = (abs(orbit.harmonic(0)), orbit.omega)
             else:
-                copy = copy or aircraft.scaled({k: float(v[d]) for k, v in factors.items()})
+                if copy is None:
+                    copy = aircraft.scaled({k: float(v[d]) for k, v in factors.items()})
                 found = _stable_cycle(copy, variant, float(alpha), float(sigmas[d, i]),
                                       float(omegas[d, i]), bool(guessed[d, i]) and orbit is None)
             exists.append(found is not None)
@@ -252,8 +253,9 @@ def _stable_cycle(aircraft: Aircraft, variant: str, alpha_rad: float, sigma_gues
 
 def limit_cycle_draws(tasks: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """:func:`limit_cycle_draw` of tasks of one study (the same aircraft, variant, alphas,
-    method and names; otherwise one by one), their averaging and eigenvalues batched: a
-    chunk of draws costs about what one did (the per-draw cost was Python's, 3 ms)."""
+    method and names; otherwise one by one), their averaging, eigenvalues and first
+    shooting attempts batched: 0.5-1 ms a draw against 2-4 ms one by one (the cost was
+    Python's around small numpy calls; ``benchmarks/bench_parallel.py``)."""
     first = tasks[0]
     shared = ("aircraft", "aircraft_sha256", "variant", "alphas_deg", "method", "names")
     if any(task.get(key) != first.get(key) for task in tasks[1:] for key in shared):
