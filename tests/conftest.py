@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -13,6 +15,13 @@ from hp115id.aircraft import Aircraft
 ROOT = Path(__file__).resolve().parents[1]
 HP115_TOML = ROOT / "data" / "raw" / "hp115" / "aircraft.toml"
 DEG = math.pi / 180
+
+
+def run_python(code: str) -> subprocess.CompletedProcess[str]:
+    """``code`` run by this interpreter in a fresh process (nothing imported yet), its output
+    captured: for what a process imports or prints from the start."""
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=False)
 
 
 @pytest.fixture(scope="session")

@@ -141,3 +141,7 @@ def test_many_scaled_copies_at_once_are_the_scaled_copies(hp115: Aircraft) -> No
         hp115.at_many_scaled(alphas, {"n9x": np.ones(2)})
     with pytest.raises(ParameterError, match="n7: the model's n\\(beta\\) has no beta\\^7"):
         hp115.at_many_scaled(alphas, {"n7": np.ones(2)})
+    with pytest.raises(ParameterError, match="one value per copy each"):
+        hp115.at_many_scaled(alphas, {"n3": np.ones(2), "lp": np.ones(3)})
+    with pytest.raises(ParameterError, match="3 factors per derivative for 2 rows"):
+        hp115.at_many_scaled(alphas, {"n3": np.ones(3)})

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from hp115id.cli import main
-from tests.conftest import HP115_TOML, ROOT
+from tests.conftest import HP115_TOML, ROOT, run_python
 
 MODEL_KEYS = {"alpha_rad", "V", "rho", "m", "Ix", "Iz", "Ixz", "S", "s", "g1", "g2", "y", "l",
               "n", "yp", "yr", "lp", "lr", "np", "nr", "quartic", "eigenvalues"}
@@ -169,6 +169,6 @@ def test_version_and_a_short_command_import_only_what_they_need() -> None:
             "c.load(['model'])\n"
             "print(heavy, 'hp115id.api' in sys.modules, 'scipy.signal' in sys.modules,"
             " 'hp115id.cli.estimate' in sys.modules)")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          check=True)
+    done = run_python(code)
+    assert done.returncode == 0, done.stderr
     assert done.stdout.strip().endswith("[] False False False"), done.stdout

@@ -20,6 +20,7 @@ from hp115id.parallel import (
     spawn_seeds,
     with_batch,
 )
+from tests.conftest import run_python
 
 
 def noisy_square(task: dict[str, Any]) -> dict[str, Any]:
@@ -140,9 +141,6 @@ def test_the_parent_imports_the_pdf_printer_only_for_a_report() -> None:
     """Before forking, the parent imports WeasyPrint (quietly: no DeprecationWarning) when a
     report will be printed, and not otherwise (a fresh process, so nothing else imported
     it)."""
-    import subprocess
-    import sys
-
     script = ("import sys, warnings\n"
               "from hp115id.pipeline_scheduler import preload\n"
               "preload(reports=False)\n"
@@ -150,8 +148,7 @@ def test_the_parent_imports_the_pdf_printer_only_for_a_report() -> None:
               "warnings.simplefilter('error', DeprecationWarning)\n"
               "preload(reports=True)\n"
               "assert 'weasyprint' in sys.modules\n")
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                          check=False)
+    done = run_python(script)
     assert done.returncode == 0, done.stderr
 
 

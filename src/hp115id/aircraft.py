@@ -56,6 +56,15 @@ def sideslip_entry(name: str) -> tuple[str, int] | None:
     return None
 
 
+def scaled_copies(factors: Mapping[str, Any]) -> int:
+    """How many copies :meth:`Aircraft.at_many_scaled` makes with ``factors`` (name -> one
+    factor per copy; none: one); factors of different lengths are an error naming them."""
+    lengths = {name: len(np.atleast_1d(f)) for name, f in factors.items()}
+    if len(set(lengths.values())) > 1:
+        raise ParameterError(f"scaling factors need one value per copy each; got {lengths}")
+    return next(iter(lengths.values()), 1)
+
+
 def eval_alpha_polynomial(coefficients: AlphaPolynomial, alpha_rad: float) -> float:
     """Evaluate ascending coefficients at ``alpha_rad``."""
     value = 0.0
@@ -249,6 +258,9 @@ class Aircraft(_Strict):
             :meth:`scaled`'s multiplied coefficients to rounding.
         """
         alphas = np.atleast_2d(np.asarray(alphas_rad, dtype=float))
+        if factors and (copies := scaled_copies(factors)) != alphas.shape[0]:
+            raise ParameterError(f"{copies} factors per derivative for "
+                                 f"{alphas.shape[0]} rows of alphas: one row per copy")
         condition = self.at_many(alphas.ravel(), variant)
         changes: dict[str, np.ndarray] = {k: np.array(getattr(condition, k), dtype=float)
                                           for k in (*SIDESLIP_KEYS, *ROTARY_NAMES)}

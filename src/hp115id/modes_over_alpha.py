@@ -13,7 +13,7 @@ import pandas as pd
 from numpy.typing import NDArray
 from tqdm import tqdm
 
-from hp115id.aircraft import Aircraft
+from hp115id.aircraft import Aircraft, scaled_copies
 from hp115id.dynamics import LateralDynamics
 from hp115id.io import atomic_write
 from hp115id.lateral_modes import lateral_modes
@@ -141,7 +141,7 @@ def divergence_alpha_many(aircraft: Aircraft, variant: str,
     """:func:`divergence_alpha_fast` of every copy :meth:`Aircraft.at_many_scaled` makes
     with ``factors`` (name -> (D,); none: the aircraft itself), in two batched eigenvalue
     computations: the divergence alpha (rad) of each copy, NaN where there is none."""
-    copies = len(next(iter(factors.values()))) if factors else 1
+    copies = scaled_copies(factors)
     lo = math.radians(aircraft.alpha_range.min_deg)
     hi = math.radians(aircraft.alpha_range.max_deg)
     coarse = np.linspace(lo, hi, max(2, int(math.degrees(hi - lo)) + 1))

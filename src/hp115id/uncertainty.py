@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from hp115id.aircraft import Aircraft, FlightCondition
+from hp115id.aircraft import Aircraft, FlightCondition, scaled_copies
 from hp115id.dynamics import LateralDynamics
 from hp115id.errors import InputFileError, ParameterError
 from hp115id.io import atomic_write, sha256_of
@@ -174,7 +174,7 @@ def predict_cycles_many(aircraft: Aircraft, variant: str, alphas_deg: Sequence[f
     """:func:`predict_cycles` of every copy of ``aircraft`` scaled by ``factors`` (name ->
     (D,), as :meth:`Aircraft.at_many_scaled`; none: the aircraft itself), the averaging of
     all of them in one batch."""
-    copies = len(next(iter(factors.values()))) if factors else 1
+    copies = scaled_copies(factors)
     alphas = np.radians(np.asarray(alphas_deg, dtype=float))
     condition = aircraft.at_many_scaled(np.tile(alphas, (copies, 1)), factors, variant)
     quartics = np.moveaxis(LateralDynamics.from_condition(condition).quartic(), -1, 0)

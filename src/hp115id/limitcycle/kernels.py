@@ -57,13 +57,22 @@ CONVERGED, NOT_CONVERGED, SINGULAR, BAD_PERIOD = 0, 1, 2, 3
 
 def pack(dyn: LateralDynamics) -> tuple[FloatArray, FloatArray]:
     """``(coef, rates)`` of one flight condition for the kernels."""
+    coef, rates = pack_many(dyn)
+    return coef[0], rates[0]
+
+
+def pack_many(dyn: LateralDynamics) -> tuple[FloatArray, FloatArray]:
+    """``(coef (N, 3, K), rates (N, 9))`` of a batch of N conditions (every derivative an
+    array over them, ``Yb, Lb, Nb`` of shape (K, N)) or of one (N = 1), for
+    :func:`shoot_many`."""
     fc = dyn.condition
     terms = len(dyn.Yb)
-    coef = np.empty((3, terms))
-    coef[0], coef[1], coef[2] = dyn.Yb, dyn.Lb, dyn.Nb
-    rates = np.array([dyn.Yp, dyn.Yr, dyn.Lp, dyn.Lr, dyn.Np, dyn.Nr, 1.0 / fc.V, fc.g1, fc.g2],
-                     dtype=np.float64)
-    return coef, rates
+    coef = np.stack([np.reshape(np.asarray(c, dtype=np.float64), (terms, -1)).T
+                     for c in (dyn.Yb, dyn.Lb, dyn.Nb)], axis=1)
+    count = coef.shape[0]
+    rates = np.stack([np.broadcast_to(np.asarray(v, dtype=np.float64), (count,)) for v in (
+        dyn.Yp, dyn.Yr, dyn.Lp, dyn.Lr, dyn.Np, dyn.Nr, 1.0 / fc.V, fc.g1, fc.g2)], axis=1)
+    return np.ascontiguousarray(coef), np.ascontiguousarray(rates)
 
 
 @njit(cache=True)

@@ -72,15 +72,30 @@ def reduced_field(dyn: LateralDynamics) -> tuple[Any, Any]:
 def phasors(dyn: LateralDynamics, sigma: float, omega: float) -> dict[str, complex]:
     """First-harmonic phasors of p, r, phi, psi, chi per unit beta phasor, from the
     describing-function (equivalent linear) beta column at amplitude ``sigma``."""
-    gains = np.array([harmonic_gain(n) for n in range(len(dyn.Yb))])
-    weights = gains * sigma ** (2 * np.arange(len(dyn.Yb)))
-    Lb, Nb = float(np.dot(dyn.Lb, weights)), float(np.dot(dyn.Nb, weights))
+    p, r, chi = (complex(v[0]) for v in _phasors_many(dyn, np.array([sigma]),
+                                                       np.array([omega])))
     s = complex(0.0, omega)
-    M = np.array([[s - dyn.Lp, -dyn.Lr], [-dyn.Np, s - dyn.Nr]])
-    p, r = np.linalg.solve(M, np.array([Lb, Nb], dtype=complex))
-    fc = dyn.condition
-    return {"p": complex(p), "r": complex(r), "phi": complex(p / s), "psi": complex(r / s),
-            "chi": complex((fc.g1 * p - fc.g2 * r) / s)}
+    return {"p": p, "r": r, "phi": p / s, "psi": r / s, "chi": chi}
+
+
+def _phasors_many(dyn: LateralDynamics, sigma: np.ndarray, omega: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The p, r and chi phasors of :func:`phasors` for one condition or a batch of N (every
+    derivative an array over them), at amplitudes and frequencies of shape (N,)."""
+    terms = len(dyn.Yb)
+    gains = np.array([harmonic_gain(n) for n in range(terms)])
+    weights = gains[:, None] * sigma[None, :] ** (2 * np.arange(terms))[:, None]
+    Lb = np.sum(np.reshape(dyn.Lb, (terms, -1)) * weights, axis=0)
+    Nb = np.sum(np.reshape(dyn.Nb, (terms, -1)) * weights, axis=0)
+    s = 1j * omega
+    M = np.empty((len(sigma), 2, 2), dtype=complex)
+    M[:, 0, 0], M[:, 0, 1] = s - dyn.Lp, -dyn.Lr
+    M[:, 1, 0], M[:, 1, 1] = -dyn.Np, s - dyn.Nr
+    with np.errstate(invalid="ignore"):  # a NaN guess (no start) stays NaN
+        p, r = np.moveaxis(np.linalg.solve(M, np.stack([Lb, Nb], axis=1)[..., None])[..., 0],
+                           -1, 0)
+        chi = (dyn.condition.g1 * p - dyn.condition.g2 * r) / s
+    return p, r, chi
 
 
 @dataclass(frozen=True)
@@ -335,24 +350,10 @@ def first_orbits(dyn: LateralDynamics, sigma_guess: np.ndarray, omega_guess: np.
 
     sigma = np.asarray(sigma_guess, dtype=float)
     omega = np.asarray(omega_guess, dtype=float)
-    terms = len(dyn.Yb)
-    gains = np.array([harmonic_gain(n) for n in range(terms)])
-    weights = gains[:, None] * sigma[None, :] ** (2 * np.arange(terms))[:, None]
-    Lb, Nb = np.sum(dyn.Lb * weights, axis=0), np.sum(dyn.Nb * weights, axis=0)
-    s = 1j * omega
-    with np.errstate(invalid="ignore"):  # a NaN guess: no start, that orbit is None
-        det = (s - dyn.Lp) * (s - dyn.Nr) - dyn.Lr * dyn.Np   # phasors' 2x2 solve
-        p = (Lb * (s - dyn.Nr) + dyn.Lr * Nb) / det
-        r = ((s - dyn.Lp) * Nb + dyn.Np * Lb) / det
-        chi = (dyn.condition.g1 * p - dyn.condition.g2 * r) / s
+    p, r, chi = _phasors_many(dyn, sigma, omega)
+    # exact_orbit's start: Re(v e^{i theta}) at theta = -pi/2 (beta = 0, rising)
     z0 = sigma[:, None] * np.stack([np.zeros_like(sigma), p.imag, r.imag, chi.imag], axis=1)
-    coef = np.stack([np.asarray(dyn.Yb).T, np.asarray(dyn.Lb).T, np.asarray(dyn.Nb).T],
-                    axis=1)
-    count = len(sigma)
-    rates = np.stack([np.broadcast_to(np.asarray(v, dtype=float), (count,)) for v in (
-        dyn.Yp, dyn.Yr, dyn.Lp, dyn.Lr, dyn.Np, dyn.Nr, 1.0 / dyn.condition.V,
-        dyn.condition.g1, dyn.condition.g2)], axis=1)
-    orbits = kernels.shoot_many(z0, 2 * math.pi / omega, coef, rates, samples)
+    orbits = kernels.shoot_many(z0, 2 * math.pi / omega, *kernels.pack_many(dyn), samples)
     return [None if orbit is None or orbit.peak(0) < 1e-3 * sigma[i] else orbit
             for i, orbit in enumerate(orbits)]
 
