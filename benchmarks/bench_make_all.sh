@@ -13,4 +13,4 @@ seconds() { local start end; start=$(date +%s.%N); "$@" > "$work/log" 2>&1 || { 
 fresh=$(seconds make all)
 again=$(seconds make all)
 printf '   make all, fresh clone (environment included): %6.1f s  (target <= 60 s)\n' "$fresh"
-printf '   make all again, nothing changed:              %6.1f s  (target <= 3 s)\n' "$again"
+printf '   make all again, nothing changed:              %6.1f s  (target <= 2 s)\n' "$again"
