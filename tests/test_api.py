@@ -251,3 +251,33 @@ def test_every_result_frame_survives_a_round_trip(name: str, tmp_path: Path) -> 
     back = type(made).read(tmp_path / "r.json")
     assert back.to_frame().equals(made.to_frame())
     assert same_state(back, made)
+
+
+def test_result_files_keep_lists_of_numbers_on_one_line(tmp_path: Path) -> None:
+    # json.dumps(indent=2) wrote every number of every array on a line of its own, with
+    # json's pure-Python encoder (its C encoder does not indent): 36 MB over a make all and
+    # 4 s of its CPU. A list of numbers is now one line; everything else is indented.
+    import json
+
+    from hp115id.io import indented_json
+    from hp115id.model import examples
+
+    obj = {"a": [1.5, -2, float("nan"), float("inf"), True, None], "b": [[1, 2], [3, 4]],
+           "c": ["x", "y"], "d": {"e": [], "f": np.arange(3.0)}, "g": np.float64(0.1),
+           "h": "0123456789abcdef0123456789abcdef0"}
+    text = indented_json(obj, default=lambda v: v.tolist() if hasattr(v, "tolist") else v)
+    assert json.loads(text) == json.loads(json.dumps(obj, default=lambda v: v.tolist()))
+    assert '  "a": [1.5, -2, NaN, Infinity, true, null],' in text.splitlines()
+    assert '    [1, 2],' in text.splitlines() and '    "x",' in text.splitlines()
+    assert '    "f": [0.0, 1.0, 2.0]' in text.splitlines()
+    assert json.loads(indented_json(obj["c"], sort_keys=True)) == ["x", "y"]
+    assert indented_json({"z": 1, "a": [2]}, sort_keys=True) == '{\n  "a": [2],\n  "z": 1\n}'
+
+    rock = examples.wing_rock()
+    fit = hp115id.estimate(rock.model, examples.wing_rock_record(rock, seed=1), method="oe",
+                           free=list(rock.free), start=rock.model.start)
+    fit.to_json(tmp_path / "e.json")
+    text = (tmp_path / "e.json").read_text()
+    assert text == fit.to_json()
+    assert len(text.splitlines()) < 2000 and len(text) > 50_000  # the arrays, one line each
+    assert same_state(hp115id.EstimationResult.read(tmp_path / "e.json"), fit)

@@ -8,7 +8,10 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
+import sys
 import tempfile
+import uuid
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -70,6 +73,49 @@ def write_text_atomic(path: str | Path, text: str) -> None:
     """Write ``text`` to ``path`` atomically."""
     with atomic_write(path) as handle:
         handle.write(text)
+
+
+def indented_json(obj: Any, default: Callable[[Any], Any] | None = None,
+                  sort_keys: bool = False) -> str:
+    """``json.dumps(obj, indent=2)``, but with every list of numbers (and ``None``, for a
+    missing value) on one line.
+
+    With ``indent`` set, :func:`json.dumps` uses its pure-Python encoder (the C encoder does
+    not indent) and puts every number on a line of its own: the result files of one ``make
+    all`` were 36 MB and took about 4 s of its CPU to write. Here each such list is written
+    by the C encoder and put in place of a unique marker in the indented text; the parsed
+    value is the same (floats as ``repr`` writes them, NaN and infinities as json writes
+    them).
+
+    Parameters
+    ----------
+    obj : object
+        Anything :func:`json.dumps` takes; numpy arrays are written as their ``tolist()``.
+    default, sort_keys
+        As for :func:`json.dumps`.
+    """
+    marker = uuid.uuid4().hex
+    lines: list[str] = []
+    numpy = sys.modules.get("numpy")  # no array without numpy: not imported for one
+
+    def mark(value: Any) -> Any:
+        if numpy is not None and isinstance(value, numpy.ndarray):
+            value = value.tolist()
+        if isinstance(value, list | tuple):
+            if all(issubclass(kind, _NUMBERS) for kind in set(map(type, value))):
+                lines.append(json.dumps(value))
+                return f"{marker}{len(lines) - 1}"
+            return [mark(v) for v in value]
+        if isinstance(value, dict):
+            return {k: mark(v) for k, v in value.items()}
+        return value
+
+    text = json.dumps(mark(obj), indent=2, default=default, sort_keys=sort_keys)
+    return re.sub(f'"{marker}(\\d+)"', lambda m: lines[int(m.group(1))], text)
+
+
+#: what :func:`indented_json` writes on one line (bool is an int; numpy's float64 a float)
+_NUMBERS = (int, float, type(None))
 
 
 def write_json_atomic(path: str | Path, obj: Any) -> None:

@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from hp115id.errors import InputFileError
+from hp115id.io import indented_json, write_text_atomic
 
 FORMAT_KEY = "hp115id_result"
 FORMAT_VERSION = 1
@@ -68,10 +69,8 @@ class Result:
         payload[FORMAT_KEY] = {                               # the state in its own order
             "type": f"{type(self).__module__}:{type(self).__qualname__}",
             "version": FORMAT_VERSION, "state": encode(self)}
-        text = json.dumps(payload, indent=2, default=json_default) + "\n"
+        text = indented_json(payload, default=json_default) + "\n"
         if path is not None:
-            from hp115id.io import write_text_atomic
-
             write_text_atomic(path, text)
         return text
 
