@@ -21,7 +21,7 @@ import multiprocessing
 import os
 from collections.abc import Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from hp115id.pipeline import Pipeline, Stage, StageReport, TaskRunner
@@ -62,9 +62,21 @@ def single_threaded_blas() -> None:
         os.environ.setdefault(name, "1")
 
 
-def _run_in_worker(pipe: Pipeline, name: str, run_task: TaskRunner,
-                   quiet: bool) -> StageReport:
-    return pipe.run_stage(pipe.stages[name], run_task, quiet)
+#: What a worker runs stages of: the pipelines and the task runner, put here by the pool's
+#: initializer in each worker (the workers are forked, so these are inherited from the
+#: parent's memory), never in the parent. Submitting the pipeline with every stage instead
+#: pickled it each time (160 kB, 69 stages) and the worker unpickled it, 20 ms a stage,
+#: most of it rebuilding every stage's paths: about 3 s of a fresh make all's CPU.
+_WORKER: dict[str, Any] = {}
+
+
+def _adopt(pipes: Sequence[Pipeline], run_task: TaskRunner) -> None:
+    _WORKER.update(pipes=pipes, run_task=run_task)
+
+
+def _run_in_worker(index: int, name: str, quiet: bool) -> StageReport:
+    pipe = _WORKER["pipes"][index]
+    return pipe.run_stage(pipe.stages[name], _WORKER["run_task"], quiet)
 
 
 def compile_kernels() -> None:
@@ -122,7 +134,8 @@ def run_parallel(runs: Sequence[tuple[Pipeline, Sequence[Stage]]], run_task: Tas
     compiler.start()
     preload(reports=any(stage.task == "report" for key, (_, stage) in stages.items()
                         if settled[key] is None))
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=_adopt,
+                             initargs=([pipe for pipe, _ in runs], run_task)) as pool:
         while pending or running:
             progressed = False
             for key in [] if failed else [k for k in pending
@@ -135,7 +148,7 @@ def run_parallel(runs: Sequence[tuple[Pipeline, Sequence[Stage]]], run_task: Tas
                     reports[key] = report
                     continue
                 # stages in parallel show no bars of their own: they would interleave
-                running[pool.submit(_run_in_worker, pipe, stage.name, run_task, True)] = key
+                running[pool.submit(_run_in_worker, key[0], stage.name, True)] = key
             if not running:
                 if progressed and pending and not failed:
                     continue
