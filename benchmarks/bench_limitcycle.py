@@ -1,6 +1,7 @@
 """Limit cycles: averaging over 1000 alphas, one exact orbit, a 100-point continuation, each
 against brute-force integration to steady state at the same alpha (the slow baseline), and the
-compiled orbit kernels against the reference (scipy's DOP853 through the Python field).
+compiled orbit kernels against the reference (scipy's DOP853 through the Python field); and
+the extrapolation's bootstrap fits batched against scipy's least_squares draw by draw.
 
 Brute force: the nonlinear equations integrated from a small disturbance (beta0 = 1 deg) at
 21 deg, flight variant, for 900 s, when the amplitude has settled to 0.1 %. Targets (speed
@@ -62,6 +63,7 @@ def run() -> None:
           f"  brute force / this = {brute_s / ref_s:6.0f}x; compiled speed-up "
           f"{ref_s / orbit_s:5.0f}x")
     _batched(aircraft)
+    _extrapolation_bootstrap()
 
     continue_branch(aircraft, "flight", points=3, step=0.008)
     # interleaved, so that a change in the machine's load does not fall on one side only
@@ -102,3 +104,27 @@ def _batched(aircraft: Aircraft) -> None:
     batch_s, orbits = best_of(lambda: kernels.shoot_many(*args))
     print(f"   exact orbits at 200 alphas in one compiled call: {batch_s * 1e3:7.2f} ms"
           f" ({batch_s / 200 * 1e6:5.0f} us each, {sum(o is not None for o in orbits)} found)")
+
+
+def _extrapolation_bootstrap() -> None:
+    """The sqrt(3) extrapolation's 200 bootstrap fits of a bundled growing record, all at
+    once (batched Levenberg-Marquardt) against scipy's least_squares draw by draw."""
+    from hp115id.limitcycle import envelope
+    from hp115id.records.ingest import ingest_time_history
+
+    record = ingest_time_history("data/raw/hp115/growth_flight_a21.csv").frame
+    time_s = record["t"].to_numpy() if "t" in record else record.index.to_numpy()
+    samples = envelope.extrema_envelope(time_s, record["phi"].to_numpy())
+    point = envelope._estimate(samples.time_s, samples.amplitude)
+    fitted = point["curve"][2]
+    rng = np.random.default_rng(0)
+    amps = np.array([fitted + envelope._block_resample(samples.amplitude - fitted,
+                                                       envelope.BLOCK, rng)
+                     for _ in range(200)])
+    batch_s, _ = best_of(lambda: envelope._fit_richards_many(samples.time_s, amps,
+                                                             point["params"]))
+    loop_s, _ = best_of(lambda: [envelope._fit_richards(samples.time_s, a, point["params"])
+                                 for a in amps], repeat=1)
+    print(f"   extrapolation bootstrap, 200 fits of {len(samples.time_s)} envelope points: "
+          f"batched {batch_s:6.3f} s, scipy draw by draw {loop_s:6.3f} s "
+          f"({loop_s / batch_s:4.1f}x)")

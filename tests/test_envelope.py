@@ -118,3 +118,39 @@ def test_the_richards_jacobian_is_its_derivative(nu: float) -> None:
     numeric = np.column_stack([(richards(t, *(q + h)) - richards(t, *(q - h))) / (2 * h[i])
                                for i, h in enumerate(np.diag(steps))])
     np.testing.assert_allclose(richards_jacobian(t, *q), numeric, rtol=1e-6, atol=1e-10)
+
+
+def test_the_batched_bootstrap_fits_reach_scipys_minimum() -> None:
+    """The bootstrap's draws are fitted all at once (Levenberg-Marquardt over the batch);
+    every draw ends where scipy's least_squares, one draw at a time, ends: no higher sum of
+    squares (beyond scipy's own tolerance), and the derived amplitudes within a thousandth of
+    their bootstrap sd."""
+    from hp115id.limitcycle import envelope
+
+    t, x = van_der_pol_record(0.1, 0.05, 400.0)
+    noisy = x + 0.02 * np.random.default_rng(3).standard_normal(len(x))
+    samples = extrema_envelope(t, noisy, lowpass_hz=0.5)
+    point = envelope._estimate(samples.time_s, samples.amplitude)
+    fitted = point["curve"][2]
+    rng = np.random.default_rng(0)
+    amps = np.array([fitted + envelope._block_resample(samples.amplitude - fitted, 6, rng)
+                     for _ in range(60)])
+    batched = envelope._fit_richards_many(samples.time_s, amps, point["params"])
+    one_by_one = np.array([envelope._fit_richards(samples.time_s, a, point["params"])
+                           for a in amps])
+
+    def cost(q: np.ndarray, a: np.ndarray) -> float:
+        return float(np.sum((envelope.richards(samples.time_s, *q) - a) ** 2))
+
+    for q, p, a in zip(batched, one_by_one, amps, strict=True):
+        assert cost(q, a) <= cost(p, a) * (1 + 1e-8)
+    sigma_s = batched[:, 0], one_by_one[:, 0]
+    sigma_i = [s * (1 + q[:, 2]) ** (-1 / q[:, 2]) for s, q in zip(sigma_s, (batched, one_by_one),
+                                                                  strict=True)]
+    for ours, scipys in (sigma_s, sigma_i):
+        assert np.max(np.abs(ours - scipys)) < 1e-3 * np.std(scipys, ddof=1)
+    # rows still moving after the last iteration are finished by scipy's solver
+    finished = envelope._fit_richards_many(samples.time_s, amps[:5], point["params"],
+                                           iterations=1)
+    assert np.max(np.abs(finished[:, 0] - one_by_one[:5, 0])) < 1e-3 * np.std(sigma_s[1],
+                                                                             ddof=1)

@@ -201,15 +201,8 @@ def extrapolate(t: FloatArray, x: FloatArray, lowpass_hz: float | None = None,
     smooth_t, smooth_a, fitted = point["curve"]
     rng = np.random.default_rng(seed)
     resid = samples.amplitude - fitted
-    draws: list[tuple[float, float, float, float]] = []
-    for _ in range(bootstrap):
-        amps = fitted + _block_resample(resid, BLOCK, rng)
-        try:
-            b = _estimate(samples.time_s, amps, guess=point["params"])
-        except ExtrapolationError:
-            continue
-        draws.append((b["sigma_i"], b["t_i"], b["sigma_s_sqrt3"], b["sigma_s_refined"]))
-    sd = np.std(np.asarray(draws), axis=0, ddof=1) if len(draws) > 2 else np.full(4, np.nan)
+    draws = _bootstrap(samples.time_s, fitted, resid, point["params"], bootstrap, rng)
+    sd = np.std(draws, axis=0, ddof=1) if len(draws) > 2 else np.full(4, np.nan)
     return Extrapolation(
         sigma_i=point["sigma_i"], t_i=point["t_i"], sigma_s_sqrt3=point["sigma_s_sqrt3"],
         sigma_s_refined=point["sigma_s_refined"], sigma_i_sd=float(sd[0]), t_i_sd=float(sd[1]),
@@ -217,6 +210,24 @@ def extrapolate(t: FloatArray, x: FloatArray, lowpass_hz: float | None = None,
         lambda0=point["lambda0"], growth_law=point["growth_law"], samples=samples,
         smooth_time_s=smooth_t, smooth_amplitude=smooth_a,
     )
+
+
+def _bootstrap(times: FloatArray, fitted: FloatArray, resid: FloatArray, params: FloatArray,
+               count: int, rng: np.random.Generator) -> FloatArray:
+    """``(sigma_i, t_i, sqrt(3) sigma_i, sigma_s)`` of ``count`` moving-block bootstrap
+    envelopes (rows; draws that do not grow or have no inflection inside the record are
+    left out, as :func:`_estimate` refuses them), every draw's fit started at the record's
+    own (``params``) and all fitted at once (:func:`_fit_richards_many`)."""
+    amps = np.array([fitted + _block_resample(resid, BLOCK, rng) for _ in range(count)]
+                    ).reshape(count, len(times))
+    grows = np.median(amps[:, -3:], axis=1) >= 2.0 * np.median(amps[:, :3], axis=1)
+    fits = _fit_richards_many(times, amps[grows], params)
+    sigma_s, k, nu, t0 = fits.T
+    sigma_i = sigma_s * (1.0 + nu) ** (-1.0 / nu)
+    t_i = t0 - np.log(nu) / k
+    margin = 0.02 * (times[-1] - times[0])
+    inside = (times[0] + margin < t_i) & (t_i < times[-1] - margin)
+    return np.column_stack([sigma_i, t_i, SQRT3 * sigma_i, sigma_s])[inside]
 
 
 def _block_resample(resid: FloatArray, block: int, rng: np.random.Generator) -> FloatArray:
@@ -247,15 +258,16 @@ def _richards_exponent(t: FloatArray, k: float, t0: float) -> tuple[FloatArray, 
 def richards_jacobian(t: FloatArray, sigma_s: float, k: float, nu: float, t0: float
                       ) -> FloatArray:
     """d :func:`richards` / d (sigma_s, k, nu, t0), shape (len(t), 4) (where the exponent
-    is clipped, its derivatives are taken as zero)."""
+    is clipped, its derivatives are taken as zero); for parameters of shape (B, 1), one
+    curve's per row, (B, len(t), 4)."""
     t = np.asarray(t, dtype=float)
     raw, z = _richards_exponent(t, k, t0)
     base = 1.0 + np.exp(z)
     shape = base ** (-1.0 / nu)                       # sigma / sigma_s
     # d sigma / dz = -(sigma / nu) e^z / (1 + e^z), zero where z was clipped
     dz = np.where(raw == z, -sigma_s * shape / nu * np.exp(z) / base, 0.0)
-    return np.column_stack([shape, dz * -(t - t0), sigma_s * shape * np.log(base) / nu**2,
-                            dz * k])
+    return np.stack([shape, dz * -(t - t0), sigma_s * shape * np.log(base) / nu**2,
+                     dz * k], axis=-1)
 
 
 def pilot_envelope(amps: FloatArray, width: int = PILOT_WIDTH) -> FloatArray:
@@ -283,14 +295,86 @@ def _initial_guess(times: FloatArray, smooth: FloatArray) -> np.ndarray:
     return np.array([top, 2 * lam0, 2.0, t_half])
 
 
-def _fit_richards(times: FloatArray, amps: FloatArray, guess: np.ndarray) -> np.ndarray:
+def _bounds(times: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Bounds of (sigma_s, k, nu, t0): positive amplitude and rate, nu in [0.1, 20], the
+    centre within five record lengths of the record."""
     span = float(times[-1] - times[0])
-    lower = [1e-12, 1e-8, 0.1, times[0] - 5 * span]
-    upper = [np.inf, np.inf, 20.0, times[-1] + 5 * span]
+    return (np.array([1e-12, 1e-8, 0.1, times[0] - 5 * span]),
+            np.array([np.inf, np.inf, 20.0, times[-1] + 5 * span]))
+
+
+def _fit_richards(times: FloatArray, amps: FloatArray, guess: np.ndarray) -> np.ndarray:
+    lower, upper = _bounds(times)
     sol = least_squares(lambda q: richards(times, *q) - amps, np.clip(guess, lower, upper),
                         jac=lambda q: richards_jacobian(times, *q), bounds=(lower, upper),
                         x_scale="jac", max_nfev=2000)
     return np.asarray(sol.x)
+
+
+def _fit_richards_many(times: FloatArray, amps: FloatArray, start: FloatArray,
+                       iterations: int = 100) -> FloatArray:
+    """:func:`_fit_richards` of every row of ``amps`` (B, len(times)), all from ``start``
+    (the bootstrap's draws, started at the record's own fit), as one Levenberg-Marquardt
+    iteration over the batch: the Gauss-Newton step damped by ``lam diag(J'J)`` (Marquardt's
+    scaling, which makes it independent of the parameters' units, as ``x_scale="jac"`` does
+    for scipy's), projected onto the bounds; a step that lowers a row's sum of squares is
+    taken and its damping divided by 3, else the damping is multiplied by 4. A row has
+    converged when a step lowers its sum of squares by less than 1e-10 of it while moving
+    no parameter by more than 1e-8 of its size (scipy's tolerances are 1e-8 on both), or
+    when no damping up to 1e10 finds a lower one. Rows that have not converged after
+    ``iterations`` steps are finished by :func:`_fit_richards` (scipy's trust-region
+    reflective method, one row at a time). scipy's solver, called once a draw, took 2 ms a
+    draw (200 draws a record of 600 envelope points); both reach the same minimum to its
+    tolerance (tests)."""
+    lower, upper = _bounds(times)
+    q = np.tile(np.clip(start, lower, upper), (len(amps), 1))
+    curve, jac = _curve_and_jacobian(times, q)
+    resid = curve - amps
+    cost = np.sum(resid**2, axis=1)
+    damping = np.full(len(amps), 1e-3)
+    active = np.ones(len(amps), dtype=bool)
+    for _ in range(iterations):
+        rows = np.flatnonzero(active)
+        if not len(rows):
+            break
+        jac_t = jac[rows].transpose(0, 2, 1)
+        normal = jac_t @ jac[rows]
+        scale = np.maximum(np.einsum("bii->bi", normal), 1e-300)
+        lhs = normal + damping[rows, None, None] * (scale[:, :, None] * np.eye(4))
+        step = np.linalg.solve(lhs, -(jac_t @ resid[rows][:, :, None]))[:, :, 0]
+        trial = np.clip(q[rows] + step, lower, upper)
+        trial_curve, trial_jac = _curve_and_jacobian(times, trial)
+        trial_resid = trial_curve - amps[rows]
+        trial_cost = np.sum(trial_resid**2, axis=1)
+        better = trial_cost < cost[rows]   # False for NaN
+        taken, refused = rows[better], rows[~better]
+        small = ((cost[taken] - trial_cost[better] <= 1e-10 * cost[taken])
+                 | (np.abs(trial[better] - q[taken]) <= 1e-8 * np.abs(q[taken])).all(axis=1))
+        q[taken], jac[taken] = trial[better], trial_jac[better]
+        resid[taken], cost[taken] = trial_resid[better], trial_cost[better]
+        damping[taken] /= 3.0
+        damping[refused] *= 4.0
+        active[taken[small]] = False
+        active[refused[damping[refused] > 1e10]] = False
+    for row in np.flatnonzero(active):
+        q[row] = _fit_richards(times, amps[row], q[row])
+    return q
+
+
+def _curve_and_jacobian(times: FloatArray, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """:func:`richards` and :func:`richards_jacobian` for parameter rows ``q`` (B, 4),
+    (B, len(times)) and (B, len(times), 4), from one exponential and one logarithm a point
+    (``shape = exp(-log(1 + e^z) / nu)``)."""
+    sigma_s, k, nu, t0 = (q[:, i, None] for i in range(4))
+    dt = times - t0
+    raw = -k * dt
+    z = np.clip(raw, -700, 700)
+    e = np.exp(z)
+    log_base = np.log1p(e)
+    shape = np.exp(-log_base / nu)
+    curve = sigma_s * shape
+    dz = np.where(raw == z, -curve / nu * (e / (1.0 + e)), 0.0)
+    return curve, np.stack([shape, -dz * dt, curve * log_base / nu**2, dz * k], axis=-1)
 
 
 def _estimate(times: FloatArray, amps: FloatArray, guess: np.ndarray | None = None
