@@ -24,6 +24,9 @@ if TYPE_CHECKING:
 SVG_STYLE: dict[Any, Any] = {"svg.fonttype": "none", "path.simplify_threshold": 0.5}
 #: Resolution of the PNG files (dots per inch).
 DPI = 130
+#: zlib level of the PNG files: 3 wrote the report's figures in 0.71 s against 1.21 s at
+#: PIL's default 6, for files 4 % larger (3.68 against 3.55 MB together).
+PNG_LEVEL = 3
 #: matplotlib settings of both files: text unhinted, so that it measures the same at the
 #: PNG's 130 dpi as at the SVG's 72 (hinted, a 10-point title of 100 characters measured 9 pt
 #: narrower at 130 dpi, one of 12 points 13 pt wider) and both files can share one box.
@@ -43,9 +46,10 @@ def save_figure(fig: Figure, stem: str | Path) -> list[Path]:
         for ext in ("png", "svg"):
             target = stem.with_suffix(f".{ext}")
             style: dict[Any, Any] | None = SVG_STYLE if ext == "svg" else None
+            options: dict[str, Any] = ({"metadata": {"Date": None}} if ext == "svg"
+                                       else {"pil_kwargs": {"compress_level": PNG_LEVEL}})
             with atomic_write(target, "wb") as handle, plt.rc_context(style):
-                fig.savefig(handle, format=ext, dpi=DPI, bbox_inches=tight,
-                            metadata={"Date": None} if ext == "svg" else None)
+                fig.savefig(handle, format=ext, dpi=DPI, bbox_inches=tight, **options)
             written.append(target)
     plt.close(fig)
     return written
