@@ -1,6 +1,7 @@
-"""Constrained fit of one coefficient at 20 alphas with 200 points each: cvxpy (Clarabel, with
-the constraint active so the solver runs) against an unconstrained numpy least-squares solve of
-the same problem (the floor)."""
+"""Constrained fit of one coefficient at 20 alphas with 200 points each, the constraint active:
+one bound on one coefficient (``n3>=1e-4``, every constrained fit of the pipeline: solved on
+the bound in closed form) and the same with a second, inactive bound (cvxpy, Clarabel),
+against an unconstrained numpy least-squares solve of the same problem (the floor)."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ POINTS = 200
 
 
 def run() -> None:
-    """Print both times and their ratio."""
+    """Print the times and their ratios to the floor."""
     rng = np.random.default_rng(0)
     beta = np.linspace(-0.35, 0.35, POINTS)
     X = design(beta, 3)
@@ -23,18 +24,23 @@ def run() -> None:
           for _ in range(ALPHAS)]
     w = np.ones(POINTS)
     names = ["n1", "n3"]
-    cons = [parse_constraint("n3>=1e-4", names)]  # active: the data prefer n3 < 0
+    one = [parse_constraint("n3>=1e-4", names)]  # active: the data prefer n3 < 0
+    two = [*one, parse_constraint("n1<=1", names)]
 
-    def constrained() -> list[np.ndarray]:
+    def constrained(cons: list) -> list[np.ndarray]:
         return [solve(X, y, w, names, cons, 3).coef for y in ys]
 
     def floor() -> list[np.ndarray]:
         return [np.linalg.lstsq(X, y, rcond=None)[0] for y in ys]
 
-    cvx_s, fits = best_of(constrained)
+    bound_s, fits = best_of(lambda: constrained(one))
+    cvx_s, cvx_fits = best_of(lambda: constrained(two))
     np_s, _ = best_of(floor, repeat=5)
     assert all(abs(f[1] - 1e-4) < 1e-6 for f in fits)
-    print(f"   cvxpy, {ALPHAS} alphas x {POINTS} points (constraint active): {cvx_s:7.3f} s")
-    print(f"   numpy lstsq, same problem unconstrained (floor):         {np_s:7.5f} s")
-    print(f"   ratio cvxpy / numpy: {cvx_s / np_s:8.0f}x  (a fit whose constraints are not "
-          "active costs the floor: the unconstrained solution is used)")
+    gap = max(float(np.max(np.abs(a - b))) for a, b in zip(fits, cvx_fits, strict=True))
+    print(f"   one bound, closed form, {ALPHAS} alphas x {POINTS} points:  {bound_s:7.4f} s "
+          f"({bound_s / np_s:5.1f}x the floor)")
+    print(f"   two bounds, cvxpy (Clarabel), the same fits:             {cvx_s:7.4f} s "
+          f"({cvx_s / np_s:5.0f}x the floor; largest difference {gap:.1e})")
+    print(f"   numpy lstsq, same problem unconstrained (floor):         {np_s:7.5f} s"
+          "  (a fit whose constraints are not active costs the floor)")

@@ -82,6 +82,34 @@ def test_constraints_are_honoured_and_reported() -> None:
     assert inactive.active_constraints_ == []
 
 
+@pytest.mark.parametrize("text", ["n3>=1e-4", "n1<=0.01", "n3==0.2", "n5>=0.5"])
+def test_one_bound_in_closed_form_is_cvxpys_optimum(text: str) -> None:
+    # one violated bound on one coefficient (every constrained fit of the pipeline) is
+    # solved on the bound in closed form; cvxpy on the same weighted problem agrees
+    import cvxpy as cp
+
+    from hp115id.nonlinear.constraints import parse_constraint
+    from hp115id.nonlinear.fit import ConstrainedLeastSquares, design
+
+    rng = np.random.default_rng(4)
+    names = ["n1", "n3", "n5"]
+    con = parse_constraint(text, names)
+    X = design(BETA, 5)
+    y = X @ np.array([0.02, -0.3, 0.1]) + 3e-4 * rng.standard_normal(len(BETA))
+    w = rng.uniform(0.5, 2.0, len(BETA))
+    ours = ConstrainedLeastSquares(names, [con], 5).solve(X, y, w, "at alpha = 9 deg")
+    c = cp.Variable(3)
+    bound = c[names.index(con.name)]
+    rule = bound >= con.value if con.op == ">=" else (bound <= con.value if con.op == "<="
+                                                      else bound == con.value)
+    scale = float(np.max(np.abs(y)))
+    cp.Problem(cp.Minimize(cp.sum_squares(cp.multiply(np.sqrt(w), X @ c - y) / scale)),
+               [rule]).solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12,
+                             tol_feas=1e-12)
+    np.testing.assert_allclose(ours.coef, c.value, rtol=1e-6, atol=1e-9)
+    assert len(ours.active) == 1 and con.text in ours.active[0]
+
+
 def test_infeasible_and_malformed_constraints() -> None:
     y = synthetic([0.02, 0.5], 3e-4, 1)
     with pytest.raises(ParameterError, match="infeasible"):

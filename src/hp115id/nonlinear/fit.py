@@ -5,7 +5,9 @@ returns ``self``, fitted values end in ``_``. Coefficients are addressed by the 
 its normalisation (``n1, n3, n5`` for C_n, ``y1, y3, y5`` for C_Y with y = C_Y/2, ``l1, ...``).
 
 The problem is convex: when the unconstrained least-squares solution already satisfies every
-constraint it is the constrained optimum too, and cvxpy (Clarabel) is only called otherwise.
+constraint it is the constrained optimum too; when the one constraint is a bound on one
+coefficient that it violates, the optimum is on the bound, in closed form; cvxpy (Clarabel)
+solves the others (several constraints, slope bounds).
 A constraint is reported *active* when the unconstrained solution violates it, with what the
 data would prefer.
 """
@@ -54,9 +56,11 @@ def solve(X: FloatArray, y: FloatArray, w: FloatArray, names: list[str],
 class ConstrainedLeastSquares:
     """Weighted least squares of one odd polynomial under named constraints, solved again
     and again (a bootstrap, cross-validation folds): the unconstrained solution where it
-    meets every constraint, else cvxpy (Clarabel) on a problem formed once per number of
-    points, its data cvxpy parameters (canonicalised once: a re-solve is the solver's time,
-    a few milliseconds, where forming the problem each time took about 14 ms)."""
+    meets every constraint, the closed form on the bound where the one constraint is a
+    bound on one coefficient (:func:`_on_one_bound`), else cvxpy (Clarabel) on a problem
+    formed once per number of points, its data cvxpy parameters (canonicalised once: a
+    re-solve is the solver's time, a few milliseconds, where forming the problem each time
+    took about 14 ms)."""
 
     def __init__(self, names: list[str], constraints: list[Constraint], degree: int) -> None:
         self.names, self.constraints, self.degree = names, constraints, degree
@@ -73,6 +77,12 @@ class ConstrainedLeastSquares:
         equalities = [c for c in constraints if c.op == "=="]
         if not violated and not equalities:
             return SolveResult(unconstrained, [])
+        active = [_describe_active(c, unconstrained, names, degree, context) for c in violated]
+        active += [f"{c.text} (equality) {context}".strip() for c in equalities
+                   if c not in violated]
+        bound = _on_one_bound(X * sw[:, None], unconstrained, constraints, names)
+        if bound is not None:
+            return SolveResult(bound, active)
         import cvxpy as cp
 
         problem, c_var, A, b = self._problem(X.shape[0], X.shape[1])
@@ -90,9 +100,6 @@ class ConstrainedLeastSquares:
         if problem.status not in ("optimal", "optimal_inaccurate") or c_var.value is None:
             raise ParameterError(f"constrained fit {context} did not solve (status "
                                  f"{problem.status})")
-        active = [_describe_active(c, unconstrained, names, degree, context) for c in violated]
-        active += [f"{c.text} (equality) {context}".strip() for c in equalities
-                   if c not in violated]
         return SolveResult(np.asarray(c_var.value, dtype=float), active)
 
     def _problem(self, rows: int, columns: int) -> tuple[Any, Any, Any, Any]:
@@ -110,6 +117,29 @@ class ConstrainedLeastSquares:
             self._problems[rows] = (cp.Problem(cp.Minimize(cp.sum_squares(A @ c_var - b)),
                                                cons), c_var, A, b)
         return self._problems[rows]
+
+
+def _on_one_bound(design_w: FloatArray, unconstrained: FloatArray,
+                  constraints: list[Constraint], names: list[str]) -> FloatArray | None:
+    """The optimum when the constraints are one bound on one coefficient (``n3>=1e-4``) that
+    the unconstrained solution does not meet, or one equality: a convex quadratic's minimum
+    under one violated linear inequality has it active, so it is the minimum on the plane
+    ``c_j = v``, ``c_u - M^-1 e_j (c_u[j] - v) / (M^-1)_jj`` with ``M = X' W X`` (Lagrange).
+    What cvxpy solved there (to its tolerance, 1e-8) in 3 ms a call, most of the
+    pipeline's bootstraps of constrained fits. None for anything else (cvxpy then), or when
+    ``M`` is singular."""
+    if len(constraints) != 1 or constraints[0].name not in names:
+        return None
+    j, value = names.index(constraints[0].name), constraints[0].value
+    try:
+        column = np.linalg.solve(design_w.T @ design_w, np.eye(len(names))[j])
+    except np.linalg.LinAlgError:
+        return None
+    if not column[j] > 0:
+        return None
+    coef = unconstrained - column * (unconstrained[j] - value) / column[j]
+    coef[j] = value
+    return np.asarray(coef)
 
 
 def _expression(con: Constraint, c: Any, names: list[str], degree: int) -> Any:
