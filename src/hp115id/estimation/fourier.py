@@ -196,10 +196,11 @@ def frequency_covariance(J: FloatArray, residual_cov: FloatArray, omega: FloatAr
     """Covariance of ``theta`` fitted by ``min sum r^T (S^-1 kron I) r`` with stacked
     sensitivities ``J`` (E, 2M, p), ``S = residual_cov`` (E, E), ``Omega`` (2M, 2M)."""
     S_inv = np.linalg.inv(residual_cov)
-    M = np.einsum("ef,eap,faq->pq", S_inv, J, J)
+    flat = J.reshape(-1, J.shape[-1])                                     # (E 2M, p)
+    M = flat.T @ np.tensordot(S_inv, J, axes=(1, 0)).reshape(flat.shape)  # J' (S^-1 kron I) J
     M_inv = np.linalg.inv(M)
     scale = np.trace(omega) / omega.shape[0]
-    weighted = np.einsum("ef,fbq->ebq", S_inv, np.matmul(omega, J))  # (S^-1 kron Omega) J
-    middle = np.einsum("eap,eaq->pq", J, weighted)
+    weighted = np.tensordot(S_inv, np.matmul(omega, J), axes=(1, 0))   # (S^-1 kron Omega) J
+    middle = flat.T @ weighted.reshape(flat.shape)
     sandwich = M_inv @ middle @ M_inv
     return FrequencyCovariance(M_inv * scale, 0.5 * (sandwich + sandwich.T), residual_cov)

@@ -157,8 +157,10 @@ def solve_weighted(target: FloatArray, regressors: FloatArray, weights: FloatArr
                    ) -> tuple[FloatArray, FloatArray]:
     """``theta`` minimising ``sum r^T (weights kron I) r`` (weights (E, E)), and the
     information matrix."""
-    M = np.einsum("ef,eap,faq->pq", weights, regressors, regressors)
-    b = np.einsum("ef,eap,fa->p", weights, regressors, target)
+    flat = regressors.reshape(-1, regressors.shape[-1])                 # (E a, p)
+    weighted = np.tensordot(weights, regressors, axes=(1, 0)).reshape(flat.shape)
+    M = flat.T @ weighted            # sum_ef w_ef R_e' R_f, as two matrix products
+    b = flat.T @ (weights @ target).reshape(-1)
     return np.asarray(np.linalg.solve(M, b)), M
 
 
