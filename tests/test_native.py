@@ -132,3 +132,15 @@ def test_a_program_without_its_machine_code_is_refused() -> None:
         tape_function.program(np.zeros(4, dtype=np.int64))
     with pytest.raises(ValueError, match="needs the addresses"):
         tape_function.program(np.ones(3, dtype=np.int64))
+
+
+def test_a_tape_is_compiled_once_per_process() -> None:
+    # a stage built the same model several times and compiled its tapes each time (16
+    # compilations of 5 different tapes in the coupling study and the model fits)
+    from hp115id.model import examples
+
+    first = examples.wing_rock().model
+    again = examples.wing_rock().model
+    codes = [compile_tape(m.backend.equations.f.tape) for m in (first, again)]
+    assert codes[0] is codes[1]
+    assert not codes[0].addresses.flags.writeable

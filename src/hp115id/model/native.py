@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import functools
 import math
 import struct
 from dataclasses import dataclass
@@ -218,7 +219,15 @@ def compile_tape(tape: Any) -> NativeTape:
     """The tape compiled (see the module docstring); :class:`NativeUnavailable` where
     llvmlite cannot (no native target, no C library, LLVM refusing the module). A fault in
     writing the IR is not caught: it is a bug here, not the machine's."""
-    text = tape_ir(tape)
+    return _compile_ir(tape_ir(tape))
+
+
+@functools.lru_cache(maxsize=64)
+def _compile_ir(text: str) -> NativeTape:
+    """:func:`compile_tape` of a tape's IR, once per process for each text: a pipeline stage
+    builds the same model several times (the coupling study and the model fits, 16 tapes
+    compiled of 5 different ones, 0.1 s each). Forked workers inherit the cache with the
+    machine code it points to (the addresses stay valid there)."""
     try:
         import llvmlite.binding as llvm
 
@@ -237,4 +246,5 @@ def compile_tape(tape: Any) -> NativeTape:
                               for s in range(SEGMENTS)], dtype=np.int64)
     except (ImportError, OSError, RuntimeError, AttributeError) as exc:
         raise NativeUnavailable(f"{type(exc).__name__}: {exc}") from exc
+    addresses.flags.writeable = False  # shared by every caller of the cache
     return NativeTape(addresses, engine)
