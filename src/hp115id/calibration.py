@@ -56,6 +56,7 @@ from pydantic import Field
 from hp115id.aircraft import Aircraft, sideslip_entry
 from hp115id.config_files import StrictModel
 from hp115id.errors import ModelError, ParameterError
+from hp115id.modes_over_alpha import dutch_roll_real_parts
 from hp115id.results import Result, figure_of
 
 Quantity = Literal["neutral_damping_alpha_deg", "dutch_roll_frequency_hz",
@@ -176,7 +177,8 @@ def _variant_field(aircraft: Aircraft, name: str) -> tuple[str, str]:
 # ------------------------------------------------------------------ the facts' values
 def neutral_damping_alpha_deg(aircraft: Aircraft, variant: str) -> float:
     """The alpha (deg) where the Dutch roll's real part first crosses zero from below (on a
-    grid of 16 over the model's alpha range, then Brent's method to 1e-9 deg, about 8
+    grid of 16 over the model's alpha range, its real parts in one batched eigenvalue
+    computation, then Brent's method to 1e-9 deg on the modes one alpha at a time, about 8
     evaluations where bisection took 30); NaN when it does not cross."""
     from scipy.optimize import brentq
 
@@ -186,11 +188,20 @@ def neutral_damping_alpha_deg(aircraft: Aircraft, variant: str) -> float:
         return aircraft.at(alpha_deg=a, variant=variant).modes().dutch_roll.eigenvalue.real
 
     grid = np.linspace(lo, hi, 16)
-    values = [real_part(float(a)) for a in grid]
-    for a0, a1, v0, v1 in zip(grid[:-1], grid[1:], values[:-1], values[1:], strict=True):
-        if v0 < 0 <= v1:
-            return float(a1) if v1 == 0 else float(brentq(real_part, float(a0), float(a1),
-                                                         xtol=1e-9, rtol=1e-14))
+    for values in (dutch_roll_real_parts(aircraft, variant, np.radians(grid)), None):
+        if values is None:  # the batch's rounding moved a crossing off a node: one by one
+            values = np.array([real_part(float(a)) for a in grid])
+        for a0, a1, v0, v1 in zip(grid[:-1], grid[1:], values[:-1], values[1:], strict=True):
+            if v0 < 0 <= v1:
+                f0, f1 = real_part(float(a0)), real_part(float(a1))
+                if f1 == 0:
+                    return float(a1)
+                if f0 < 0 < f1:
+                    return float(brentq(real_part, float(a0), float(a1), xtol=1e-9,
+                                        rtol=1e-14))
+                break
+        else:
+            return math.nan
     return math.nan
 
 
