@@ -1,7 +1,9 @@
 """Constrained fit of one coefficient at 20 alphas with 200 points each, the constraint active:
 one bound on one coefficient (``n3>=1e-4``, every constrained fit of the pipeline: solved on
-the bound in closed form) and the same with a second, inactive bound (cvxpy, Clarabel),
-against an unconstrained numpy least-squares solve of the same problem (the floor)."""
+the bound in closed form) and the same with a second, inactive bound (cvxpy, Clarabel: the
+problem formed for each fit, as a fit at one alpha does, and formed once and solved again,
+as its bootstrap does), against an unconstrained numpy least-squares solve of the same
+problem (the floor)."""
 
 from __future__ import annotations
 
@@ -9,7 +11,7 @@ import numpy as np
 
 from benchmarks.timing import best_of
 from hp115id.nonlinear.constraints import parse_constraint
-from hp115id.nonlinear.fit import design, solve
+from hp115id.nonlinear.fit import ConstrainedLeastSquares, design, solve
 
 ALPHAS = 20
 POINTS = 200
@@ -35,12 +37,16 @@ def run() -> None:
 
     bound_s, fits = best_of(lambda: constrained(one))
     cvx_s, cvx_fits = best_of(lambda: constrained(two))
+    formed = ConstrainedLeastSquares(names, two, 3)  # a bootstrap's solver: formed once
+    formed.solve(X, ys[0], w)
+    again_s, _ = best_of(lambda: [formed.solve(X, y, w) for y in ys])
     np_s, _ = best_of(floor, repeat=5)
     assert all(abs(f[1] - 1e-4) < 1e-6 for f in fits)
     gap = max(float(np.max(np.abs(a - b))) for a, b in zip(fits, cvx_fits, strict=True))
     print(f"   one bound, closed form, {ALPHAS} alphas x {POINTS} points:  {bound_s:7.4f} s "
           f"({bound_s / np_s:5.1f}x the floor)")
     print(f"   two bounds, cvxpy (Clarabel), the same fits:             {cvx_s:7.4f} s "
-          f"({cvx_s / np_s:5.0f}x the floor; largest difference {gap:.1e})")
+          f"({cvx_s / np_s:5.0f}x the floor; largest difference {gap:.1e}); the problem "
+          f"formed once and solved again (a bootstrap): {again_s:7.4f} s")
     print(f"   numpy lstsq, same problem unconstrained (floor):         {np_s:7.5f} s"
           "  (a fit whose constraints are not active costs the floor)")

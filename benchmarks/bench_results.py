@@ -1,7 +1,8 @@
-"""Writing and reading a result file: an EKF estimate of a 3000-sample record (the size of the
-pipeline's largest), written with :func:`hp115id.io.indented_json` (lists of numbers on one
-line) against ``json.dumps(indent=2)``, what ``to_json`` used before (every number a line),
-in the same process."""
+"""Writing and reading a result file: a stand-in with the arrays of an EKF estimate of a
+3000-sample, 22-state record (about the size of the pipeline's largest result file), written
+with :func:`hp115id.io.indented_json` (lists of numbers on one line) against
+``json.dumps(indent=2)``, what ``to_json`` used before (every number a line), in the same
+process."""
 
 from __future__ import annotations
 

@@ -56,7 +56,7 @@ from pydantic import Field
 from hp115id.aircraft import Aircraft, sideslip_entry
 from hp115id.config_files import StrictModel
 from hp115id.errors import ModelError, ParameterError
-from hp115id.modes_over_alpha import dutch_roll_real_parts
+from hp115id.modes_over_alpha import dutch_roll_real_parts, first_upward_crossing
 from hp115id.results import Result, figure_of
 
 Quantity = Literal["neutral_damping_alpha_deg", "dutch_roll_frequency_hz",
@@ -188,21 +188,19 @@ def neutral_damping_alpha_deg(aircraft: Aircraft, variant: str) -> float:
         return aircraft.at(alpha_deg=a, variant=variant).modes().dutch_roll.eigenvalue.real
 
     grid = np.linspace(lo, hi, 16)
-    for values in (dutch_roll_real_parts(aircraft, variant, np.radians(grid)), None):
-        if values is None:  # the batch's rounding moved a crossing off a node: one by one
-            values = np.array([real_part(float(a)) for a in grid])
-        for a0, a1, v0, v1 in zip(grid[:-1], grid[1:], values[:-1], values[1:], strict=True):
-            if v0 < 0 <= v1:
-                f0, f1 = real_part(float(a0)), real_part(float(a1))
-                if f1 == 0:
-                    return float(a1)
-                if f0 < 0 < f1:
-                    return float(brentq(real_part, float(a0), float(a1), xtol=1e-9,
-                                        rtol=1e-14))
-                break
-        else:
-            return math.nan
-    return math.nan
+
+    def bracket(values: Any) -> tuple[float, float] | None:
+        i = first_upward_crossing(grid, np.asarray(values))
+        return None if i is None else (float(grid[i]), float(grid[i + 1]))
+
+    found = bracket(dutch_roll_real_parts(aircraft, variant, np.radians(grid)))
+    if found is not None and not real_part(found[0]) < 0 <= real_part(found[1]):
+        found = bracket([real_part(float(a)) for a in grid])  # the batch rounds otherwise
+    if found is None:
+        return math.nan
+    a0, a1 = found
+    return a1 if real_part(a1) == 0 else float(brentq(real_part, a0, a1, xtol=1e-9,
+                                                      rtol=1e-14))
 
 
 def fact_value(aircraft: Aircraft, fact: Fact, method: str = "approx") -> float:

@@ -82,10 +82,10 @@ def indented_json(obj: Any, default: Callable[[Any], Any] | None = None,
 
     With ``indent`` set, :func:`json.dumps` uses its pure-Python encoder (the C encoder does
     not indent) and puts every number on a line of its own: the result files of one ``make
-    all`` were 36 MB and took about 4 s of its CPU to write. Here each such list is written
-    by the C encoder and put in place of a unique marker in the indented text; the parsed
-    value is the same (floats as ``repr`` writes them, NaN and infinities as json writes
-    them).
+    all`` were 36 MB and took 1.45 s to write (22 MB and 0.76 s this way). Here each such
+    list is written by the C encoder and put in place of a unique marker in the indented
+    text; the parsed value is the same (floats as ``repr`` writes them, NaN and infinities
+    as json writes them).
 
     Parameters
     ----------

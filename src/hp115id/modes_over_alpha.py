@@ -96,11 +96,9 @@ def divergence_alpha_rad(aircraft: Aircraft, variant: str, lo_rad: float | None 
         return lateral_modes(dyn).dutch_roll.eigenvalue.real
 
     grid = np.linspace(lo, hi, max(2, int(math.degrees(hi - lo)) + 1))
-    values = [real_part(float(a)) for a in grid]
-    for a0, a1, v0, v1 in zip(grid[:-1], grid[1:], values[:-1], values[1:], strict=True):
-        if v0 < 0 <= v1:
-            return float(brentq(real_part, float(a0), float(a1), xtol=1e-12))
-    return None
+    i = first_upward_crossing(grid, np.array([real_part(float(a)) for a in grid]))
+    return None if i is None else float(brentq(real_part, float(grid[i]), float(grid[i + 1]),
+                                               xtol=1e-12))
 
 
 def dutch_roll_real_parts(aircraft: Aircraft, variant: str, alphas_rad: NDArray[np.float64]
@@ -160,7 +158,7 @@ def divergence_alpha_many(aircraft: Aircraft, variant: str,
         ).reshape(len(found), -1)
     for row, copy in enumerate(found):
         grid, values = fine[row], fine_real[row]
-        i = _first_upward_crossing(grid, values)
+        i = first_upward_crossing(grid, values)
         if i is None:  # the coarse bracket was at a grid node
             result[copy] = grid[-1] if values[-1] >= 0 else grid[0]
         else:
@@ -169,8 +167,10 @@ def divergence_alpha_many(aircraft: Aircraft, variant: str,
     return result
 
 
-def _first_upward_crossing(grid: NDArray[np.float64], values: NDArray[np.float64]
-                           ) -> int | None:
+def first_upward_crossing(grid: NDArray[np.float64], values: NDArray[np.float64]
+                          ) -> int | None:
+    """The index ``i`` of the first interval ``[grid[i], grid[i + 1]]`` where ``values``
+    go from negative to zero or above; None when they never do."""
     up = np.nonzero((values[:-1] < 0) & (values[1:] >= 0))[0]
     return int(up[0]) if len(up) else None
 

@@ -220,14 +220,26 @@ def _bootstrap(times: FloatArray, fitted: FloatArray, resid: FloatArray, params:
     own (``params``) and all fitted at once (:func:`_fit_richards_many`)."""
     amps = np.array([fitted + _block_resample(resid, BLOCK, rng) for _ in range(count)]
                     ).reshape(count, len(times))
-    grows = np.median(amps[:, -3:], axis=1) >= 2.0 * np.median(amps[:, :3], axis=1)
-    fits = _fit_richards_many(times, amps[grows], params)
-    sigma_s, k, nu, t0 = fits.T
-    sigma_i = sigma_s * (1.0 + nu) ** (-1.0 / nu)
+    fits = _fit_richards_many(times, amps[_grows(amps)], params)
+    sigma_i, t_i, inside = _inflection(times, fits)
+    return np.column_stack([sigma_i, t_i, SQRT3 * sigma_i, fits[:, 0]])[inside]
+
+
+def _grows(amps: FloatArray) -> Any:
+    """Whether an envelope (or each row of a batch) ends at least twice as high as it
+    starts (medians of three points)."""
+    return np.median(amps[..., -3:], axis=-1) >= 2.0 * np.median(amps[..., :3], axis=-1)
+
+
+def _inflection(times: FloatArray, params: FloatArray) -> tuple[Any, Any, Any]:
+    """``(sigma_i, t_i, inside)`` of fitted growth laws ``params`` (4,) or (B, 4): the
+    inflection, where ``sigma = sigma_i`` and ``sigma'' = 0``, and whether it lies inside
+    the record (2 % of its length from either end)."""
+    sigma_s, k, nu, t0 = np.moveaxis(np.asarray(params, dtype=float), -1, 0)
     t_i = t0 - np.log(nu) / k
     margin = 0.02 * (times[-1] - times[0])
-    inside = (times[0] + margin < t_i) & (t_i < times[-1] - margin)
-    return np.column_stack([sigma_i, t_i, SQRT3 * sigma_i, sigma_s])[inside]
+    return (sigma_s * (1.0 + nu) ** (-1.0 / nu), t_i,
+            (times[0] + margin < t_i) & (t_i < times[-1] - margin))
 
 
 def _block_resample(resid: FloatArray, block: int, rng: np.random.Generator) -> FloatArray:
@@ -245,29 +257,37 @@ def richards(t: FloatArray, sigma_s: float, k: float, nu: float, t0: float) -> F
     the growth law is from linear in sigma^2. Its inflection is at
     ``sigma_i = sigma_s (1 + nu)^(-1/nu)`` (``sigma_s / sqrt(3)`` for nu = 2).
     """
-    _, z = _richards_exponent(t, k, t0)
-    return np.asarray(sigma_s * (1.0 + np.exp(z)) ** (-1.0 / nu))
+    return np.asarray(sigma_s * _richards_terms(t, k, nu, t0)[0])
 
 
-def _richards_exponent(t: FloatArray, k: float, t0: float) -> tuple[FloatArray, FloatArray]:
-    """``-k (t - t0)`` and the same clipped to [-700, 700] (where exp stays finite)."""
-    raw = -k * (np.asarray(t, dtype=float) - t0)
-    return raw, np.clip(raw, -700, 700)
+def _richards_terms(t: FloatArray, k: Any, nu: Any, t0: Any
+                    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """``(sigma / sigma_s, log(1 + e^z), d log(1 + e^z) / dz, t - t0)`` with
+    ``z = -k (t - t0)`` clipped to [-700, 700] (where exp stays finite; the derivative is
+    zero where it was clipped); parameters scalars or columns (B, 1), one curve a row."""
+    dt = np.asarray(t, dtype=float) - t0
+    raw = -k * dt
+    z = np.clip(raw, -700, 700)
+    e = np.exp(z)
+    log_base = np.log1p(e)
+    return np.exp(-log_base / nu), log_base, np.where(raw == z, e / (1.0 + e), 0.0), dt
 
 
 def richards_jacobian(t: FloatArray, sigma_s: float, k: float, nu: float, t0: float
                       ) -> FloatArray:
     """d :func:`richards` / d (sigma_s, k, nu, t0), shape (len(t), 4) (where the exponent
-    is clipped, its derivatives are taken as zero); for parameters of shape (B, 1), one
-    curve's per row, (B, len(t), 4)."""
-    t = np.asarray(t, dtype=float)
-    raw, z = _richards_exponent(t, k, t0)
-    base = 1.0 + np.exp(z)
-    shape = base ** (-1.0 / nu)                       # sigma / sigma_s
-    # d sigma / dz = -(sigma / nu) e^z / (1 + e^z), zero where z was clipped
-    dz = np.where(raw == z, -sigma_s * shape / nu * np.exp(z) / base, 0.0)
-    return np.stack([shape, dz * -(t - t0), sigma_s * shape * np.log(base) / nu**2,
-                     dz * k], axis=-1)
+    is clipped, its derivatives are taken as zero)."""
+    return _curve_and_jacobian(t, np.array([[sigma_s, k, nu, t0]], dtype=float))[1][0]
+
+
+def _curve_and_jacobian(times: FloatArray, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """:func:`richards` and :func:`richards_jacobian` for parameter rows ``q`` (B, 4):
+    (B, len(times)) and (B, len(times), 4), from one exponential and one logarithm a point."""
+    sigma_s, k, nu, t0 = (q[:, i, None] for i in range(4))
+    shape, log_base, slope, dt = _richards_terms(times, k, nu, t0)
+    curve = sigma_s * shape
+    dz = -curve / nu * slope                           # d sigma / dz
+    return curve, np.stack([shape, -dz * dt, curve * log_base / nu**2, dz * k], axis=-1)
 
 
 def pilot_envelope(amps: FloatArray, width: int = PILOT_WIDTH) -> FloatArray:
@@ -361,34 +381,16 @@ def _fit_richards_many(times: FloatArray, amps: FloatArray, start: FloatArray,
     return q
 
 
-def _curve_and_jacobian(times: FloatArray, q: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """:func:`richards` and :func:`richards_jacobian` for parameter rows ``q`` (B, 4),
-    (B, len(times)) and (B, len(times), 4), from one exponential and one logarithm a point
-    (``shape = exp(-log(1 + e^z) / nu)``)."""
-    sigma_s, k, nu, t0 = (q[:, i, None] for i in range(4))
-    dt = times - t0
-    raw = -k * dt
-    z = np.clip(raw, -700, 700)
-    e = np.exp(z)
-    log_base = np.log1p(e)
-    shape = np.exp(-log_base / nu)
-    curve = sigma_s * shape
-    dz = np.where(raw == z, -curve / nu * (e / (1.0 + e)), 0.0)
-    return curve, np.stack([shape, -dz * dt, curve * log_base / nu**2, dz * k], axis=-1)
-
-
 def _estimate(times: FloatArray, amps: FloatArray, guess: np.ndarray | None = None
               ) -> dict[str, Any]:
-    if np.median(amps[-3:]) < 2.0 * np.median(amps[:3]):
+    if not _grows(amps):
         raise ExtrapolationError("the envelope does not grow (less than a factor of two from "
                                  "start to end): no growth to extrapolate")
     start = _initial_guess(times, pilot_envelope(amps)) if guess is None else guess
     params = _fit_richards(times, amps, start)
     sigma_s, k, nu, t0 = (float(v) for v in params)
-    sigma_i = sigma_s * (1.0 + nu) ** (-1.0 / nu)
-    t_i = t0 - math.log(nu) / k  # where sigma = sigma_i and sigma'' = 0
-    margin = 0.02 * (times[-1] - times[0])
-    if not (times[0] + margin < t_i < times[-1] - margin):
+    sigma_i, t_i, inside = (float(v) for v in _inflection(times, params))
+    if not inside:
         raise ExtrapolationError("the envelope grows without an inflection inside the record "
                                  f"(fitted inflection at t = {t_i:.1f} s): record too short "
                                  "to extrapolate")

@@ -299,10 +299,8 @@ def exact_orbit(dyn: LateralDynamics, sigma_guess: float, omega_guess: float,
     """
     check_kernel(kernel, "exact_orbit")
     f, jac = reduced_field(dyn)
-    ph = phasors(dyn, sigma_guess, omega_guess)
-    vec = np.array([1.0, ph["p"], ph["r"], ph["chi"]], dtype=complex)
-    z0 = sigma_guess * np.imag(vec)  # Re(v e^{i theta}) at theta = -pi/2: beta = 0, rising
-    T = 2 * math.pi / omega_guess
+    starts, periods = _averaging_starts(dyn, np.array([sigma_guess]), np.array([omega_guess]))
+    z0, T = starts[0], float(periods[0])
     if kernel == "compiled":
         from hp115id.limitcycle import kernels
 
@@ -320,9 +318,25 @@ def exact_orbit(dyn: LateralDynamics, sigma_guess: float, omega_guess: float,
             raise
         z0, T = settle_onto_section(f, z0, 0, T, direction=1.0, backward=not stable_guess)
         orbit = solve(z0, T)
-    if orbit.peak(0) < 1e-3 * sigma_guess:
+    if _on_trim(orbit, sigma_guess):
         raise ShootingError("shooting fell onto the trim point, not a limit cycle")
     return cycle_from_orbit(orbit)
+
+
+def _averaging_starts(dyn: LateralDynamics, sigma: np.ndarray, omega: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Shooting's starts (N, 4) and periods (N,) from averaging cycles (amplitudes and
+    frequencies (N,); one condition or a batch of N): the averaging orbit ``Re(v e^{i
+    theta})``, v the phasors of (beta, p, r, chi) per unit beta, at theta = -pi/2, the section
+    beta = 0 with beta rising."""
+    p, r, chi = _phasors_many(dyn, sigma, omega)
+    starts = sigma[:, None] * np.stack([np.zeros_like(sigma), p.imag, r.imag, chi.imag], axis=1)
+    return starts, 2 * math.pi / omega
+
+
+def _on_trim(orbit: PeriodicOrbit, sigma_guess: float) -> bool:
+    """Whether shooting from a cycle of amplitude ``sigma_guess`` fell onto the trim point."""
+    return bool(orbit.peak(0) < 1e-3 * sigma_guess)
 
 
 def first_orbits(dyn: LateralDynamics, sigma_guess: np.ndarray, omega_guess: np.ndarray,
@@ -350,11 +364,9 @@ def first_orbits(dyn: LateralDynamics, sigma_guess: np.ndarray, omega_guess: np.
 
     sigma = np.asarray(sigma_guess, dtype=float)
     omega = np.asarray(omega_guess, dtype=float)
-    p, r, chi = _phasors_many(dyn, sigma, omega)
-    # exact_orbit's start: Re(v e^{i theta}) at theta = -pi/2 (beta = 0, rising)
-    z0 = sigma[:, None] * np.stack([np.zeros_like(sigma), p.imag, r.imag, chi.imag], axis=1)
-    orbits = kernels.shoot_many(z0, 2 * math.pi / omega, *kernels.pack_many(dyn), samples)
-    return [None if orbit is None or orbit.peak(0) < 1e-3 * sigma[i] else orbit
+    orbits = kernels.shoot_many(*_averaging_starts(dyn, sigma, omega), *kernels.pack_many(dyn),
+                                samples)
+    return [None if orbit is None or _on_trim(orbit, sigma[i]) else orbit
             for i, orbit in enumerate(orbits)]
 
 
